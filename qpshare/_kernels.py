@@ -1,0 +1,366 @@
+"""Compiled grid kernels (numba): distance transform, Dijkstra, field interpolation.
+
+These are the hot loops behind :mod:`qpshare.grid` and :mod:`qpshare.navigation`.  They work in
+cell units on C-contiguous arrays and know nothing of the world frame.  scipy offers a distance
+transform and a graph Dijkstra, but on a 2000 x 2000 grid its ``distance_transform_edt`` alone
+takes about 0.6 s and ``csgraph.dijkstra`` several seconds (``qpshare bench navfn`` measures
+both), so the navigation function could not be built within its one-second budget with them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+from numpy.typing import NDArray
+
+_DR = np.array([-1, -1, -1, 0, 0, 1, 1, 1], dtype=np.int64)
+_DC = np.array([-1, 0, 1, -1, 1, -1, 0, 1], dtype=np.int64)
+_SQRT2 = math.sqrt(2.0)
+
+
+@njit(cache=True)
+def _edt_1d(
+    f: NDArray[np.float64], out: NDArray[np.float64], v: NDArray[np.int64], z: NDArray[np.float64]
+) -> None:
+    # Felzenszwalb & Huttenlocher (2012): lower envelope of parabolas rooted at finite f only.
+    n = f.shape[0]
+    k = -1
+    for q in range(n):
+        if not math.isfinite(f[q]):
+            continue
+        fq = f[q] + q * q
+        while k >= 0:
+            p = v[k]
+            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+            if s <= z[k]:
+                k -= 1
+            else:
+                break
+        k += 1
+        v[k] = q
+        if k == 0:
+            z[k] = -np.inf
+        else:
+            p = v[k - 1]
+            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        z[k + 1] = np.inf
+    if k < 0:
+        for q in range(n):
+            out[q] = np.inf
+        return
+    j = 0
+    for q in range(n):
+        while z[j + 1] < q:
+            j += 1
+        p = v[j]
+        out[q] = (q - p) * (q - p) + f[p]
+
+
+@njit(cache=True, parallel=True)
+def squared_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """Exact squared Euclidean distance from every cell to the nearest True cell [cells²].
+
+    Args:
+        features: Boolean array (rows, cols).
+
+    Returns:
+        Float array (rows, cols); ``inf`` everywhere when there is no True cell.
+    """
+    rows, cols = features.shape
+    first = np.empty((cols, rows))
+    for c in prange(cols):
+        f = np.empty(rows)
+        v = np.empty(rows, dtype=np.int64)
+        z = np.empty(rows + 1)
+        for r in range(rows):
+            f[r] = 0.0 if features[r, c] else np.inf
+        _edt_1d(f, first[c], v, z)
+    across = np.ascontiguousarray(first.T)
+    out = np.empty((rows, cols))
+    for r in prange(rows):
+        v = np.empty(cols, dtype=np.int64)
+        z = np.empty(cols + 1)
+        _edt_1d(across[r], out[r], v, z)
+    return out
+
+
+@njit(cache=True)
+def _grow(buckets: NDArray[np.int32]) -> NDArray[np.int32]:
+    n_buckets, cap = buckets.shape
+    out = np.empty((n_buckets, 2 * cap), dtype=np.int32)
+    out[:, :cap] = buckets
+    return out
+
+
+@njit(cache=True)
+def dijkstra(
+    passable: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    sources: NDArray[np.int64],
+    corner_cut: bool,
+) -> None:
+    """Exact multi-source shortest paths on the 8-connected grid, in place.
+
+    The edge between neighbouring cells a and b costs ``|b - a| * (cost[a] + cost[b]) / 2`` with
+    ``|b - a|`` 1 or sqrt(2) cells.  Only passable cells are entered; a source starts at its
+    value in ``dist``.
+
+    This is Dijkstra's algorithm with a bucket queue (Dial's algorithm) whose buckets are as wide
+    as the lightest edge W: a cell whose distance lies in ``[kW, (k+1)W)`` has a predecessor below
+    ``kW``, so it is final once the buckets before k are done, and the cells of one bucket may be
+    settled in any order (first in, first out here, which follows the wavefront through memory).
+    Every queue operation is O(1).
+
+    Args:
+        passable: Boolean array (rows, cols) of cells that may be entered.
+        cost: Positive cost per cell length (rows, cols).
+        dist: Array (rows, cols): the sources' values on entry, ``inf`` elsewhere; the distances
+            on return.
+        sources: Flat indices of the source cells.
+        corner_cut: Allow a diagonal step when an orthogonal cell beside it is not passable.
+    """
+    rows, cols = passable.shape
+    if sources.shape[0] == 0:
+        return
+    pc = cols + 2
+    n = (rows + 2) * pc
+    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
+    cst2 = np.ones((rows + 2, pc))
+    flat2 = np.full((rows + 2, pc), np.inf)
+    pas2[1:-1, 1:-1] = passable
+    cst2[1:-1, 1:-1] = cost
+    flat2[1:-1, 1:-1] = dist
+    pas = pas2.reshape(n)
+    cst = cst2.reshape(n)
+    flat = flat2.reshape(n)
+    lo = np.inf
+    hi = 0.0
+    for i in range(n):
+        if pas[i]:
+            lo = min(lo, cst[i])
+            hi = max(hi, cst[i])
+    src = np.empty(sources.shape[0], dtype=np.int64)
+    for i in range(sources.shape[0]):
+        r = sources[i] // cols
+        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
+        lo = min(lo, cst[src[i]])
+        hi = max(hi, cst[src[i]])
+    offsets = np.array([-pc - 1, -pc, -pc + 1, -1, 1, pc - 1, pc, pc + 1], dtype=np.int64)
+    side_a = np.array([-1, 0, 1, 0, 0, -1, 0, 1], dtype=np.int64)
+    side_b = np.array([-pc, 0, -pc, 0, 0, pc, 0, pc], dtype=np.int64)
+    steps = np.array([_SQRT2, 1.0, _SQRT2, 1.0, 1.0, _SQRT2, 1.0, _SQRT2])
+    width = lo
+    inv_width = 1.0 / width
+    n_buckets = 1
+    while n_buckets < int(_SQRT2 * hi / width) + 2:
+        n_buckets *= 2
+    mask = n_buckets - 1
+    order = src[np.argsort(flat[src])]
+    cap = max(1024, n // 4)
+    buckets = np.empty((n_buckets, cap), dtype=np.int32)
+    fullest = 0
+    diagonal = side_b != 0
+    count = np.zeros(n_buckets, dtype=np.int64)
+    # 0: not passable, 1: passable and open, 2: settled
+    state = pas.astype(np.uint8)
+    uniform = lo == hi
+    edge = steps * lo
+    pending = 0
+    si = 0
+    k = int(flat[order[0]] * inv_width)
+    while pending > 0 or si < order.shape[0]:
+        if pending == 0:
+            k = max(k, int(flat[order[si]] * inv_width))
+        slot = k & mask
+        while si < order.shape[0] and int(flat[order[si]] * inv_width) <= k:
+            if count[slot] == cap:
+                buckets = _grow(buckets)
+                cap = buckets.shape[1]
+            buckets[slot, count[slot]] = order[si]
+            count[slot] += 1
+            fullest = max(fullest, count[slot])
+            pending += 1
+            si += 1
+        i = 0
+        while i < count[slot]:
+            u = buckets[slot, i]
+            i += 1
+            pending -= 1
+            if state[u] == 2:
+                continue
+            state[u] = 2
+            if fullest + 8 > cap:
+                buckets = _grow(buckets)
+                cap = buckets.shape[1]
+            du = flat[u]
+            cu = cst[u]
+            for j in range(8):
+                w = u + offsets[j]
+                if state[w] != 1:
+                    continue
+                if (
+                    diagonal[j]
+                    and not corner_cut
+                    and (state[u + side_a[j]] == 0 or state[u + side_b[j]] == 0)
+                ):
+                    continue
+                nd = du + (edge[j] if uniform else steps[j] * 0.5 * (cu + cst[w]))
+                if nd < flat[w]:
+                    flat[w] = nd
+                    b = int(nd * inv_width)
+                    b = (b if b > k else k) & mask
+                    c = count[b]
+                    buckets[b, c] = w
+                    count[b] = c + 1
+                    fullest = max(fullest, c + 1)
+                    pending += 1
+        count[slot] = 0
+        fullest = count.max()
+        k += 1
+    dist[:, :] = flat2[1:-1, 1:-1]
+
+
+@njit(cache=True)
+def _descent(
+    phi: NDArray[np.float64], reach: NDArray[np.bool_], r: int, c: int, unit: float
+) -> tuple[float, float]:
+    # Steepest discrete ascent vector (d/dcol, d/drow) at a cell centre, in value per cell.
+    # A reachable cell only looks at reachable neighbours without cutting corners, so the field
+    # there follows the plan; any other cell looks at all its neighbours and its vector is
+    # scaled to the length `unit`, so the steep penalty off the plan does not swamp the blend.
+    rows, cols = phi.shape
+    p0 = phi[r, c]
+    best = 0.0
+    gx = 0.0
+    gy = 0.0
+    own = reach[r, c]
+    for k in range(8):
+        rr = r + _DR[k]
+        cc = c + _DC[k]
+        if rr < 0 or rr >= rows or cc < 0 or cc >= cols:
+            continue
+        if own:
+            if not reach[rr, cc]:
+                continue
+            if _DR[k] != 0 and _DC[k] != 0 and not (reach[r, cc] and reach[rr, c]):
+                continue
+        length = _SQRT2 if (_DR[k] != 0 and _DC[k] != 0) else 1.0
+        slope = (p0 - phi[rr, cc]) / length
+        if slope > best:
+            best = slope
+            gx = -_DC[k] / length * slope
+            gy = -_DR[k] / length * slope
+    if not own and best > 0.0:
+        norm = math.hypot(gx, gy)
+        gx *= unit / norm
+        gy *= unit / norm
+    return gx, gy
+
+
+@njit(cache=True)
+def interpolate_field(
+    phi: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    grid_points: NDArray[np.float64],
+    unit: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Bilinear value and descent-field gradient at continuous grid points.
+
+    Where some of the four surrounding cells are reachable, the value blends only those (their
+    weights renormalised), so the steep penalty off the plan does not leak onto it.
+
+    Args:
+        phi: Finite values at cell centres (rows, cols).
+        reach: Cells whose value comes from the plan itself (rows, cols).
+        grid_points: Array (n, 2) of (col, row) grid coordinates; cell (r, c) spans
+            [c, c+1) x [r, r+1).  Points outside the grid take the border values.
+        unit: Length of the field vector of a cell off the plan [value per cell].
+
+    Returns:
+        Values (n,) and gradients (n, 2) in value per cell along (col, row).
+    """
+    rows, cols = phi.shape
+    n = grid_points.shape[0]
+    val = np.empty(n)
+    grad = np.empty((n, 2))
+    for i in range(n):
+        x = min(max(grid_points[i, 0] - 0.5, 0.0), cols - 1.0)
+        y = min(max(grid_points[i, 1] - 0.5, 0.0), rows - 1.0)
+        c0 = min(int(x), cols - 2) if cols > 1 else 0
+        r0 = min(int(y), rows - 2) if rows > 1 else 0
+        c1 = min(c0 + 1, cols - 1)
+        r1 = min(r0 + 1, rows - 1)
+        tx = x - c0
+        ty = y - r0
+        w00 = (1 - tx) * (1 - ty)
+        w01 = tx * (1 - ty)
+        w10 = (1 - tx) * ty
+        w11 = tx * ty
+        on = w00 * reach[r0, c0] + w01 * reach[r0, c1] + w10 * reach[r1, c0] + w11 * reach[r1, c1]
+        if on > 0.0:
+            val[i] = (
+                w00 * reach[r0, c0] * phi[r0, c0]
+                + w01 * reach[r0, c1] * phi[r0, c1]
+                + w10 * reach[r1, c0] * phi[r1, c0]
+                + w11 * reach[r1, c1] * phi[r1, c1]
+            ) / on
+        else:
+            val[i] = w00 * phi[r0, c0] + w01 * phi[r0, c1] + w10 * phi[r1, c0] + w11 * phi[r1, c1]
+        g00x, g00y = _descent(phi, reach, r0, c0, unit)
+        g01x, g01y = _descent(phi, reach, r0, c1, unit)
+        g10x, g10y = _descent(phi, reach, r1, c0, unit)
+        g11x, g11y = _descent(phi, reach, r1, c1, unit)
+        grad[i, 0] = w00 * g00x + w01 * g01x + w10 * g10x + w11 * g11x
+        grad[i, 1] = w00 * g00y + w01 * g01y + w10 * g10y + w11 * g11y
+    return val, grad
+
+
+@njit(cache=True)
+def descend(
+    phi: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    start: NDArray[np.float64],
+    goal_row: int,
+    goal_col: int,
+    step: float,
+    max_steps: int,
+    unit: float,
+) -> NDArray[np.float64]:
+    """Follow the normalised negative field from a grid point until the goal cell.
+
+    Args:
+        phi: Values at cell centres (rows, cols).
+        reach: Cells whose value comes from the plan (rows, cols).
+        start: Grid point (col, row).
+        goal_row: Row of the goal cell.
+        goal_col: Column of the goal cell.
+        step: Step length [cells].
+        max_steps: Bound on the number of steps.
+        unit: As for :func:`interpolate_field`.
+
+    Returns:
+        The visited grid points (k, 2), starting at ``start``.
+    """
+    out = np.empty((max_steps + 1, 2))
+    out[0, 0] = start[0]
+    out[0, 1] = start[1]
+    pt = np.empty((1, 2))
+    k = 0
+    while k < max_steps:
+        x = out[k, 0]
+        y = out[k, 1]
+        if math.floor(x) == goal_col and math.floor(y) == goal_row:
+            break
+        pt[0, 0] = x
+        pt[0, 1] = y
+        _, g = interpolate_field(phi, reach, pt, unit)
+        norm = math.hypot(g[0, 0], g[0, 1])
+        if norm == 0.0:
+            break
+        out[k + 1, 0] = x - step * g[0, 0] / norm
+        out[k + 1, 1] = y - step * g[0, 1] / norm
+        k += 1
+    return out[: k + 1].copy()

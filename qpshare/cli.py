@@ -1,0 +1,127 @@
+"""The ``qpshare`` command line: ``navfn``, ``bench`` (and more as the library grows).
+
+Errors of qpshare (:class:`~qpshare.errors.QPShareError`) and bad arguments end in a one-line
+message on standard error and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from qpshare.builtin_maps import BUILTIN_MAPS, builtin_map
+from qpshare.errors import QPShareError
+from qpshare.grid import OccupancyGrid, load_map
+
+__all__ = ["main"]
+
+DEFAULT_NAVFN_GOAL = (8.5, 3.2)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _load_grid(map_arg: str | None) -> tuple[OccupancyGrid, str]:
+    if map_arg is None:
+        return builtin_map("paper_room"), "paper_room"
+    if map_arg in BUILTIN_MAPS:
+        return builtin_map(map_arg), map_arg
+    return load_map(map_arg), Path(map_arg).stem
+
+
+def _cmd_navfn(args: argparse.Namespace) -> int:
+    from qpshare.navigation import NavigationFunction
+    from qpshare.plotting import navigation_figure, save_figure
+
+    grid, name = _load_grid(args.map)
+    if args.goal is None:
+        if args.map is not None:
+            raise QPShareError("--goal X Y is required with a map file")
+        goal = DEFAULT_NAVFN_GOAL
+    else:
+        goal = (args.goal[0], args.goal[1])
+    nav = NavigationFunction(
+        grid,
+        goal,
+        robot_radius=args.radius,
+        clearance_weight=args.clearance_weight,
+        start=None if args.start is None else tuple(args.start),
+    )
+    out = Path(args.out) if args.out else Path(f"navfn_{name}.png")
+    save_figure(navigation_figure(nav), out)
+    print(
+        f"wrote {out}  (phi max {nav.max_reachable_value:.2f} m, "
+        f"{int(nav.reachable.sum())} reachable cells)"
+    )
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from qpshare.bench import bench_navfn
+
+    if args.what in ("navfn", "all"):
+        result = bench_navfn(size=args.size, repeats=args.repeats)
+        print(result.report())
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="qpshare",
+        description="Optimization-based shared control of a robotic wheelchair.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    nav = sub.add_parser("navfn", help="draw the navigation function of a map (the paper's Fig. 7)")
+    nav.add_argument(
+        "map", nargs="?", help="ROS map_server YAML file or built-in map name (default paper_room)"
+    )
+    nav.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal [m]")
+    nav.add_argument(
+        "--start",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="check that this start can reach the goal",
+    )
+    nav.add_argument("--radius", type=float, default=0.35, help="chair radius [m] (0.35)")
+    nav.add_argument(
+        "--clearance-weight",
+        type=float,
+        default=0.0,
+        help="extra cost near walls, 0 for path length (0)",
+    )
+    nav.add_argument("--out", help="output image (navfn_<map>.png)")
+    nav.set_defaults(func=_cmd_navfn)
+
+    bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
+    bench.add_argument("what", nargs="?", default="all", choices=("navfn", "all"))
+    bench.add_argument("--size", type=int, default=2000, help="grid cells per side (2000)")
+    bench.add_argument("--repeats", type=int, default=5, help="timed repeats (5)")
+    bench.set_defaults(func=_cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Args:
+        argv: Arguments without the program name; ``sys.argv[1:]`` by default.
+
+    Returns:
+        The exit status.
+    """
+    args = _parser().parse_args(argv)
+    try:
+        return int(args.func(args))
+    except (QPShareError, ValueError, OSError) as exc:
+        print(f"qpshare: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""Typed errors of qpshare.
+
+Every error the library raises on bad input derives from :class:`QPShareError` and from the
+built-in exception it resembles, so callers may catch either.
+"""
+
+from __future__ import annotations
+
+
+class QPShareError(Exception):
+    """Base class of every error raised by qpshare on bad input or a failed computation."""
+
+
+class MapError(QPShareError, ValueError):
+    """A map file is missing, malformed, or describes an invalid grid."""
+
+
+class GoalError(QPShareError, ValueError):
+    """A goal lies outside the map, inside an obstacle, or cannot be reached."""
+
+
+class ScenarioError(QPShareError, ValueError):
+    """A scenario file or dictionary is missing a field or has an invalid value."""
+
+
+class SolverError(QPShareError, RuntimeError):
+    """A QP backend is unknown, not installed, or failed to return a usable answer."""

@@ -1,0 +1,266 @@
+"""The deliberative layer: an approximate navigation function by dynamic programming on a grid.
+
+φ is the cost-to-go to the goal on the 8-connected grid whose obstacles are grown by the chair's
+radius (Dijkstra; a diagonal step may not cut the corner of a grown obstacle).  Each edge costs
+its length times the mean of the two cells' costs, which are 1 plus an optional clearance term,
+so with that term off φ is the 8-connected path length [m].  Cells that cannot reach the goal
+(inside grown obstacles, or in another component) get the value of the nearest reachable cell
+plus a penalty that outweighs every reachable value per cell of depth, so the field leads out of
+obstacles.
+
+The gradient at a continuous point is the bilinear blend of the steepest discrete ascent vectors
+at the four surrounding cell centres.  A reachable cell's vector points away from the
+neighbour with the steepest descent among its reachable neighbours, which is strictly lower unless
+the cell is the goal; following −∇φ therefore walks down the plan, and because a reachable cell
+never looks into an obstacle, the blended field near a wall never points into it.  Vectors of
+cells off the plan point toward it with unit slope, so the field is about 1 per metre everywhere
+(with the clearance cost off).  The value blends only the reachable corners where there are any,
+so the penalty does not leak onto the plan.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from qpshare import _kernels
+from qpshare.errors import GoalError
+from qpshare.grid import OccupancyGrid
+
+__all__ = ["NavigationFunction"]
+
+
+class NavigationFunction:
+    """Approximate navigation function φ on an occupancy grid, with a unique minimum at the goal.
+
+    Args:
+        grid: The nominal map.
+        goal: Goal position (x, y) [m].
+        robot_radius: Radius ρ by which obstacles are grown [m].
+        clearance_weight: Extra cost per metre of path at zero clearance; 0 makes φ the path
+            length.
+        clearance_distance: Clearance [m] beyond which the clearance cost vanishes; the cost
+            falls linearly from ``1 + clearance_weight`` at the grown obstacles to 1 there.
+        unknown_as_obstacle: Treat unknown cells as obstacles.
+        start: Optional start position (x, y) [m] that must be able to reach the goal.
+
+    Raises:
+        GoalError: The goal lies outside the map or inside a grown obstacle, or the start cannot
+            reach it.
+        ValueError: A parameter is negative or not finite.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        goal: tuple[float, float] | ArrayLike,
+        *,
+        robot_radius: float = 0.0,
+        clearance_weight: float = 0.0,
+        clearance_distance: float = 1.0,
+        unknown_as_obstacle: bool = True,
+        start: tuple[float, float] | ArrayLike | None = None,
+    ) -> None:
+        for name, value in (
+            ("robot_radius", robot_radius),
+            ("clearance_weight", clearance_weight),
+            ("clearance_distance", clearance_distance),
+        ):
+            if not math.isfinite(float(value)) or float(value) < 0.0:
+                raise ValueError(f"{name}: expected a finite non-negative number, got {value!r}")
+        goal_xy = np.asarray(goal, dtype=float).reshape(-1)
+        if goal_xy.shape != (2,) or not np.all(np.isfinite(goal_xy)):
+            raise GoalError(f"goal: expected a finite point (x, y), got {goal!r}")
+        self._grid = grid
+        self._goal = (float(goal_xy[0]), float(goal_xy[1]))
+        self._radius = float(robot_radius)
+        res = grid.resolution
+
+        goal_cell = grid.world_to_cell(goal_xy)
+        if not grid.contains(goal_cell):
+            raise GoalError(f"goal {self._goal} lies outside the map")
+        distance = grid.distance_to_obstacles(unknown_as_obstacle)
+        blocked = distance <= self._radius + 1e-9 * res
+        gr, gc = int(goal_cell[0]), int(goal_cell[1])
+        if blocked[gr, gc]:
+            raise GoalError(
+                f"goal {self._goal} lies inside an obstacle grown by the robot radius "
+                f"{self._radius} m"
+            )
+        self._blocked = blocked
+        self._goal_cell = (gr, gc)
+
+        cost = np.ones(grid.shape)
+        if clearance_weight > 0.0 and clearance_distance > 0.0:
+            clearance = np.maximum(distance - self._radius, 0.0)
+            cost += clearance_weight * np.clip(1.0 - clearance / clearance_distance, 0.0, 1.0)
+        _rows, cols = grid.shape
+        phi = np.full(grid.shape, np.inf)
+        phi[gr, gc] = 0.0
+        _kernels.dijkstra(~blocked, cost, phi, np.array([gr * cols + gc], dtype=np.int64), False)
+        reach: NDArray[np.bool_] = np.isfinite(phi)
+        self._reachable = reach
+        self._phi_max = float(phi[reach].max()) * res
+
+        # Cells off the plan: nearest reachable value plus a per-cell penalty above every value.
+        outside = ~reach
+        if outside.any():
+            frontier = reach & _touches(outside)
+            penalty = np.full(grid.shape, self._phi_max / res + 1.0)
+            _kernels.dijkstra(outside, penalty, phi, np.flatnonzero(frontier), True)
+        self._phi = phi * res
+        self._phi.setflags(write=False)
+        if start is not None:
+            self.check_reachable(start)
+
+    @property
+    def grid(self) -> OccupancyGrid:
+        """The nominal map the function was built on."""
+        return self._grid
+
+    @property
+    def goal(self) -> tuple[float, float]:
+        """Goal position (x, y) [m]."""
+        return self._goal
+
+    @property
+    def robot_radius(self) -> float:
+        """Radius by which obstacles were grown [m]."""
+        return self._radius
+
+    @property
+    def values(self) -> NDArray[np.float64]:
+        """φ at every cell centre [m of weighted path]; read-only, finite everywhere."""
+        return self._phi
+
+    @property
+    def reachable(self) -> NDArray[np.bool_]:
+        """Cells from which the goal can be reached on the grown grid."""
+        return self._reachable
+
+    @property
+    def blocked(self) -> NDArray[np.bool_]:
+        """Cells inside obstacles grown by the robot radius."""
+        return self._blocked
+
+    @property
+    def max_reachable_value(self) -> float:
+        """Largest φ over the reachable cells."""
+        return self._phi_max
+
+    def is_reachable(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether the goal can be reached from world points.
+
+        Args:
+            points: World points (..., 2) [m].
+
+        Returns:
+            Boolean array (...); False outside the map.
+        """
+        cells = self._grid.world_to_cell(points)
+        inside = self._grid.contains(cells)
+        rows, cols = self._grid.shape
+        r = np.clip(cells[..., 0], 0, rows - 1)
+        c = np.clip(cells[..., 1], 0, cols - 1)
+        out: NDArray[np.bool_] = inside & self._reachable[r, c]
+        return out
+
+    def check_reachable(self, start: tuple[float, float] | ArrayLike) -> None:
+        """Raise unless the goal can be reached from a start position.
+
+        Args:
+            start: Start position (x, y) [m].
+
+        Raises:
+            GoalError: The start is outside the map, inside a grown obstacle, or in a part of
+                the map that is not connected to the goal.
+        """
+        xy = np.asarray(start, dtype=float).reshape(-1)
+        if xy.shape != (2,) or not np.all(np.isfinite(xy)):
+            raise GoalError(f"start: expected a finite point (x, y), got {start!r}")
+        if not bool(self.is_reachable(xy)):
+            raise GoalError(
+                f"goal {self._goal} cannot be reached from start {tuple(xy.tolist())} "
+                f"with robot radius {self._radius} m"
+            )
+
+    def _evaluate(self, points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        p = np.asarray(points, dtype=float)
+        flat = p.reshape(-1, 2)
+        if not np.all(np.isfinite(flat)):
+            raise ValueError("points: every coordinate must be finite")
+        g = np.ascontiguousarray(self._grid.world_to_grid(flat))
+        val, grad = _kernels.interpolate_field(self._phi, self._reachable, g, self._grid.resolution)
+        yaw = self._grid.origin[2]
+        c, s = math.cos(yaw), math.sin(yaw)
+        world = np.empty_like(grad)
+        world[:, 0] = (c * grad[:, 0] - s * grad[:, 1]) / self._grid.resolution
+        world[:, 1] = (s * grad[:, 0] + c * grad[:, 1]) / self._grid.resolution
+        return val.reshape(p.shape[:-1]), world.reshape(p.shape)
+
+    def value(self, points: ArrayLike) -> NDArray[np.float64]:
+        """φ at world points, interpolated bilinearly between cell centres.
+
+        Args:
+            points: A point (2,) or points (..., 2) [m].
+
+        Returns:
+            Values with the leading shape of ``points`` (a 0-d array for one point).
+        """
+        return self._evaluate(points)[0]
+
+    def gradient(self, points: ArrayLike) -> NDArray[np.float64]:
+        """∇φ at world points (the blended discrete steepest-ascent field) [per m].
+
+        Args:
+            points: A point (2,) or points (..., 2) [m].
+
+        Returns:
+            Gradients of the same shape as ``points``; zero only at the goal cell's centre.
+        """
+        return self._evaluate(points)[1]
+
+    def descend(
+        self, start: ArrayLike, *, step: float | None = None, max_steps: int = 100_000
+    ) -> NDArray[np.float64]:
+        """Follow −∇φ from a start point with fixed-length steps until the goal cell is reached.
+
+        Args:
+            start: Start position (x, y) [m].
+            step: Step length [m]; half a cell by default.
+            max_steps: Bound on the number of steps.
+
+        Returns:
+            The path (k, 2) [m], starting at ``start``; it ends in the goal cell unless the bound
+            was hit.
+        """
+        h = 0.5 if step is None else float(step) / self._grid.resolution
+        if not math.isfinite(h) or h <= 0.0:
+            raise ValueError(f"step: expected a finite positive length [m], got {step!r}")
+        q = np.asarray(start, dtype=float).reshape(2)
+        g0 = np.ascontiguousarray(self._grid.world_to_grid(q))
+        path = _kernels.descend(
+            self._phi,
+            self._reachable,
+            g0,
+            self._goal_cell[0],
+            self._goal_cell[1],
+            h,
+            max_steps,
+            self._grid.resolution,
+        )
+        return self._grid.grid_to_world(path)
+
+
+def _touches(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Cells with an 8-neighbour in ``mask``."""
+    padded = np.pad(mask, 1)
+    out = np.zeros(mask.shape, dtype=bool)
+    rows, cols = mask.shape
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            if dr or dc:
+                out |= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+    return out

@@ -1,0 +1,216 @@
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from qpshare import GoalError, NavigationFunction, OccupancyGrid, load_map
+from qpshare.bench import random_rect_grid
+from qpshare.builtin_maps import builtin_map
+from qpshare.reference import csgraph_distances
+
+NEIGHBOURS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+
+
+def _random_grid(rng: np.random.Generator) -> OccupancyGrid:
+    rows, cols = rng.integers(4, 40, 2)
+    occ = rng.random((rows, cols)) < rng.uniform(0.0, 0.35)
+    return OccupancyGrid(occ, resolution=float(rng.uniform(0.02, 0.2)))
+
+
+def _random_free_cell(free: np.ndarray, rng: np.random.Generator) -> tuple[int, int] | None:
+    cells = np.argwhere(free)
+    if len(cells) == 0:
+        return None
+    r, c = cells[rng.integers(len(cells))]
+    return int(r), int(c)
+
+
+def test_phi_is_the_csgraph_shortest_path_length() -> None:
+    rng = np.random.default_rng(10)
+    checked = 0
+    for _ in range(150):
+        grid = _random_grid(rng)
+        goal = _random_free_cell(grid.free, rng)
+        if goal is None:
+            continue
+        nav = NavigationFunction(grid, grid.cell_to_world(goal))
+        ref = csgraph_distances(grid.occupied, goal) * grid.resolution
+        reach = np.isfinite(ref)
+        np.testing.assert_array_equal(nav.reachable, reach)
+        np.testing.assert_allclose(nav.values[reach], ref[reach], rtol=1e-12, atol=1e-12)
+        checked += 1
+    assert checked > 100
+
+
+def test_phi_with_clearance_cost_matches_csgraph_with_the_same_costs() -> None:
+    rng = np.random.default_rng(11)
+    for _ in range(60):
+        grid = _random_grid(rng)
+        radius = float(rng.uniform(0, 2)) * grid.resolution
+        weight, reach_d = float(rng.uniform(0.5, 5)), float(rng.uniform(0.05, 1.0))
+        if not grid.occupied.any():
+            continue
+        dist = ndimage.distance_transform_edt(~grid.occupied) * grid.resolution
+        blocked = dist <= radius + 1e-12
+        goal = _random_free_cell(~blocked, rng)
+        if goal is None:
+            continue
+        nav = NavigationFunction(
+            grid,
+            grid.cell_to_world(goal),
+            robot_radius=radius,
+            clearance_weight=weight,
+            clearance_distance=reach_d,
+        )
+        cost = 1.0 + weight * np.clip(1.0 - np.maximum(dist - radius, 0.0) / reach_d, 0.0, 1.0)
+        ref = csgraph_distances(blocked, goal, cost) * grid.resolution
+        reach = np.isfinite(ref)
+        np.testing.assert_array_equal(nav.reachable, reach)
+        np.testing.assert_allclose(nav.values[reach], ref[reach], rtol=1e-9)
+
+
+def test_every_reachable_cell_but_the_goal_has_a_strictly_lower_neighbour() -> None:
+    rng = np.random.default_rng(12)
+    grids = [random_rect_grid(120, rng, n_rects=25) for _ in range(3)] + [builtin_map("paper_room")]
+    for grid in grids:
+        goal = _random_free_cell(grid.inflate(0.35).free, rng)
+        assert goal is not None
+        nav = NavigationFunction(grid, grid.cell_to_world(goal), robot_radius=0.35)
+        phi, reach = nav.values, nav.reachable
+        rows, cols = phi.shape
+        padded = np.pad(np.where(reach, phi, np.inf), 1, constant_values=np.inf)
+        lowest = np.full(phi.shape, np.inf)
+        for dr, dc in NEIGHBOURS:
+            lowest = np.minimum(lowest, padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols])
+        has_lower = lowest < phi
+        has_lower[goal] = True
+        assert np.all(has_lower[reach])
+        assert phi[goal] == 0.0
+        assert np.count_nonzero(phi == 0.0) == 1
+
+
+def test_values_are_finite_everywhere_and_higher_off_the_plan() -> None:
+    grid = builtin_map("paper_room")
+    nav = NavigationFunction(grid, (8.5, 3.2), robot_radius=0.35)
+    assert np.all(np.isfinite(nav.values))
+    assert nav.values[~nav.reachable].min() > nav.max_reachable_value
+
+
+def test_following_the_gradient_reaches_the_goal_on_real_maps(real_map: Path) -> None:
+    grid = load_map(real_map)
+    rng = np.random.default_rng(abs(hash(real_map.parent.name)) % 2**32)
+    goal = _random_free_cell(grid.inflate(0.35).free, rng)
+    assert goal is not None
+    nav = NavigationFunction(grid, grid.cell_to_world(goal), robot_radius=0.35)
+    cells = np.argwhere(nav.reachable)
+    picks = cells[rng.integers(len(cells), size=50)]
+    starts = grid.cell_to_world(picks) + rng.uniform(-0.49, 0.49, (50, 2)) * grid.resolution
+    for start in starts:
+        path = nav.descend(start, max_steps=400_000)
+        assert tuple(grid.world_to_cell(path[-1])) == goal, f"stuck from {start} at {path[-1]}"
+        # no climbing anywhere: phi falls at every half-cell step
+        assert np.all(np.diff(nav.value(path)) < 0.0)
+
+
+def test_following_the_gradient_leads_out_of_obstacles() -> None:
+    grid = builtin_map("paper_room")
+    nav = NavigationFunction(grid, (8.5, 3.2), robot_radius=0.35)
+    rng = np.random.default_rng(4)
+    inside = np.argwhere(nav.blocked)
+    for cell in inside[rng.integers(len(inside), size=40)]:
+        start = grid.cell_to_world(cell)
+        grad = nav.gradient(start)
+        assert np.all(np.isfinite(grad))
+        assert np.hypot(*grad) > 0
+        path = nav.descend(start, max_steps=200_000)
+        assert tuple(grid.world_to_cell(path[-1])) == nav._goal_cell
+
+
+def test_gradient_points_downhill_on_the_plan() -> None:
+    grid = builtin_map("paper_room")
+    nav = NavigationFunction(grid, (8.5, 3.2), robot_radius=0.35)
+    cells = np.argwhere(nav.reachable)
+    pts = grid.cell_to_world(cells)
+    grad = nav.gradient(pts)
+    norm = np.hypot(grad[:, 0], grad[:, 1])
+    away = norm > 0
+    assert np.count_nonzero(~away) == 1  # only the goal cell
+    step = pts[away] - 0.5 * grid.resolution * grad[away] / norm[away, None]
+    assert np.all(nav.value(step) < nav.value(pts[away]))
+    # path-length metric: the slope is 1 per metre along axes and diagonals
+    assert np.median(norm[away]) == pytest.approx(1.0, abs=0.1)
+
+
+def test_shapes_and_rotated_maps() -> None:
+    rng = np.random.default_rng(6)
+    occ = random_rect_grid(60, rng, n_rects=8).occupied
+    plain = OccupancyGrid(occ, resolution=0.1)
+    yaw = 0.8
+    rotated = OccupancyGrid(occ, resolution=0.1, origin=(2.0, -1.0, yaw))
+    goal_cell = _random_free_cell(plain.inflate(0.3).free, rng)
+    assert goal_cell is not None
+    a = NavigationFunction(plain, plain.cell_to_world(goal_cell), robot_radius=0.3)
+    b = NavigationFunction(rotated, rotated.cell_to_world(goal_cell), robot_radius=0.3)
+    np.testing.assert_allclose(a.values, b.values)
+    g = rng.uniform(0, 6, (20, 2))
+    ga = a.gradient(plain.grid_to_world(g / 0.1))
+    gb = b.gradient(rotated.grid_to_world(g / 0.1))
+    c, s = math.cos(yaw), math.sin(yaw)
+    np.testing.assert_allclose(
+        gb, np.stack([c * ga[:, 0] - s * ga[:, 1], s * ga[:, 0] + c * ga[:, 1]], 1), atol=1e-12
+    )
+    assert a.gradient(np.array([1.0, 1.0])).shape == (2,)
+    assert a.value(np.array([1.0, 1.0])).shape == ()
+    assert a.gradient(np.zeros((3, 4, 2))).shape == (3, 4, 2)
+    with pytest.raises(ValueError, match="finite"):
+        a.gradient(np.array([np.nan, 1.0]))
+
+
+def test_goal_errors() -> None:
+    grid = builtin_map("paper_room")
+    with pytest.raises(GoalError, match="outside"):
+        NavigationFunction(grid, (20.0, 3.0), robot_radius=0.35)
+    with pytest.raises(GoalError, match="inside an obstacle"):
+        NavigationFunction(grid, (2.2, 1.7), robot_radius=0.35)  # on a table
+    with pytest.raises(GoalError, match="inside an obstacle"):
+        NavigationFunction(grid, (0.3, 4.0), robot_radius=0.35)  # too close to the wall
+    with pytest.raises(GoalError, match="finite"):
+        NavigationFunction(grid, (float("nan"), 3.0))
+    with pytest.raises(GoalError, match="cannot be reached"):
+        NavigationFunction(grid, (8.5, 3.2), robot_radius=0.6, start=(2.0, 4.0))  # door too narrow
+    nav = NavigationFunction(grid, (8.5, 3.2), robot_radius=0.35, start=(2.0, 4.0))
+    with pytest.raises(GoalError, match="cannot be reached"):
+        nav.check_reachable((2.2, 1.7))
+    with pytest.raises(ValueError, match="robot_radius"):
+        NavigationFunction(grid, (8.5, 3.2), robot_radius=-1.0)
+    assert issubclass(GoalError, ValueError)
+
+
+def test_multi_source_dijkstra_matches_csgraph_min_only() -> None:
+    from scipy.sparse import csgraph
+
+    from qpshare._kernels import dijkstra
+    from qpshare.reference import grid_graph
+
+    rng = np.random.default_rng(13)
+    for _ in range(20):
+        rows, cols = rng.integers(30, 90, 2)
+        blocked = rng.random((rows, cols)) < 0.2
+        free = np.flatnonzero(~blocked)
+        sources = rng.choice(free, size=max(1, len(free) // 2), replace=False)
+        start = rng.uniform(0, 5, len(sources))
+        cost = 1.0 + rng.random((rows, cols))
+        dist = np.full((rows, cols), np.inf)
+        dist.flat[sources] = start
+        dijkstra(~blocked, cost, dist, sources.astype(np.int64), False)
+        # csgraph: a virtual root joined to each source by an edge of its start value
+        graph = grid_graph(blocked, cost).tolil()
+        graph.resize(rows * cols + 1, rows * cols + 1)
+        graph[rows * cols, sources] = start + 1e-300
+        ref = csgraph.dijkstra(graph.tocsr(), directed=True, indices=rows * cols)[:-1]
+        ref[sources] = np.minimum(ref[sources], start)
+        np.testing.assert_allclose(dist.reshape(-1), ref, rtol=1e-12)
