@@ -76,3 +76,141 @@ def csgraph_distances(
     rows, cols = blocked.shape
     d = csgraph.dijkstra(graph, directed=False, indices=goal[0] * cols + goal[1])
     return np.asarray(d).reshape(rows, cols)
+
+
+def rays_vs_boxes(
+    occupied: NDArray[np.bool_], x0: float, y0: float, angles: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Brute force: distance along each ray to every occupied closed cell box, the smallest.
+
+    Grid units: cell (r, c) is the box [c, c+1] x [r, r+1].  The slab test with a tolerance of
+    1e-12, so a ray that touches a box at a corner or along an edge hits it.
+
+    Args:
+        occupied: Boolean array (rows, cols).
+        x0: Ray origin, grid x [cells].
+        y0: Ray origin, grid y [cells].
+        angles: Ray directions in the grid frame (n,) [rad].
+
+    Returns:
+        Distances (n,) [cells], ``inf`` where no box is hit.
+    """
+    r, c = np.nonzero(occupied)
+    out = np.full(angles.shape, np.inf)
+    if len(r) == 0:
+        return out
+    for i, a in enumerate(angles):
+        dx, dy = math.cos(a), math.sin(a)
+        t_lo = np.full(len(r), -np.inf)
+        t_hi = np.full(len(r), np.inf)
+        for o, d, lo in ((x0, dx, c.astype(float)), (y0, dy, r.astype(float))):
+            hi = lo + 1.0
+            if d == 0.0:
+                inside = (o >= lo) & (o <= hi)
+                t_lo = np.where(inside, t_lo, np.inf)
+                t_hi = np.where(inside, t_hi, -np.inf)
+            else:
+                ta, tb = (lo - o) / d, (hi - o) / d
+                t_lo = np.maximum(t_lo, np.minimum(ta, tb))
+                t_hi = np.minimum(t_hi, np.maximum(ta, tb))
+        hit = (t_lo <= t_hi + 1e-12) & (t_hi >= 0.0)
+        if hit.any():
+            out[i] = float(np.maximum(t_lo[hit], 0.0).min())
+    return out
+
+
+def rays_vs_circles(
+    x0: float, y0: float, angles: NDArray[np.float64], circles: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Closed-form ray-circle distances, the smallest per ray (0 from inside a circle)."""
+    d = np.stack([np.cos(angles), np.sin(angles)], axis=1)[:, None, :]
+    o = np.array([x0, y0]) - circles[None, :, :2]
+    b = np.sum(o * d, axis=2)
+    c = np.sum(o * o, axis=2) - circles[None, :, 2] ** 2
+    disc = b * b - c
+    with np.errstate(invalid="ignore"):
+        t = np.where((disc >= 0) & (b <= 0), -b - np.sqrt(np.maximum(disc, 0.0)), np.inf)
+    t = np.where(c <= 0, 0.0, t)
+    out: NDArray[np.float64] = t.min(axis=1) if circles.shape[0] else np.full(len(angles), np.inf)
+    return out
+
+
+def rays_vs_segments(
+    x0: float, y0: float, angles: NDArray[np.float64], segments: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Closed-form ray-segment distances, the smallest per ray (non-parallel pairs)."""
+    if segments.shape[0] == 0:
+        return np.full(len(angles), np.inf)
+    dx, dy = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    ax, ay, bx, by = (segments[None, :, k] for k in range(4))
+    ex, ey = bx - ax, by - ay
+    wx, wy = ax - x0, ay - y0
+    denom = dx * ey - dy * ex
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (wx * ey - wy * ex) / denom
+        s = (wx * dy - wy * dx) / denom
+    ok = (denom != 0) & (t >= 0) & (s >= 0) & (s <= 1)
+    out: NDArray[np.float64] = np.where(ok, t, np.inf).min(axis=1)
+    return out
+
+
+def numpy_grid_traversal(
+    occupied: NDArray[np.bool_], x0: float, y0: float, angles: NDArray[np.float64], max_t: float
+) -> NDArray[np.float64]:
+    """Exact grid traversal of many rays at once in plain numpy: the benchmark's baseline.
+
+    The same closed-box semantics as the compiled caster (corner and edge grazing hit), one
+    vectorised step of every live ray per iteration.
+
+    Args:
+        occupied: Boolean array (rows, cols).
+        x0: Origin, grid x [cells].
+        y0: Origin, grid y [cells].
+        angles: Directions in the grid frame (n,) [rad].
+        max_t: Largest distance [cells].
+
+    Returns:
+        Distances (n,) [cells], ``inf`` beyond ``max_t``.
+    """
+    rows, cols = occupied.shape
+    padded = np.zeros((rows + 4, cols + 4), dtype=bool)
+    padded[2:-2, 2:-2] = occupied
+
+    def occ(cx: NDArray[np.int64], cy: NDArray[np.int64]) -> NDArray[np.bool_]:
+        inside = (cx >= 0) & (cx < cols) & (cy >= 0) & (cy < rows)
+        out: NDArray[np.bool_] = inside & padded[np.clip(cy, -2, rows + 1) + 2, np.clip(cx, -2, cols + 1) + 2]
+        return out
+
+    n = len(angles)
+    dx, dy = np.cos(angles), np.sin(angles)
+    sx, sy = np.sign(dx).astype(np.int64), np.sign(dy).astype(np.int64)
+    cx = np.full(n, math.floor(x0), dtype=np.int64)
+    cy = np.full(n, math.floor(y0), dtype=np.int64)
+    on_v, on_h = x0 == math.floor(x0), y0 == math.floor(y0)
+    graze_v, graze_h = (sx == 0) & on_v, (sy == 0) & on_h
+    result = np.full(n, np.inf)
+    start = occ(cx, cy) | (on_v & occ(cx - 1, cy)) | (on_h & occ(cx, cy - 1))
+    start |= on_v & on_h & occ(cx - 1, cy - 1)
+    result[start] = 0.0
+    live = ~start
+    with np.errstate(divide="ignore", invalid="ignore"):
+        while live.any():
+            tx = np.where(sx > 0, (cx + 1 - x0) / dx, np.where(sx < 0, (cx - x0) / dx, np.inf))
+            ty = np.where(sy > 0, (cy + 1 - y0) / dy, np.where(sy < 0, (cy - y0) / dy, np.inf))
+            t = np.minimum(tx, ty)
+            tol = 1e-12 * np.maximum(1.0, t)
+            step_x = tx < ty - tol
+            step_y = ty < tx - tol
+            corner = ~step_x & ~step_y
+            hit_x = occ(cx + sx, cy) | (graze_h & occ(cx + sx, cy - 1))
+            hit_y = occ(cx, cy + sy) | (graze_v & occ(cx - 1, cy + sy))
+            hit_c = occ(cx + sx, cy) | occ(cx, cy + sy) | occ(cx + sx, cy + sy)
+            hit = np.where(step_x, hit_x, np.where(step_y, hit_y, hit_c))
+            cx = cx + np.where(step_x | corner, sx, 0)
+            cy = cy + np.where(step_y | corner, sy, 0)
+            done = live & hit & (t <= max_t)
+            result[done] = t[done]
+            gone = (t > max_t) | ((sx > 0) & (cx >= cols)) | ((sx < 0) & (cx < 0))
+            gone |= ((sy > 0) & (cy >= rows)) | ((sy < 0) & (cy < 0))
+            live &= ~done & ~gone
+    return result

@@ -1,0 +1,306 @@
+"""Compiled exact ray casting (numba) against a grid, circles and segments, in grid units.
+
+Everything here is in grid coordinates (cells): a cell (r, c) is the closed box
+[c, c+1] x [r, r+1], so a ray that touches a box at a corner or along an edge hits it.  The grid
+is walked cell by cell (Amanatides & Woo) with every crossing time computed from the boundary
+itself rather than accumulated, and the cells that share a crossed corner or a grazed edge are
+checked as well.  Circles and segments are intersected in closed form, each only against the
+beams of the fan that can reach it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+_TIE = 1e-12
+
+
+PAD = 2
+
+
+@njit(cache=True)
+def cast_grid(
+    occ: NDArray[np.uint8], x0: float, y0: float, dx: float, dy: float, max_t: float
+) -> float:
+    """Distance along a unit ray to the first occupied closed cell box, or ``inf``.
+
+    Args:
+        occ: Occupancy (rows + 2 PAD, cols + 2 PAD), non-zero where occupied, with a border of
+            PAD free cells around the grid (see :func:`pad`).
+        x0: Ray origin, grid x (column direction) [cells], in the unpadded grid.
+        y0: Ray origin, grid y (row direction) [cells], in the unpadded grid.
+        dx: Unit direction, x component.
+        dy: Unit direction, y component.
+        max_t: Largest distance of interest [cells].
+
+    Returns:
+        The distance [cells], 0 when the origin touches an occupied box, ``inf`` when nothing is
+        hit within ``max_t``.
+    """
+    rows = occ.shape[0] - 2 * PAD
+    cols = occ.shape[1] - 2 * PAD
+    # stop where the ray leaves the grid box for good
+    limit = max_t
+    for o, d, n in ((x0, dx, cols), (y0, dy, rows)):
+        if d > 0.0:
+            limit = min(limit, (n - o) / d)
+        elif d < 0.0:
+            limit = min(limit, -o / d)
+        elif o < -1.0 or o > n + 1.0:
+            return np.inf
+    if limit < 0.0:
+        return np.inf
+    cx = int(math.floor(x0))
+    cy = int(math.floor(y0))
+    if cx < -1 or cy < -1 or cx > cols or cy > rows:
+        # origin outside the grid: march in to where the ray meets the grid box
+        t_in = 0.0
+        for o, d, n in ((x0, dx, cols), (y0, dy, rows)):
+            if d > 0.0 and o < 0.0:
+                t_in = max(t_in, -o / d)
+            elif d < 0.0 and o > n:
+                t_in = max(t_in, (n - o) / d)
+        if t_in > limit:
+            return np.inf
+        t_in = max(t_in - 1.0, 0.0)
+        x0s = x0 + t_in * dx
+        y0s = y0 + t_in * dy
+        t = cast_grid(occ, x0s, y0s, dx, dy, max_t - t_in)
+        return t + t_in
+    on_v = x0 == cx
+    on_h = y0 == cy
+    px = cx + PAD
+    py = cy + PAD
+    if (
+        occ[py, px]
+        or (on_v and occ[py, px - 1])
+        or (on_h and occ[py - 1, px])
+        or (on_v and on_h and occ[py - 1, px - 1])
+    ):
+        return 0.0
+    sx = 1 if dx > 0 else (-1 if dx < 0 else 0)
+    sy = 1 if dy > 0 else (-1 if dy < 0 else 0)
+    graze_v = sx == 0 and on_v  # travelling along a vertical grid line
+    graze_h = sy == 0 and on_h
+    tx = ((cx + 1) - x0) / dx if sx > 0 else ((cx - x0) / dx if sx < 0 else np.inf)
+    ty = ((cy + 1) - y0) / dy if sy > 0 else ((cy - y0) / dy if sy < 0 else np.inf)
+    step_tx = abs(1.0 / dx) if sx != 0 else np.inf
+    step_ty = abs(1.0 / dy) if sy != 0 else np.inf
+    tol = _TIE * max(1.0, limit)
+    while True:
+        if tx < ty - tol:
+            t = tx
+            if t > limit:
+                return np.inf
+            px += sx
+            tx += step_tx
+            hit = occ[py, px] != 0 or (graze_h and occ[py - 1, px] != 0)
+        elif ty < tx - tol:
+            t = ty
+            if t > limit:
+                return np.inf
+            py += sy
+            ty += step_ty
+            hit = occ[py, px] != 0 or (graze_v and occ[py, px - 1] != 0)
+        else:
+            t = min(tx, ty)
+            if t > limit:
+                return np.inf
+            hit = occ[py, px + sx] != 0 or occ[py + sy, px] != 0 or occ[py + sy, px + sx] != 0
+            px += sx
+            py += sy
+            tx += step_tx
+            ty += step_ty
+        if hit:
+            return t
+
+
+def pad(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """The occupancy layout :func:`cast_grid` reads: uint8 with a free border of PAD cells."""
+    out = np.zeros((occupied.shape[0] + 2 * PAD, occupied.shape[1] + 2 * PAD), dtype=np.uint8)
+    out[PAD:-PAD, PAD:-PAD] = occupied
+    return out
+
+
+@njit(cache=True, inline="always")
+def _ray_circle(x0: float, y0: float, dx: float, dy: float, cx: float, cy: float, r: float) -> float:
+    ox = x0 - cx
+    oy = y0 - cy
+    c = ox * ox + oy * oy - r * r
+    if c <= 0.0:
+        return 0.0
+    b = ox * dx + oy * dy
+    disc = b * b - c
+    if disc < 0.0 or b > 0.0:
+        return np.inf
+    return -b - math.sqrt(disc)
+
+
+@njit(cache=True, inline="always")
+def _ray_segment(
+    x0: float, y0: float, dx: float, dy: float, ax: float, ay: float, bx: float, by: float
+) -> float:
+    ex = bx - ax
+    ey = by - ay
+    wx = ax - x0
+    wy = ay - y0
+    denom = dx * ey - dy * ex
+    if denom == 0.0:
+        if wx * dy - wy * dx != 0.0:
+            return np.inf
+        ta = wx * dx + wy * dy
+        tb = (bx - x0) * dx + (by - y0) * dy
+        if ta < 0.0 and tb < 0.0:
+            return np.inf
+        if ta < 0.0 or tb < 0.0:
+            return 0.0
+        return min(ta, tb)
+    t = (wx * ey - wy * ex) / denom
+    s = (wx * dy - wy * dx) / denom
+    if t < 0.0 or s < 0.0 or s > 1.0:
+        return np.inf
+    return t
+
+
+@njit(cache=True)
+def _beam_span(lo: float, width: float, base: float, da: float, n: int) -> tuple[int, int]:
+    # Smallest index range covering the beams base + i da, i in [0, n), whose angle lies in
+    # [lo, lo + width] modulo 2π, with a beam of margin on each side.
+    if da <= 0.0 or n == 1:
+        return 0, n - 1
+    two_pi = 2.0 * math.pi
+    first = n
+    last = -1
+    rel = (lo - base) % two_pi
+    for shift in (0.0, two_pi):
+        l = rel - shift
+        h = l + width
+        i0 = max(int(math.floor(l / da)) - 1, 0)
+        i1 = min(int(math.ceil(h / da)) + 1, n - 1)
+        if i0 <= i1 and h >= -da and l <= (n - 1) * da + da:
+            first = min(first, i0)
+            last = max(last, i1)
+    return first, last
+
+
+@njit(cache=True)
+def cast_fan(
+    occ: NDArray[np.uint8],
+    x0: float,
+    y0: float,
+    heading: float,
+    a0: float,
+    da: float,
+    n: int,
+    max_t: float,
+    circles: NDArray[np.float64],
+    segments: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Exact ranges of a fan of beams at angles ``heading + a0 + i da``, i in [0, n).
+
+    Args:
+        occ: Occupancy as :func:`pad` lays it out.
+        x0: Origin, grid x [cells].
+        y0: Origin, grid y [cells].
+        heading: Heading of the sensor in the grid frame [rad].
+        a0: Angle of the first beam relative to the heading [rad].
+        da: Angle between beams [rad]; beams are tested against every shape when 0.
+        n: Number of beams.
+        max_t: Largest range [cells].
+        circles: Array (k, 3) of (x, y, radius) [cells].
+        segments: Array (m, 4) of (ax, ay, bx, by) [cells].
+
+    Returns:
+        Ranges (n,) [cells]: ``inf`` where nothing is hit within ``max_t``.
+    """
+    best = np.full(n, np.inf)
+    dirx = np.empty(n)
+    diry = np.empty(n)
+    for i in range(n):
+        a = heading + a0 + i * da
+        dirx[i] = math.cos(a)
+        diry[i] = math.sin(a)
+    base = heading + a0
+    for k in range(circles.shape[0]):
+        cx = circles[k, 0]
+        cy = circles[k, 1]
+        r = circles[k, 2]
+        dist = math.hypot(cx - x0, cy - y0)
+        if dist - r > max_t:
+            continue
+        if dist <= r:
+            i0, i1 = 0, n - 1
+        else:
+            mid = math.atan2(cy - y0, cx - x0)
+            half = math.asin(r / dist)
+            i0, i1 = _beam_span(mid - half, 2.0 * half, base, da, n)
+        for i in range(i0, i1 + 1):
+            t = _ray_circle(x0, y0, dirx[i], diry[i], cx, cy, r)
+            if t < best[i]:
+                best[i] = t
+    for k in range(segments.shape[0]):
+        ax = segments[k, 0]
+        ay = segments[k, 1]
+        bx = segments[k, 2]
+        by = segments[k, 3]
+        aa = math.atan2(ay - y0, ax - x0)
+        ab = math.atan2(by - y0, bx - x0)
+        span = ab - aa
+        span -= 2.0 * math.pi * math.floor((span + math.pi) / (2.0 * math.pi))
+        if abs(span) >= math.pi - 1e-9:
+            i0, i1 = 0, n - 1
+        else:
+            lo = aa if span >= 0 else aa + span
+            i0, i1 = _beam_span(lo, abs(span), base, da, n)
+        for i in range(i0, i1 + 1):
+            t = _ray_segment(x0, y0, dirx[i], diry[i], ax, ay, bx, by)
+            if t < best[i]:
+                best[i] = t
+    for i in range(n):
+        limit = min(max_t, best[i])
+        t = cast_grid(occ, x0, y0, dirx[i], diry[i], limit)
+        if t < best[i]:
+            best[i] = t
+        if best[i] > max_t:
+            best[i] = np.inf
+    return best
+
+
+@njit(cache=True)
+def grid_clearance(occ: NDArray[np.uint8], x0: float, y0: float, max_d: float) -> float:
+    """Distance from a point to the nearest occupied closed cell box within ``max_d`` [cells].
+
+    Args:
+        occ: Occupancy as :func:`pad` lays it out.
+        x0: Point, grid x [cells].
+        y0: Point, grid y [cells].
+        max_d: Search radius [cells].
+
+    Returns:
+        The distance [cells], ``inf`` when no occupied cell lies within ``max_d``.
+    """
+    rows = occ.shape[0] - 2 * PAD
+    cols = occ.shape[1] - 2 * PAD
+    c0 = max(int(math.floor(x0 - max_d)), 0)
+    c1 = min(int(math.floor(x0 + max_d)), cols - 1)
+    r0 = max(int(math.floor(y0 - max_d)), 0)
+    r1 = min(int(math.floor(y0 + max_d)), rows - 1)
+    best2 = max_d * max_d
+    found = False
+    for r in range(r0, r1 + 1):
+        ddy = max(r - y0, 0.0, y0 - (r + 1))
+        if ddy * ddy > best2:
+            continue
+        for c in range(c0, c1 + 1):
+            if occ[r + PAD, c + PAD] == 0:
+                continue
+            ddx = max(c - x0, 0.0, x0 - (c + 1))
+            d2 = ddx * ddx + ddy * ddy
+            if d2 <= best2:
+                best2 = d2
+                found = True
+    return math.sqrt(best2) if found else np.inf

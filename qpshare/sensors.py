@@ -1,0 +1,257 @@
+"""Range sensors: the front laser and the rear IR proximity sensors of the paper's chair (§3).
+
+Scans follow REP 117: ``+inf`` means no return within range, ``-inf`` an object closer than the
+minimum range, ``nan`` an invalid reading (a dropout).  Ranges are exact (see
+:mod:`qpshare._raycast`) before noise is added.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qpshare import _raycast
+from qpshare.world import World
+
+__all__ = ["IRSensors", "Laser", "Scan", "cast"]
+
+
+@dataclass(frozen=True)
+class Scan:
+    """One sweep of a range sensor.
+
+    Attributes:
+        angles: Beam angles relative to the sensor's heading (n,) [rad].
+        ranges: Ranges (n,) [m], with the REP 117 values ``+inf``, ``-inf`` and ``nan``.
+        origin: World pose of the sensor (x [m], y [m], heading [rad]).
+        range_min: Minimum range [m].
+        range_max: Maximum range [m].
+    """
+
+    angles: NDArray[np.float64]
+    ranges: NDArray[np.float64]
+    origin: tuple[float, float, float]
+    range_min: float
+    range_max: float
+
+    def points(self) -> NDArray[np.float64]:
+        """World points (k, 2) of the finite returns [m]."""
+        ok = np.isfinite(self.ranges)
+        a = self.angles[ok] + self.origin[2]
+        r = self.ranges[ok]
+        return np.stack([self.origin[0] + r * np.cos(a), self.origin[1] + r * np.sin(a)], axis=1)
+
+    def obstacle_points(self) -> NDArray[np.float64]:
+        """World points (k, 2) of every return that shows an obstacle [m].
+
+        Finite returns, and ``-inf`` returns (too close to measure) placed at the minimum range,
+        which is the conservative reading for collision avoidance.  ``nan`` and ``+inf`` show
+        nothing.
+        """
+        close = self.ranges == -np.inf
+        ok = np.isfinite(self.ranges) | close
+        r = np.where(close, self.range_min, self.ranges)[ok]
+        a = self.angles[ok] + self.origin[2]
+        return np.stack([self.origin[0] + r * np.cos(a), self.origin[1] + r * np.sin(a)], axis=1)
+
+
+def cast(
+    world: World,
+    x: float,
+    y: float,
+    heading: float,
+    first_angle: float,
+    step: float,
+    n: int,
+    max_range: float,
+    t: float,
+) -> NDArray[np.float64]:
+    """Exact ranges of a fan of beams in the true world [m] (``inf``: nothing within max_range).
+
+    Args:
+        world: The true world.
+        x: Sensor x [m].
+        y: Sensor y [m].
+        heading: Sensor heading in the world [rad].
+        first_angle: First beam relative to the heading [rad].
+        step: Angle between beams [rad].
+        n: Number of beams.
+        max_range: Maximum range [m].
+        t: Time, for moving obstacles [s].
+
+    Returns:
+        Ranges (n,) [m].
+    """
+    grid = world.grid
+    res = grid.resolution
+    yaw = grid.origin[2]
+    g = grid.world_to_grid(np.array([x, y]))
+    snap = world.snapshot(t)
+    circles = np.empty_like(snap.circles)
+    if len(circles):
+        circles[:, :2] = grid.world_to_grid(snap.circles[:, :2])
+        circles[:, 2] = snap.circles[:, 2] / res
+    segments = np.empty_like(snap.segments)
+    if len(segments):
+        segments[:, :2] = grid.world_to_grid(snap.segments[:, :2])
+        segments[:, 2:] = grid.world_to_grid(snap.segments[:, 2:])
+    out: NDArray[np.float64] = _raycast.cast_fan(
+        world.occupancy,
+        float(g[0]),
+        float(g[1]),
+        heading - yaw,
+        first_angle,
+        step,
+        n,
+        max_range / res,
+        circles,
+        segments,
+    )
+    return out * res
+
+
+def _finish(
+    exact: NDArray[np.float64],
+    range_min: float,
+    range_max: float,
+    noise_std: float,
+    dropout: float,
+    rng: np.random.Generator | None,
+) -> NDArray[np.float64]:
+    r = exact.copy()
+    if rng is not None and noise_std > 0.0:
+        finite = np.isfinite(r)
+        r[finite] += rng.normal(0.0, noise_std, int(finite.sum()))
+    r[r > range_max] = np.inf
+    r[r < range_min] = -np.inf
+    if rng is not None and dropout > 0.0:
+        r[rng.random(r.shape[0]) < dropout] = np.nan
+    return r
+
+
+@dataclass(frozen=True)
+class Laser:
+    """A planar laser scanner at the front of the chair (the paper's: 180° at 0.5°).
+
+    Attributes:
+        fov: Field of view [rad], centred on the heading.
+        angular_resolution: Angle between beams [rad].
+        range_min: Minimum range [m].
+        range_max: Maximum range [m].
+        noise_std: Standard deviation of Gaussian range noise [m].
+        dropout: Probability that a beam returns ``nan``.
+        offset: Mount position ahead of the wheel axle [m].
+    """
+
+    fov: float = math.pi
+    angular_resolution: float = math.radians(0.5)
+    range_min: float = 0.05
+    range_max: float = 8.0
+    noise_std: float = 0.01
+    dropout: float = 0.0
+    offset: float = 0.45
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.fov <= 2.0 * math.pi) or not self.angular_resolution > 0.0:
+            raise ValueError("Laser: fov must be in (0, 2π] and angular_resolution positive")
+        if not 0.0 <= self.range_min < self.range_max:
+            raise ValueError("Laser: expected 0 <= range_min < range_max")
+        if self.noise_std < 0.0 or not 0.0 <= self.dropout <= 1.0:
+            raise ValueError("Laser: noise_std must be >= 0 and dropout in [0, 1]")
+
+    @property
+    def n_beams(self) -> int:
+        """Number of beams (361 for the defaults)."""
+        return round(self.fov / self.angular_resolution) + 1
+
+    @property
+    def angles(self) -> NDArray[np.float64]:
+        """Beam angles relative to the heading [rad]."""
+        return -0.5 * self.fov + self.angular_resolution * np.arange(self.n_beams)
+
+    def scan(
+        self,
+        world: World,
+        pose: NDArray[np.float64] | tuple[float, float, float],
+        t: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> Scan:
+        """Sweep the true world from the chair's pose.
+
+        Args:
+            world: The true world.
+            pose: Axle pose of the chair (x [m], y [m], θ [rad]).
+            t: Time, for moving obstacles [s].
+            rng: Generator for noise and dropout; None gives exact ranges.
+
+        Returns:
+            The scan.
+        """
+        x, y, th = (float(v) for v in pose)
+        sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
+        exact = cast(world, sx, sy, th, -0.5 * self.fov, self.angular_resolution, self.n_beams,
+                     self.range_max, t)  # fmt: skip
+        ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
+        return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max)
+
+
+@dataclass(frozen=True)
+class IRSensors:
+    """Rear infrared proximity sensors: a few narrow cones behind the chair.
+
+    Each sensor reports the nearest object within its cone (sampled by ``rays_per_cone`` rays),
+    about 0.1 to 0.8 m away like a Sharp GP2Y0A21 sensor.  They share one mount point at the back
+    of the chair.
+
+    Attributes:
+        bearings: Cone axes relative to the chair's heading [rad].
+        cone: Full opening angle of each cone [rad].
+        rays_per_cone: Rays sampling each cone.
+        range_min: Minimum range [m].
+        range_max: Maximum range [m].
+        noise_std: Standard deviation of Gaussian range noise [m].
+        dropout: Probability that a sensor returns ``nan``.
+        offset: Mount position ahead of the wheel axle [m] (negative: behind).
+    """
+
+    bearings: tuple[float, ...] = (math.radians(145.0), math.pi, math.radians(-145.0))
+    cone: float = math.radians(10.0)
+    rays_per_cone: int = 5
+    range_min: float = 0.1
+    range_max: float = 0.8
+    noise_std: float = 0.01
+    dropout: float = 0.0
+    offset: float = -0.3
+
+    def scan(
+        self,
+        world: World,
+        pose: NDArray[np.float64] | tuple[float, float, float],
+        t: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> Scan:
+        """Read every sensor once.
+
+        Args:
+            world: The true world.
+            pose: Axle pose of the chair (x [m], y [m], θ [rad]).
+            t: Time, for moving obstacles [s].
+            rng: Generator for noise and dropout; None gives exact ranges.
+
+        Returns:
+            A scan with one beam per sensor, at the cone axes.
+        """
+        x, y, th = (float(v) for v in pose)
+        sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
+        k = self.rays_per_cone
+        step = self.cone / (k - 1) if k > 1 else 0.0
+        exact = np.array([
+            cast(world, sx, sy, th, b - 0.5 * self.cone * (k > 1), step, k, self.range_max, t).min()
+            for b in self.bearings
+        ])  # fmt: skip
+        ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
+        return Scan(np.asarray(self.bearings, dtype=float), ranges, (sx, sy, th),
+                    self.range_min, self.range_max)  # fmt: skip

@@ -1,0 +1,324 @@
+"""The true world: the static grid plus unmodelled obstacles the map does not know.
+
+Sensors see the true world; the planner sees only the nominal map.  Unmodelled obstacles are
+circles and polygons, static or moving (constant velocity, or along waypoints: a person
+crossing a corridor).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from qpshare import _raycast
+from qpshare.grid import OccupancyGrid
+
+__all__ = [
+    "Circle",
+    "ConstantVelocity",
+    "Motion",
+    "Polygon",
+    "Snapshot",
+    "Static",
+    "Waypoints",
+    "World",
+]
+
+
+class Motion:
+    """How an obstacle moves: its displacement from where it stands at t = 0."""
+
+    def offset(self, t: float) -> NDArray[np.float64]:
+        """Displacement (dx, dy) at time t [m]."""
+        raise NotImplementedError
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """Velocity (vx, vy) at time t [m/s]."""
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Static(Motion):
+    """An obstacle that does not move."""
+
+    def offset(self, t: float) -> NDArray[np.float64]:
+        """Zero displacement [m]."""
+        return np.zeros(2)
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """Zero velocity [m/s]."""
+        return np.zeros(2)
+
+
+@dataclass(frozen=True)
+class ConstantVelocity(Motion):
+    """Straight motion at constant velocity.
+
+    Attributes:
+        vx: Velocity along x [m/s].
+        vy: Velocity along y [m/s].
+    """
+
+    vx: float
+    vy: float
+
+    def offset(self, t: float) -> NDArray[np.float64]:
+        """Displacement ``v t`` [m]."""
+        return np.array([self.vx * t, self.vy * t])
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """The constant velocity [m/s]."""
+        return np.array([self.vx, self.vy])
+
+
+@dataclass(frozen=True)
+class Waypoints(Motion):
+    """Motion along a polyline of displacements at constant speed, then stop (or loop back).
+
+    Attributes:
+        points: Displacements (k, 2) to visit in order, relative to the start position [m]; the
+            path starts at (0, 0).
+        speed: Walking speed [m/s].
+        start_time: Time at which the walk begins [s].
+        loop: Walk back along the polyline and start over when at its end.
+    """
+
+    points: tuple[tuple[float, float], ...]
+    speed: float
+    start_time: float = 0.0
+    loop: bool = False
+    _cum: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.speed) or self.speed <= 0.0:
+            raise ValueError(f"Waypoints.speed: expected a positive number, got {self.speed}")
+        pts = self._poly()
+        seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
+        object.__setattr__(self, "_cum", tuple(np.concatenate([[0.0], np.cumsum(seg)]).tolist()))
+
+    def _poly(self) -> NDArray[np.float64]:
+        return np.vstack([np.zeros((1, 2)), np.asarray(self.points, dtype=float).reshape(-1, 2)])
+
+    def _arc(self, t: float) -> tuple[float, float]:
+        total = self._cum[-1]
+        s = max(0.0, t - self.start_time) * self.speed
+        if total == 0.0:
+            return 0.0, 1.0
+        if not self.loop:
+            return min(s, total), 1.0 if s < total else 0.0
+        s = s % (2.0 * total)
+        return (s, 1.0) if s <= total else (2.0 * total - s, -1.0)
+
+    def offset(self, t: float) -> NDArray[np.float64]:
+        """Displacement along the polyline at time t [m]."""
+        s, _ = self._arc(t)
+        pts = self._poly()
+        cum = np.asarray(self._cum)
+        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
+        if i < 0:
+            return pts[0].copy()
+        span = cum[i + 1] - cum[i]
+        f = 0.0 if span == 0.0 else (s - cum[i]) / span
+        return np.asarray(pts[i] + f * (pts[i + 1] - pts[i]), dtype=float)
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """Velocity along the polyline at time t [m/s]."""
+        if t < self.start_time:
+            return np.zeros(2)
+        s, direction = self._arc(t)
+        pts = self._poly()
+        cum = np.asarray(self._cum)
+        if direction == 0.0 or len(pts) < 2:
+            return np.zeros(2)
+        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
+        i = max(i, 0)
+        d = pts[i + 1] - pts[i]
+        n = float(np.hypot(*d))
+        return np.zeros(2) if n == 0.0 else np.asarray(direction * self.speed * d / n)
+
+
+@dataclass(frozen=True)
+class Circle:
+    """A round unmodelled obstacle (a person, a bin, a pillar).
+
+    Attributes:
+        center: Position at t = 0 (x, y) [m].
+        radius: Radius [m].
+        motion: How it moves.
+    """
+
+    center: tuple[float, float]
+    radius: float
+    motion: Motion = field(default_factory=Static)
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.radius) or self.radius <= 0.0:
+            raise ValueError(f"Circle.radius: expected a positive number, got {self.radius}")
+        if not all(math.isfinite(v) for v in self.center):
+            raise ValueError(f"Circle.center: expected finite numbers, got {self.center}")
+
+    def center_at(self, t: float) -> NDArray[np.float64]:
+        """Centre at time t [m]."""
+        return np.asarray(self.center, dtype=float) + self.motion.offset(t)
+
+
+@dataclass(frozen=True)
+class Polygon:
+    """A polygonal unmodelled obstacle (a table, a box), simple and closed.
+
+    Attributes:
+        vertices: Corners (k >= 3) at t = 0, in order [m].
+        motion: How it moves.
+    """
+
+    vertices: tuple[tuple[float, float], ...]
+    motion: Motion = field(default_factory=Static)
+
+    def __post_init__(self) -> None:
+        v = np.asarray(self.vertices, dtype=float)
+        if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3 or not np.all(np.isfinite(v)):
+            raise ValueError(f"Polygon.vertices: expected at least 3 finite (x, y), got {self.vertices}")
+
+    def vertices_at(self, t: float) -> NDArray[np.float64]:
+        """Corners at time t (k, 2) [m]."""
+        return np.asarray(self.vertices, dtype=float) + self.motion.offset(t)
+
+
+Obstacle = Circle | Polygon
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The unmodelled obstacles at one instant, as arrays.
+
+    Attributes:
+        time: The instant [s].
+        circles: Array (k, 3) of (x, y, radius) [m].
+        segments: Array (m, 4) of polygon edges (ax, ay, bx, by) [m].
+        polygons: Corners of each polygon [m].
+    """
+
+    time: float
+    circles: NDArray[np.float64]
+    segments: NDArray[np.float64]
+    polygons: tuple[NDArray[np.float64], ...]
+
+
+def _point_in_polygon(p: NDArray[np.float64], poly: NDArray[np.float64]) -> bool:
+    x, y = float(p[0]), float(p[1])
+    inside = False
+    k = len(poly)
+    for i in range(k):
+        x1, y1 = poly[i]
+        x2, y2 = poly[(i + 1) % k]
+        if (y1 > y) != (y2 > y) and x < x1 + (y - y1) * (x2 - x1) / (y2 - y1):
+            inside = not inside
+    return inside
+
+
+def _point_segment_distance(p: NDArray[np.float64], seg: NDArray[np.float64]) -> NDArray[np.float64]:
+    a = seg[:, 0:2]
+    e = seg[:, 2:4] - a
+    ee = np.einsum("ij,ij->i", e, e)
+    t = np.clip(np.einsum("ij,ij->i", p - a, e) / np.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    closest = a + t[:, None] * e
+    out: NDArray[np.float64] = np.hypot(*(p - closest).T)
+    return out
+
+
+class World:
+    """The static grid plus unmodelled obstacles.
+
+    Args:
+        grid: The true static map (walls and furniture that are in the map).
+        obstacles: Unmodelled obstacles, unknown to the planner.
+    """
+
+    def __init__(self, grid: OccupancyGrid, obstacles: Sequence[Obstacle] = ()) -> None:
+        self.grid = grid
+        self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
+        self._occ = _raycast.pad(grid.occupied)
+
+    @property
+    def occupancy(self) -> NDArray[np.uint8]:
+        """The static grid as the ray caster reads it (uint8, padded: see :func:`_raycast.pad`)."""
+        return self._occ
+
+    def snapshot(self, t: float) -> Snapshot:
+        """The unmodelled obstacles at time t.
+
+        Args:
+            t: Time [s].
+
+        Returns:
+            Their shapes as arrays.
+        """
+        circles = [(*o.center_at(t), o.radius) for o in self.obstacles if isinstance(o, Circle)]
+        polys = tuple(o.vertices_at(t) for o in self.obstacles if isinstance(o, Polygon))
+        segs = [np.hstack([p, np.roll(p, -1, axis=0)]) for p in polys]
+        return Snapshot(
+            time=t,
+            circles=np.asarray(circles, dtype=float).reshape(-1, 3),
+            segments=np.vstack(segs) if segs else np.zeros((0, 4)),
+            polygons=polys,
+        )
+
+    def without_obstacles(self) -> World:
+        """The same static grid with no unmodelled obstacle (the world the planner assumes)."""
+        return World(self.grid)
+
+    def distance(self, point: ArrayLike, t: float, max_distance: float = 3.0) -> float:
+        """Distance from a point to the nearest obstacle, static or unmodelled [m].
+
+        Args:
+            point: World point (x, y) [m].
+            t: Time [s].
+            max_distance: Static cells further than this are not searched [m].
+
+        Returns:
+            The distance, 0 inside an obstacle; ``inf`` when nothing is within reach.
+        """
+        p = np.asarray(point, dtype=float).reshape(2)
+        g = self.grid.world_to_grid(p)
+        res = self.grid.resolution
+        d = _raycast.grid_clearance(self._occ, float(g[0]), float(g[1]), max_distance / res) * res
+        snap = self.snapshot(t)
+        if len(snap.circles):
+            gap = np.hypot(*(snap.circles[:, :2] - p).T) - snap.circles[:, 2]
+            d = min(d, max(0.0, float(gap.min())))
+        if len(snap.segments):
+            d = min(d, float(_point_segment_distance(p, snap.segments).min()))
+            if any(_point_in_polygon(p, poly) for poly in snap.polygons):
+                d = 0.0
+        return float(d)
+
+    def clearance(self, q: ArrayLike, radius: float, t: float, max_distance: float = 3.0) -> float:
+        """Gap between the chair's disc and the nearest obstacle [m]; negative when overlapping.
+
+        Args:
+            q: Disc centre [m].
+            radius: Disc radius [m].
+            t: Time [s].
+            max_distance: Search radius beyond the disc [m].
+
+        Returns:
+            ``distance(q) - radius``; ``inf`` when nothing lies within reach.
+        """
+        return self.distance(q, t, max_distance + radius) - radius
+
+    def collides(self, q: ArrayLike, radius: float, t: float) -> bool:
+        """Whether the chair's disc overlaps any obstacle (touching counts as no collision).
+
+        Args:
+            q: Disc centre [m].
+            radius: Disc radius [m].
+            t: Time [s].
+
+        Returns:
+            True on overlap.
+        """
+        return self.clearance(q, radius, t, max_distance=0.0) < 0.0
