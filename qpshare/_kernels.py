@@ -253,11 +253,39 @@ def _descent(
             best = slope
             gx = -_DC[k] / length * slope
             gy = -_DR[k] / length * slope
-    if not own and best > 0.0:
-        norm = math.hypot(gx, gy)
-        gx *= unit / norm
-        gy *= unit / norm
+    if not own:
+        if best > 0.0:
+            norm = math.hypot(gx, gy)
+            gx *= unit / norm
+            gy *= unit / norm
+        return gx, gy
+    # On the plan, prefer the central difference, which is not limited to eight directions,
+    # wherever it is a descent direction within 60 degrees of the steepest discrete one.
+    cx = _difference(phi, reach, r, c, 0, 1)
+    cy = _difference(phi, reach, r, c, 1, 0)
+    dot = cx * gx + cy * gy
+    if dot > 0.5 * math.hypot(cx, cy) * math.hypot(gx, gy):
+        return cx, cy
     return gx, gy
+
+
+@njit(cache=True)
+def _difference(
+    phi: NDArray[np.float64], reach: NDArray[np.bool_], r: int, c: int, dr: int, dc: int
+) -> float:
+    # Central difference of phi along one axis over reachable neighbours, one-sided at the edge
+    # of the plan, 0 where neither neighbour is on it.
+    rows, cols = phi.shape
+    r0, c0, r1, c1 = r - dr, c - dc, r + dr, c + dc
+    lo = 0 <= r0 < rows and 0 <= c0 < cols and reach[r0, c0]
+    hi = 0 <= r1 < rows and 0 <= c1 < cols and reach[r1, c1]
+    if lo and hi:
+        return float(0.5 * (phi[r1, c1] - phi[r0, c0]))
+    if hi:
+        return float(phi[r1, c1] - phi[r, c])
+    if lo:
+        return float(phi[r, c] - phi[r0, c0])
+    return 0.0
 
 
 @njit(cache=True)
@@ -364,3 +392,112 @@ def descend(
         out[k + 1, 1] = y - step * g[0, 1] / norm
         k += 1
     return out[: k + 1].copy()
+
+
+@njit(cache=True)
+def eikonal(
+    passable: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    sources: NDArray[np.int64],
+) -> None:
+    """Solve ``|∇T| = cost`` on the passable cells by fast marching, in place [cells].
+
+    First-order upwind update on the 4-neighbourhood: with ``a`` and ``b`` the smaller known
+    values along rows and columns, ``T = (a + b + sqrt(2 f² − (a − b)²)) / 2`` when
+    ``|a − b| < f``, else ``min(a, b) + f``.  Every update exceeds its smaller neighbour by at
+    least ``f / sqrt(2)``, so cells are accepted from a bucket queue of that width; a cell whose
+    value still falls because of a neighbour accepted in the same bucket is reopened, so the
+    result is the fixed point of the upwind scheme, as with a heap.
+
+    Args:
+        passable: Boolean array (rows, cols) of cells that may be entered.
+        cost: Positive cost per cell length (rows, cols).
+        dist: Array (rows, cols): the sources' values on entry, ``inf`` elsewhere; the arrival
+            times on return.
+        sources: Flat indices of the source cells.
+    """
+    rows, cols = passable.shape
+    if sources.shape[0] == 0:
+        return
+    pc = cols + 2
+    n = (rows + 2) * pc
+    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
+    cst2 = np.ones((rows + 2, pc))
+    flat2 = np.full((rows + 2, pc), np.inf)
+    pas2[1:-1, 1:-1] = passable
+    cst2[1:-1, 1:-1] = cost
+    flat2[1:-1, 1:-1] = dist
+    pas = pas2.reshape(n)
+    cst = cst2.reshape(n)
+    flat = flat2.reshape(n)
+    lo = np.inf
+    hi = 0.0
+    for i in range(n):
+        if pas[i]:
+            lo = min(lo, cst[i])
+            hi = max(hi, cst[i])
+    src = np.empty(sources.shape[0], dtype=np.int64)
+    for i in range(sources.shape[0]):
+        r = sources[i] // cols
+        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
+    width = lo / _SQRT2
+    inv_width = 1.0 / width
+    n_buckets = 1
+    while n_buckets < int(hi / width) + 2:
+        n_buckets *= 2
+    mask = n_buckets - 1
+    cap = max(1024, n // 4)
+    buckets = np.empty((n_buckets, cap), dtype=np.int32)
+    count = np.zeros(n_buckets, dtype=np.int64)
+    fullest = 0
+    offsets = np.array([-pc, -1, 1, pc], dtype=np.int64)
+    order = src[np.argsort(flat[src])]
+    pending = 0
+    si = 0
+    k = int(flat[order[0]] * inv_width)
+    while pending > 0 or si < order.shape[0]:
+        if pending == 0:
+            k = max(k, int(flat[order[si]] * inv_width))
+        slot = k & mask
+        while si < order.shape[0] and int(flat[order[si]] * inv_width) <= k:
+            if count[slot] == cap:
+                buckets = _grow(buckets)
+                cap = buckets.shape[1]
+            buckets[slot, count[slot]] = order[si]
+            count[slot] += 1
+            fullest = max(fullest, count[slot])
+            pending += 1
+            si += 1
+        i = 0
+        while i < count[slot]:
+            u = buckets[slot, i]
+            i += 1
+            pending -= 1
+            if fullest + 4 > cap:
+                buckets = _grow(buckets)
+                cap = buckets.shape[1]
+            for j in range(4):
+                w = u + offsets[j]
+                if not pas[w]:
+                    continue
+                a = min(flat[w - pc], flat[w + pc])
+                b = min(flat[w - 1], flat[w + 1])
+                f = cst[w]
+                if abs(a - b) < f:
+                    t = 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
+                else:
+                    t = min(a, b) + f
+                if t < flat[w] - 1e-12 * (1.0 + t):
+                    flat[w] = t
+                    bk = int(t * inv_width)
+                    bk = (bk if bk > k else k) & mask
+                    c = count[bk]
+                    buckets[bk, c] = w
+                    count[bk] = c + 1
+                    fullest = max(fullest, c + 1)
+                    pending += 1
+        count[slot] = 0
+        fullest = count.max()
+        k += 1
+    dist[:, :] = flat2[1:-1, 1:-1]

@@ -127,7 +127,9 @@ def pad(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
 
 
 @njit(cache=True, inline="always")
-def _ray_circle(x0: float, y0: float, dx: float, dy: float, cx: float, cy: float, r: float) -> float:
+def _ray_circle(
+    x0: float, y0: float, dx: float, dy: float, cx: float, cy: float, r: float
+) -> float:
     ox = x0 - cx
     oy = y0 - cy
     c = ox * ox + oy * oy - r * r
@@ -177,11 +179,11 @@ def _beam_span(lo: float, width: float, base: float, da: float, n: int) -> tuple
     last = -1
     rel = (lo - base) % two_pi
     for shift in (0.0, two_pi):
-        l = rel - shift
-        h = l + width
-        i0 = max(int(math.floor(l / da)) - 1, 0)
+        low = rel - shift
+        h = low + width
+        i0 = max(int(math.floor(low / da)) - 1, 0)
         i1 = min(int(math.ceil(h / da)) + 1, n - 1)
-        if i0 <= i1 and h >= -da and l <= (n - 1) * da + da:
+        if i0 <= i1 and h >= -da and low <= (n - 1) * da + da:
             first = min(first, i0)
             last = max(last, i1)
     return first, last

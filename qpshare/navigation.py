@@ -1,21 +1,26 @@
 """The deliberative layer: an approximate navigation function by dynamic programming on a grid.
 
-φ is the cost-to-go to the goal on the 8-connected grid whose obstacles are grown by the chair's
-radius (Dijkstra; a diagonal step may not cut the corner of a grown obstacle).  Each edge costs
-its length times the mean of the two cells' costs, which are 1 plus an optional clearance term,
-so with that term off φ is the 8-connected path length [m].  Cells that cannot reach the goal
-(inside grown obstacles, or in another component) get the value of the nearest reachable cell
-plus a penalty that outweighs every reachable value per cell of depth, so the field leads out of
-obstacles.
+φ is the cost-to-go to the goal on the grid whose obstacles are grown by the chair's radius, the
+cost per metre of path being 1 plus an optional clearance term.  Two metrics are offered: the
+default ``"eikonal"`` solves ``|∇φ| = cost`` by fast marching, whose level sets are close to
+Euclidean circles, so −∇φ points straight at the goal in open space; ``"8-connected"`` is exact
+Dijkstra on the 8-connected grid (a diagonal step may not cut the corner of a grown obstacle, an
+edge costs its length times the mean of its two cells' costs), whose gradient directions snap to
+multiples of 22.5° near the optimal paths.  With the clearance term off, φ is the path length [m]
+(first-order accurate for the eikonal metric, exact in the 8-connected one).  Cells that cannot
+reach the goal (inside grown obstacles, or in another component) get the value of the nearest
+reachable cell plus a penalty that outweighs every reachable value per cell of depth, so the field
+leads out of obstacles.
 
-The gradient at a continuous point is the bilinear blend of the steepest discrete ascent vectors
-at the four surrounding cell centres.  A reachable cell's vector points away from the
-neighbour with the steepest descent among its reachable neighbours, which is strictly lower unless
-the cell is the goal; following −∇φ therefore walks down the plan, and because a reachable cell
-never looks into an obstacle, the blended field near a wall never points into it.  Vectors of
-cells off the plan point toward it with unit slope, so the field is about 1 per metre everywhere
-(with the clearance cost off).  The value blends only the reachable corners where there are any,
-so the penalty does not leak onto the plan.
+The gradient at a continuous point is the bilinear blend of vectors at the four surrounding cell
+centres.  A reachable cell's vector is the central difference of φ over its reachable neighbours
+where that lies within 60° of the steepest discrete ascent, and the steepest discrete ascent
+(away from the reachable neighbour with the steepest descent, which is strictly lower unless the
+cell is the goal) otherwise.  Following −∇φ therefore walks down the plan, and because a
+reachable cell never looks into an obstacle, the blended field near a wall never points into it.
+Vectors of cells off the plan point toward it with unit slope, so the field is about 1 per metre
+everywhere (with the clearance cost off).  The value blends only the reachable corners where
+there are any, so the penalty does not leak onto the plan.
 """
 
 from __future__ import annotations
@@ -45,6 +50,7 @@ class NavigationFunction:
             falls linearly from ``1 + clearance_weight`` at the grown obstacles to 1 there.
         unknown_as_obstacle: Treat unknown cells as obstacles.
         start: Optional start position (x, y) [m] that must be able to reach the goal.
+        metric: ``"eikonal"`` (fast marching) or ``"8-connected"`` (graph Dijkstra).
 
     Raises:
         GoalError: The goal lies outside the map or inside a grown obstacle, or the start cannot
@@ -62,7 +68,10 @@ class NavigationFunction:
         clearance_distance: float = 1.0,
         unknown_as_obstacle: bool = True,
         start: tuple[float, float] | ArrayLike | None = None,
+        metric: str = "eikonal",
     ) -> None:
+        if metric not in ("eikonal", "8-connected"):
+            raise ValueError(f"metric: expected 'eikonal' or '8-connected', got {metric!r}")
         for name, value in (
             ("robot_radius", robot_radius),
             ("clearance_weight", clearance_weight),
@@ -99,7 +108,12 @@ class NavigationFunction:
         _rows, cols = grid.shape
         phi = np.full(grid.shape, np.inf)
         phi[gr, gc] = 0.0
-        _kernels.dijkstra(~blocked, cost, phi, np.array([gr * cols + gc], dtype=np.int64), False)
+        source = np.array([gr * cols + gc], dtype=np.int64)
+        if metric == "eikonal":
+            _kernels.eikonal(~blocked, cost, phi, source)
+        else:
+            _kernels.dijkstra(~blocked, cost, phi, source, False)
+        self.metric = metric
         reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
         self._phi_max = float(phi[reach].max()) * res

@@ -178,7 +178,9 @@ def numpy_grid_traversal(
 
     def occ(cx: NDArray[np.int64], cy: NDArray[np.int64]) -> NDArray[np.bool_]:
         inside = (cx >= 0) & (cx < cols) & (cy >= 0) & (cy < rows)
-        out: NDArray[np.bool_] = inside & padded[np.clip(cy, -2, rows + 1) + 2, np.clip(cx, -2, cols + 1) + 2]
+        out: NDArray[np.bool_] = (
+            inside & padded[np.clip(cy, -2, rows + 1) + 2, np.clip(cx, -2, cols + 1) + 2]
+        )
         return out
 
     n = len(angles)
@@ -214,3 +216,53 @@ def numpy_grid_traversal(
             gone |= ((sy > 0) & (cy >= rows)) | ((sy < 0) & (cy < 0))
             live &= ~done & ~gone
     return result
+
+
+def qp2_brute_force(
+    G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64], tol: float = 1e-9
+) -> NDArray[np.float64] | None:
+    """The projection of r onto ``{u : G u <= h}`` by enumerating every active set.
+
+    The optimum of a 2-D projection is r itself, the projection onto one row's line, or the
+    meeting point of two rows; this tries all of them and keeps the nearest feasible one.
+
+    Args:
+        G: Rows (m, 2).
+        h: Bounds (m,).
+        r: The point (2,).
+        tol: Feasibility tolerance, relative to the size of the numbers.
+
+    Returns:
+        The optimum, or None when no candidate is feasible (an infeasible problem).
+    """
+    G = np.asarray(G, dtype=float).reshape(-1, 2)
+    h = np.asarray(h, dtype=float).reshape(-1)
+    cands = [np.asarray(r, dtype=float).reshape(1, 2)]
+    norms = np.einsum("ij,ij->i", G, G)
+    ok = norms > 0
+    s = (G[ok] @ r - h[ok]) / norms[ok]
+    cands.append(r - s[:, None] * G[ok])
+    m = len(h)
+    if m >= 2:
+        i, j = np.triu_indices(m, 1)
+        a11, a12, a21, a22 = G[i, 0], G[i, 1], G[j, 0], G[j, 1]
+        det = a11 * a22 - a12 * a21
+        good = det != 0
+        x = (h[i] * a22 - a12 * h[j])[good] / det[good]
+        y = (a11 * h[j] - a21 * h[i])[good] / det[good]
+        cands.append(np.stack([x, y], axis=1))
+    pts = np.vstack(cands)
+    best: NDArray[np.float64] | None = None
+    best_d = np.inf
+    for start in range(0, len(pts), 4096):
+        chunk = pts[start : start + 4096]
+        res = chunk @ G.T - h
+        scale = 1.0 + np.abs(chunk).sum(axis=1, keepdims=True) + np.abs(h)
+        feas = np.all(res <= tol * scale, axis=1)
+        if feas.any():
+            d = np.sum((chunk[feas] - r) ** 2, axis=1)
+            k = int(np.argmin(d))
+            if d[k] < best_d:
+                best_d = float(d[k])
+                best = chunk[feas][k].copy()
+    return best

@@ -50,14 +50,18 @@ class ChairParams:
         for name in ("radius", "v_max", "omega_max", "a_max", "alpha_max"):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"ChairParams.{name}: expected a finite positive number, got {value}")
+                raise ValueError(
+                    f"ChairParams.{name}: expected a finite positive number, got {value}"
+                )
         if not math.isfinite(self.d) or self.d == 0.0:
             raise ValueError(f"ChairParams.d: expected a finite non-zero number, got {self.d}")
         if not math.isfinite(self.laser_offset):
-            raise ValueError(f"ChairParams.laser_offset: expected a finite number, got {self.laser_offset}")
+            raise ValueError(
+                f"ChairParams.laser_offset: expected a finite number, got {self.laser_offset}"
+            )
 
 
-def J(theta: float, d: float) -> NDArray[np.float64]:
+def J(theta: float, d: float) -> NDArray[np.float64]:  # noqa: N802
     """The matrix of Eq. 2, mapping ν = (v, ω) to the velocity of q.
 
     Args:
@@ -71,7 +75,7 @@ def J(theta: float, d: float) -> NDArray[np.float64]:
     return np.array([[c, -d * s], [s, d * c]])
 
 
-def J_inv(theta: float, d: float) -> NDArray[np.float64]:
+def J_inv(theta: float, d: float) -> NDArray[np.float64]:  # noqa: N802
     """Inverse of :func:`J`, mapping the velocity u of q to ν = (v, ω).
 
     Args:

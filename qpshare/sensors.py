@@ -110,7 +110,8 @@ def cast(
         circles,
         segments,
     )
-    return out * res
+    ranges: NDArray[np.float64] = out * res
+    return ranges
 
 
 def _finish(
@@ -170,7 +171,9 @@ class Laser:
     @property
     def angles(self) -> NDArray[np.float64]:
         """Beam angles relative to the heading [rad]."""
-        return -0.5 * self.fov + self.angular_resolution * np.arange(self.n_beams)
+        return np.asarray(
+            -0.5 * self.fov + self.angular_resolution * np.arange(self.n_beams), float
+        )
 
     def scan(
         self,
@@ -192,8 +195,17 @@ class Laser:
         """
         x, y, th = (float(v) for v in pose)
         sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
-        exact = cast(world, sx, sy, th, -0.5 * self.fov, self.angular_resolution, self.n_beams,
-                     self.range_max, t)  # fmt: skip
+        exact = cast(
+            world,
+            sx,
+            sy,
+            th,
+            -0.5 * self.fov,
+            self.angular_resolution,
+            self.n_beams,
+            self.range_max,
+            t,
+        )
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
         return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max)
 
@@ -203,8 +215,10 @@ class IRSensors:
     """Rear infrared proximity sensors: a few narrow cones behind the chair.
 
     Each sensor reports the nearest object within its cone (sampled by ``rays_per_cone`` rays),
-    about 0.1 to 0.8 m away like a Sharp GP2Y0A21 sensor.  They share one mount point at the back
-    of the chair.
+    about 0.1 to 0.8 m away like a Sharp GP2Y0A21 sensor.  They share one mount point near the
+    axle.  The paper places IR sensors on the back only; the defaults add one on each side,
+    because a 180° laser ahead of q leaves the sides of the chair's disc unseen, and a chair
+    sliding past an obstacle turns into it there.
 
     Attributes:
         bearings: Cone axes relative to the chair's heading [rad].
@@ -217,14 +231,16 @@ class IRSensors:
         offset: Mount position ahead of the wheel axle [m] (negative: behind).
     """
 
-    bearings: tuple[float, ...] = (math.radians(145.0), math.pi, math.radians(-145.0))
-    cone: float = math.radians(10.0)
-    rays_per_cone: int = 5
+    bearings: tuple[float, ...] = tuple(
+        math.radians(a) for a in (90.0, 135.0, 180.0, -135.0, -90.0)
+    )
+    cone: float = math.radians(15.0)
+    rays_per_cone: int = 7
     range_min: float = 0.1
     range_max: float = 0.8
     noise_std: float = 0.01
     dropout: float = 0.0
-    offset: float = -0.3
+    offset: float = 0.0
 
     def scan(
         self,
@@ -248,10 +264,19 @@ class IRSensors:
         sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
         k = self.rays_per_cone
         step = self.cone / (k - 1) if k > 1 else 0.0
-        exact = np.array([
-            cast(world, sx, sy, th, b - 0.5 * self.cone * (k > 1), step, k, self.range_max, t).min()
-            for b in self.bearings
-        ])  # fmt: skip
+        exact = np.array(
+            [
+                cast(
+                    world, sx, sy, th, b - 0.5 * self.cone * (k > 1), step, k, self.range_max, t
+                ).min()
+                for b in self.bearings
+            ]
+        )
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
-        return Scan(np.asarray(self.bearings, dtype=float), ranges, (sx, sy, th),
-                    self.range_min, self.range_max)  # fmt: skip
+        return Scan(
+            np.asarray(self.bearings, dtype=float),
+            ranges,
+            (sx, sy, th),
+            self.range_min,
+            self.range_max,
+        )

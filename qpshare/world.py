@@ -120,7 +120,8 @@ class Waypoints(Motion):
         cum = np.asarray(self._cum)
         i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
         if i < 0:
-            return pts[0].copy()
+            first: NDArray[np.float64] = pts[0].copy()
+            return first
         span = cum[i + 1] - cum[i]
         f = 0.0 if span == 0.0 else (s - cum[i]) / span
         return np.asarray(pts[i] + f * (pts[i + 1] - pts[i]), dtype=float)
@@ -138,7 +139,8 @@ class Waypoints(Motion):
         i = max(i, 0)
         d = pts[i + 1] - pts[i]
         n = float(np.hypot(*d))
-        return np.zeros(2) if n == 0.0 else np.asarray(direction * self.speed * d / n)
+        out: NDArray[np.float64] = np.zeros(2) if n == 0.0 else direction * self.speed * d / n
+        return out
 
 
 @dataclass(frozen=True)
@@ -181,7 +183,9 @@ class Polygon:
     def __post_init__(self) -> None:
         v = np.asarray(self.vertices, dtype=float)
         if v.ndim != 2 or v.shape[1] != 2 or v.shape[0] < 3 or not np.all(np.isfinite(v)):
-            raise ValueError(f"Polygon.vertices: expected at least 3 finite (x, y), got {self.vertices}")
+            raise ValueError(
+                f"Polygon.vertices: expected at least 3 finite (x, y), got {self.vertices}"
+            )
 
     def vertices_at(self, t: float) -> NDArray[np.float64]:
         """Corners at time t (k, 2) [m]."""
@@ -220,7 +224,9 @@ def _point_in_polygon(p: NDArray[np.float64], poly: NDArray[np.float64]) -> bool
     return inside
 
 
-def _point_segment_distance(p: NDArray[np.float64], seg: NDArray[np.float64]) -> NDArray[np.float64]:
+def _point_segment_distance(
+    p: NDArray[np.float64], seg: NDArray[np.float64]
+) -> NDArray[np.float64]:
     a = seg[:, 0:2]
     e = seg[:, 2:4] - a
     ee = np.einsum("ij,ij->i", e, e)

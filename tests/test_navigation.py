@@ -37,7 +37,7 @@ def test_phi_is_the_csgraph_shortest_path_length() -> None:
         goal = _random_free_cell(grid.free, rng)
         if goal is None:
             continue
-        nav = NavigationFunction(grid, grid.cell_to_world(goal))
+        nav = NavigationFunction(grid, grid.cell_to_world(goal), metric="8-connected")
         ref = csgraph_distances(grid.occupied, goal) * grid.resolution
         reach = np.isfinite(ref)
         np.testing.assert_array_equal(nav.reachable, reach)
@@ -65,6 +65,7 @@ def test_phi_with_clearance_cost_matches_csgraph_with_the_same_costs() -> None:
             robot_radius=radius,
             clearance_weight=weight,
             clearance_distance=reach_d,
+            metric="8-connected",
         )
         cost = 1.0 + weight * np.clip(1.0 - np.maximum(dist - radius, 0.0) / reach_d, 0.0, 1.0)
         ref = csgraph_distances(blocked, goal, cost) * grid.resolution
@@ -214,3 +215,25 @@ def test_multi_source_dijkstra_matches_csgraph_min_only() -> None:
         ref = csgraph.dijkstra(graph.tocsr(), directed=True, indices=rows * cols)[:-1]
         ref[sources] = np.minimum(ref[sources], start)
         np.testing.assert_allclose(dist.reshape(-1), ref, rtol=1e-12)
+
+
+def test_eikonal_metric_approximates_euclidean_distance_in_open_space() -> None:
+    grid = OccupancyGrid(np.zeros((161, 161), bool), resolution=0.05)
+    goal = grid.cell_to_world((80, 80))
+    nav = NavigationFunction(grid, goal)
+    centres = grid.cell_to_world(np.argwhere(np.ones(grid.shape, bool))).reshape(161, 161, 2)
+    euclid = np.hypot(*(centres - goal).transpose(2, 0, 1))
+    far = euclid > 1.0
+    rel = np.abs(nav.values - euclid)[far] / euclid[far]
+    assert rel.max() < 0.05  # first-order fast marching
+    # the field points at the goal, not along one of 8 directions
+    pts = goal + np.array([[2.0, 0.7], [-1.3, 2.9], [0.4, -3.1]])
+    g = nav.gradient(pts)
+    d = pts - goal
+    cosine = np.sum(g * d, axis=1) / np.hypot(*g.T) / np.hypot(*d.T)
+    assert np.all(cosine > np.cos(np.radians(3.0)))
+
+
+def test_unknown_metric_is_rejected() -> None:
+    with pytest.raises(ValueError, match="metric"):
+        NavigationFunction(builtin_map("paper_room"), (8.5, 3.2), metric="manhattan")

@@ -1,0 +1,224 @@
+"""Behaviours as linear constraints on the velocity u of q: rows ``G u <= h``.
+
+Every behaviour is a small object with a ``name`` and a method ``rows(tick)`` that returns its
+:class:`HalfSpaces` for the tick, or None when it does not apply.  The QP coordinator stacks the
+rows of all of them; adding a behaviour is writing one such class (see the README, "Adding a
+behaviour").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from qpshare.robot import ChairParams, J_inv
+from qpshare.tick import Tick
+
+__all__ = [
+    "AccelerationLimits",
+    "Constraint",
+    "GoalConstraint",
+    "HalfSpaces",
+    "ObstacleConstraint",
+    "SpeedLimits",
+    "angle_between",
+]
+
+
+def angle_between(a: ArrayLike, b: ArrayLike) -> float:
+    """Angle between two vectors in [0, π] [rad]; 0 when either is zero."""
+    ax, ay = np.asarray(a, dtype=float).reshape(2)
+    bx, by = np.asarray(b, dtype=float).reshape(2)
+    return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
+
+
+@dataclass(frozen=True)
+class HalfSpaces:
+    """Rows ``G u <= h`` with a label per row naming the behaviour it comes from.
+
+    Attributes:
+        G: Array (m, 2).
+        h: Array (m,).
+        labels: One label per row.
+        soft: Per row, True when the row may give way to the hard rows (a behaviour's row, not
+            a safety row); see :class:`~qpshare.coordinators.QPCoordinator`.
+    """
+
+    G: NDArray[np.float64]
+    h: NDArray[np.float64]
+    labels: tuple[str, ...]
+    soft: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+    def __post_init__(self) -> None:
+        G = np.asarray(self.G, dtype=float).reshape(-1, 2)
+        h = np.asarray(self.h, dtype=float).reshape(-1)
+        if G.shape[0] != h.shape[0] or len(self.labels) != h.shape[0]:
+            raise ValueError(
+                f"HalfSpaces: {G.shape[0]} rows of G, {h.shape[0]} of h, {len(self.labels)} labels"
+            )
+        soft = np.asarray(self.soft, dtype=bool).reshape(-1)
+        if soft.shape[0] == 0:
+            soft = np.zeros(h.shape[0], dtype=bool)
+        object.__setattr__(self, "G", G)
+        object.__setattr__(self, "h", h)
+        object.__setattr__(self, "soft", soft)
+
+    @classmethod
+    def empty(cls) -> HalfSpaces:
+        """No rows."""
+        return cls(np.zeros((0, 2)), np.zeros(0), ())
+
+    @classmethod
+    def stack(cls, parts: list[HalfSpaces]) -> HalfSpaces:
+        """All rows of several sets, in order."""
+        if not parts:
+            return cls.empty()
+        return cls(
+            np.vstack([p.G for p in parts]),
+            np.concatenate([p.h for p in parts]),
+            tuple(label for p in parts for label in p.labels),
+            np.concatenate([p.soft for p in parts]),
+        )
+
+    def __len__(self) -> int:
+        return int(self.h.shape[0])
+
+    def residual(self, u: ArrayLike) -> NDArray[np.float64]:
+        """``G u - h`` per row: positive where u violates the row."""
+        out: NDArray[np.float64] = self.G @ np.asarray(u, dtype=float).reshape(2) - self.h
+        return out
+
+    def select(self, keep: NDArray[np.bool_]) -> HalfSpaces:
+        """The rows where ``keep`` is True."""
+        return HalfSpaces(
+            self.G[keep], self.h[keep], tuple(np.asarray(self.labels)[keep]), self.soft[keep]
+        )
+
+
+@runtime_checkable
+class Constraint(Protocol):
+    """A behaviour that limits the velocity of q: returns its rows for a tick, or None."""
+
+    @property
+    def name(self) -> str:
+        """Label of the behaviour's rows."""
+        ...
+
+    def rows(self, tick: Tick) -> HalfSpaces | None:
+        """Rows ``G u <= h`` for this tick, or None when the behaviour does not apply."""
+        ...
+
+
+@dataclass(frozen=True)
+class GoalConstraint:
+    """U_φ: ``∇φ·u <= 0`` keeps φ non-increasing, so the goal is not abandoned (Fig. 5).
+
+    The persistence rule: when the user's input is further than ``phi_limit`` from u_φ the goal
+    is dropped for this tick and the row is left out.
+
+    Attributes:
+        phi_limit: Persistence cone [rad].
+        name: Row label.
+    """
+
+    phi_limit: float = 2.0 * math.pi / 3.0
+    name: str = "goal"
+
+    def dropped(self, tick: Tick) -> bool:
+        """Whether the user is persistent enough to drop the goal this tick."""
+        if tick.grad_phi is None or tick.u_h is None or not np.any(tick.u_h):
+            return False
+        return angle_between(tick.u_h, -tick.grad_phi) >= self.phi_limit
+
+    def rows(self, tick: Tick) -> HalfSpaces | None:
+        """The goal row, or None without a goal or when dropped."""
+        if tick.grad_phi is None or self.dropped(tick):
+            return None
+        return HalfSpaces(tick.grad_phi.reshape(1, 2), np.zeros(1), (self.name,))
+
+
+@dataclass(frozen=True)
+class ObstacleConstraint:
+    """U_g for every active return: ``∇g_i·u <= b_i`` with ∇g_i the unit vector from q to it.
+
+    A return is active when its clearance, its distance from q minus the chair's radius, is below
+    ``delta``.  ``b_i = 0`` is the paper's rule (never close on an obstacle); with
+    ``barrier_gain`` α > 0, ``b_i = α (clearance_i - c_min)`` is a barrier-function relaxation that
+    lets the chair approach until ``c_min`` and pushes it away inside.
+
+    Attributes:
+        chair: The chair (its radius).
+        delta: Activation distance δ [m].
+        barrier_gain: α [1/s]; 0 for the paper's rows.
+        c_min: Clearance the barrier keeps [m].
+        name: Row label.
+    """
+
+    chair: ChairParams = field(default_factory=ChairParams)
+    delta: float = 0.5
+    barrier_gain: float = 0.0
+    c_min: float = 0.1
+    name: str = "obstacle"
+
+    def active(self, tick: Tick) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Unit vectors ∇g (k, 2) toward the active returns and their clearances (k,) [m]."""
+        diff = tick.obstacles - tick.q
+        dist = np.hypot(diff[:, 0], diff[:, 1])
+        clearance = dist - self.chair.radius
+        keep = (clearance < self.delta) & (dist > 0.0)
+        return diff[keep] / dist[keep, None], clearance[keep]
+
+    def rows(self, tick: Tick) -> HalfSpaces | None:
+        """One row per active return, or None when none is active."""
+        grad, clearance = self.active(tick)
+        if len(clearance) == 0:
+            return None
+        if self.barrier_gain > 0.0:
+            h = self.barrier_gain * (clearance - self.c_min)
+        else:
+            h = np.zeros(len(clearance))
+        return HalfSpaces(grad, h, (self.name,) * len(h))
+
+
+@dataclass(frozen=True)
+class SpeedLimits:
+    """|v| <= v_max and |ω| <= ω_max as four rows in u through ν = J(θ)⁻¹ u.
+
+    Attributes:
+        chair: The chair.
+        name: Row label.
+    """
+
+    chair: ChairParams = field(default_factory=ChairParams)
+    name: str = "speed"
+
+    def rows(self, tick: Tick) -> HalfSpaces:
+        """The four rows."""
+        Ji = J_inv(tick.theta, self.chair.d)
+        lim = np.array([self.chair.v_max, self.chair.omega_max])
+        return HalfSpaces(np.vstack([Ji, -Ji]), np.concatenate([lim, lim]), (self.name,) * 4)
+
+
+@dataclass(frozen=True)
+class AccelerationLimits:
+    """|v - v_prev| <= a_max dt and |ω - ω_prev| <= α_max dt as four rows in u.
+
+    Attributes:
+        chair: The chair.
+        name: Row label.
+    """
+
+    chair: ChairParams = field(default_factory=ChairParams)
+    name: str = "acceleration"
+
+    def rows(self, tick: Tick) -> HalfSpaces:
+        """The four rows."""
+        Ji = J_inv(tick.theta, self.chair.d)
+        step = np.array([self.chair.a_max, self.chair.alpha_max]) * tick.dt
+        prev = tick.nu_prev
+        h = np.concatenate([prev + step, -prev + step])
+        return HalfSpaces(np.vstack([Ji, -Ji]), h, (self.name,) * 4)

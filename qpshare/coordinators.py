@@ -1,0 +1,270 @@
+"""Input coordinators: the paper's heuristic (Fig. 6) and the solver-backed QP.
+
+Both take a :class:`~qpshare.tick.Tick` and answer a :class:`~qpshare.tick.Decision`; neither
+knows the simulator.
+
+The QP is ``min ½‖u − u_ref‖²`` subject to the goal row (unless the user's input is persistent),
+one row per active obstacle return, and the rows of any other behaviour; ``u_ref`` is the user's
+velocity when there is one, else the planner's, else 0.  When a problem has no solution the rows
+give way in a fixed order — acceleration limits, then behaviour (soft) rows, then the goal row —
+and the chair stops if even the safety rows alone cannot be met.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Literal, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qpshare.constraints import (
+    AccelerationLimits,
+    Constraint,
+    GoalConstraint,
+    HalfSpaces,
+    ObstacleConstraint,
+    SpeedLimits,
+    angle_between,
+)
+from qpshare.robot import ChairParams, J_inv
+from qpshare.solvers import DEFAULT_BACKEND, Backend, QPResult, check_answer, make_backend
+from qpshare.tick import Decision, Mode, SolverInfo, Tick
+
+__all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem"]
+
+DEFAULT_PHI_LIMIT = 2.0 * math.pi / 3.0
+DEFAULT_GAMMA_LIMIT = math.radians(170.0)
+DEFAULT_DELTA = 0.5
+_ZERO = np.zeros(2)
+
+
+class Coordinator(Protocol):
+    """Anything that turns a tick into a decision."""
+
+    def decide(self, tick: Tick) -> Decision:
+        """The command for one tick."""
+        ...
+
+
+def _project_onto_line(u: NDArray[np.float64], normal: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``(u·t̂) t̂`` with ``t̂ = normal⊥ / ‖normal⊥‖`` (Eqs. 6–9)."""
+    t = np.array([-normal[1], normal[0]])
+    t /= math.hypot(t[0], t[1])
+    out: NDArray[np.float64] = float(u @ t) * t
+    return out
+
+
+def _stop(tick: Tick, chair: ChairParams, solver: SolverInfo, n_rows: int = 0) -> Decision:
+    return Decision(_ZERO.copy(), np.zeros(2), Mode.STOPPED, (), n_rows, solver, tick.flags)
+
+
+@dataclass
+class PaperCoordinator:
+    """Fig. 6 of the paper, with its missing ``else`` restored (DESIGN §1).
+
+    The closest active return is "the obstacle".  The command is not clipped to the chair's
+    limits here: that is the motor controller's job (:func:`~qpshare.robot.apply_limits`).
+
+    Attributes:
+        delta: Activation distance δ [m].
+        phi_limit: Persistence cone ϕ_limit [rad].
+        gamma_limit: Stop cone γ_limit [rad].
+        chair: The chair.
+    """
+
+    delta: float = DEFAULT_DELTA
+    phi_limit: float = DEFAULT_PHI_LIMIT
+    gamma_limit: float = DEFAULT_GAMMA_LIMIT
+    chair: ChairParams = field(default_factory=ChairParams)
+
+    def decide(self, tick: Tick) -> Decision:
+        """The command for one tick."""
+        t0 = time.perf_counter()
+        info = SolverInfo("heuristic")
+        if "return_inside" in tick.flags:
+            return _stop(tick, self.chair, info)
+        u_bar = _ZERO.copy()
+        mode = Mode.IDLE
+        active: list[str] = []
+        u_phi = tick.u_phi
+        if u_phi is not None:
+            if tick.u_h is not None:
+                phi = angle_between(tick.u_h, u_phi) if np.any(tick.u_h) else 0.0
+                if math.pi / 2 < phi < self.phi_limit:
+                    u_bar = _project_onto_line(tick.u_h, tick.grad_phi)  # type: ignore[arg-type]
+                    mode = Mode.GOAL_PROJECTED
+                    active.append("goal")
+                else:
+                    u_bar = tick.u_h.copy()
+                    mode = Mode.GOAL_DROPPED if phi >= self.phi_limit else Mode.MANUAL
+            else:
+                u_bar = u_phi.copy()
+                mode = Mode.AUTONOMOUS
+        elif tick.u_h is not None:
+            u_bar = tick.u_h.copy()
+            mode = Mode.MANUAL
+        grad, clearance = ObstacleConstraint(self.chair, self.delta).active(tick)
+        if len(clearance) and np.any(u_bar):
+            grad_g = grad[int(np.argmin(clearance))]
+            gamma = angle_between(u_bar, -grad_g)
+            if math.pi / 2 < gamma < self.gamma_limit:
+                u_bar = _project_onto_line(u_bar, grad_g)
+                mode = Mode.OBSTACLE_PROJECTED
+                active.append("obstacle")
+            elif gamma >= self.gamma_limit:
+                u_bar = _ZERO.copy()
+                mode = Mode.STOPPED
+        nu = J_inv(tick.theta, self.chair.d) @ u_bar
+        info = SolverInfo("heuristic", time=time.perf_counter() - t0)
+        return Decision(u_bar, nu, mode, tuple(active), 0, info, tick.flags)
+
+
+@dataclass(frozen=True)
+class QPProblem:
+    """One tick's QP, built but not solved: ``min ½‖u − u_ref‖² s.t. rows``.
+
+    Attributes:
+        u_ref: The reference velocity [m/s].
+        rows: Every row, labelled by behaviour.
+        base_mode: The mode before any row acts (idle, autonomous, manual, goal_dropped).
+        stop: The paper's stop rule fired (the answer is 0 whatever the rows).
+    """
+
+    u_ref: NDArray[np.float64]
+    rows: HalfSpaces
+    base_mode: Mode
+    stop: bool = False
+
+
+@dataclass
+class QPCoordinator:
+    """The solver-backed coordinator of DESIGN §2.
+
+    Attributes:
+        delta: Activation distance δ [m].
+        phi_limit: Persistence cone ϕ_limit [rad].
+        gamma_limit: Stop cone γ_limit [rad] (with ``stop_rule="paper"``).
+        chair: The chair.
+        stop_rule: "paper" stops when u_ref lies in the γ_limit cone of the closest active
+            return ("the obstacle" of Fig. 6); "none" leaves it to the rows.
+        speed_limits: Add |v| <= v_max, |ω| <= ω_max and the acceleration limits as rows.
+        barrier_gain: α of the obstacle rows' barrier relaxation [1/s]; 0 for the paper's rows.
+        c_min: Clearance kept by the barrier [m].
+        backend: Backend name (see :mod:`qpshare.solvers`) or a backend object.
+        behaviours: Extra constraint behaviours (formation, corridor, ...), rows marked soft.
+    """
+
+    delta: float = DEFAULT_DELTA
+    phi_limit: float = DEFAULT_PHI_LIMIT
+    gamma_limit: float = DEFAULT_GAMMA_LIMIT
+    chair: ChairParams = field(default_factory=ChairParams)
+    stop_rule: Literal["paper", "none"] = "paper"
+    speed_limits: bool = False
+    barrier_gain: float = 0.0
+    c_min: float = 0.1
+    backend: str | Backend = DEFAULT_BACKEND
+    behaviours: Sequence[Constraint] = ()
+
+    def __post_init__(self) -> None:
+        if self.stop_rule not in ("paper", "none"):
+            raise ValueError(f"stop_rule: expected 'paper' or 'none', got {self.stop_rule!r}")
+        self._backend = (
+            make_backend(self.backend) if isinstance(self.backend, str) else self.backend
+        )
+        self._exact = make_backend("exact")
+        self._goal = GoalConstraint(self.phi_limit)
+        self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
+        self._limits: list[Constraint] = (
+            [SpeedLimits(self.chair), AccelerationLimits(self.chair)] if self.speed_limits else []
+        )
+
+    def build(self, tick: Tick) -> QPProblem:
+        """The QP of a tick, for inspection or for solving elsewhere."""
+        dropped = self._goal.dropped(tick)
+        if tick.u_h is not None:
+            u_ref = tick.u_h.copy()
+            base = Mode.GOAL_DROPPED if dropped else Mode.MANUAL
+        elif tick.u_phi is not None:
+            u_ref = tick.u_phi.copy()
+            base = Mode.AUTONOMOUS
+        else:
+            u_ref = _ZERO.copy()
+            base = Mode.IDLE
+        parts = [self._goal.rows(tick), self._obstacles.rows(tick)]
+        parts += [c.rows(tick) for c in self._limits]
+        for b in self.behaviours:
+            rows = b.rows(tick)
+            if rows is not None:
+                parts.append(
+                    HalfSpaces(rows.G, rows.h, rows.labels, np.ones(len(rows), dtype=bool))
+                )
+        rows = HalfSpaces.stack([p for p in parts if p is not None])
+        stop = "return_inside" in tick.flags
+        if self.stop_rule == "paper" and np.any(u_ref):
+            grad, clearance = self._obstacles.active(tick)
+            if len(clearance):
+                closest = grad[int(np.argmin(clearance))]
+                stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
+        return QPProblem(u_ref, rows, base, stop)
+
+    def _solve(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
+        """Solve with the backend, check, fall back to exact: (result, backend used, fallback)."""
+        try:
+            res = self._backend.solve(rows.G, rows.h, r)
+            problem = "" if res.status == "optimal" else res.status
+            if not problem:
+                problem = check_answer(res.u, rows.G, rows.h)
+        except Exception as exc:  # a backend may fail in any way; the exact solver stands in
+            res, problem = QPResult(_ZERO.copy(), "error"), f"{type(exc).__name__}: {exc}"
+        if not problem:
+            return res, self._backend.name, ""
+        if res.status == "infeasible" and self._backend.name == "exact":
+            return res, self._backend.name, ""
+        exact = self._exact.solve(rows.G, rows.h, r)
+        return exact, "exact", f"exact ({problem})"
+
+    def decide(self, tick: Tick) -> Decision:
+        """The command for one tick."""
+        t0 = time.perf_counter()
+        problem = self.build(tick)
+        rows = problem.rows
+        if problem.stop:
+            info = SolverInfo(self._backend.name, "stop rule", time.perf_counter() - t0)
+            return _stop(tick, self.chair, info, len(rows))
+        stages: list[tuple[tuple[str, ...], HalfSpaces]] = [((), rows)]
+        keep = np.ones(len(rows), dtype=bool)
+        labels = np.asarray(rows.labels)
+        for kind in ("acceleration", "soft", "goal"):
+            drop = rows.soft if kind == "soft" else labels == kind
+            if np.any(keep & drop):
+                keep = keep & ~drop
+                stages.append(((*stages[-1][0], kind), rows.select(keep)))
+        fallback = ""
+        for stage in stages:
+            relaxed, current = stage
+            res, used, fb = self._solve(current, problem.u_ref)
+            fallback = fallback or fb
+            if res.status == "optimal":
+                break
+        else:
+            info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
+            return _stop(tick, self.chair, info, len(rows))
+        u = res.u
+        residual = current.residual(u)
+        scale = 1e-9 * (1.0 + np.abs(current.h))
+        active = tuple(sorted({current.labels[i] for i in np.flatnonzero(residual > -scale)}))
+        changed = float(np.hypot(*(u - problem.u_ref))) > 1e-9
+        mode = problem.base_mode
+        if changed and "obstacle" in active:
+            mode = Mode.OBSTACLE_PROJECTED
+        elif changed and "goal" in active:
+            mode = Mode.GOAL_PROJECTED
+        if not np.any(u) and np.any(problem.u_ref):
+            mode = Mode.STOPPED
+        nu = J_inv(tick.theta, self.chair.d) @ u
+        info = SolverInfo(used, "optimal", time.perf_counter() - t0, fallback, relaxed)
+        return Decision(u, nu, mode, active, len(rows), info, tick.flags)

@@ -1,0 +1,395 @@
+"""The simulator: a chair with laser and IR in the true world, a user, a planner, a coordinator.
+
+One tick (DESIGN §3): sense the true world, ask the user, build the :class:`~qpshare.tick.Tick`
+from the scans and ∇φ of the nominal map, let the coordinator decide, let the motor controller
+apply the chair's limits, integrate the unicycle exactly over the tick, and log.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qpshare.constraints import GoalConstraint, ObstacleConstraint
+from qpshare.coordinators import Coordinator
+from qpshare.memory import ReturnMemory
+from qpshare.navigation import NavigationFunction
+from qpshare.robot import ChairParams, ChairState, J, apply_limits, integrate
+from qpshare.sensors import IRSensors, Laser
+from qpshare.tick import Decision, Mode, build_tick
+from qpshare.users import Autonomous, Observation, User
+from qpshare.world import World
+
+__all__ = ["LOG_COLUMNS", "Episode", "Simulator"]
+
+LOG_COLUMNS = (
+    "time",
+    "x",
+    "y",
+    "theta",
+    "qx",
+    "qy",
+    "uhx",
+    "uhy",
+    "ux",
+    "uy",
+    "v_cmd",
+    "omega_cmd",
+    "v",
+    "omega",
+    "mode",
+    "n_active",
+    "n_rows",
+    "clearance",
+    "violated",
+    "violation",
+    "phi",
+    "t_sense",
+    "t_gradient",
+    "t_decide",
+)
+TIMING_COLUMNS = ("t_sense", "t_gradient", "t_decide")
+MODES = tuple(m.value for m in Mode)
+
+
+@dataclass
+class Episode:
+    """The log and metrics of one episode.
+
+    Attributes:
+        log: Column name to array, one entry per tick (``mode`` holds :data:`MODES` indices).
+        metrics: Summary figures (see :meth:`Simulator.run`).
+        seed: The seed of the episode.
+    """
+
+    log: dict[str, NDArray[np.float64]]
+    metrics: dict[str, Any]
+    seed: int | None = None
+
+    def modes(self) -> list[str]:
+        """Mode name of every tick."""
+        return [MODES[int(i)] for i in self.log["mode"]]
+
+    def to_csv(self, path: str | Path) -> Path:
+        """Write the log as CSV (mode as its name)."""
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        names = self.modes()
+        with out.open("w", newline="") as f:
+            w = csv.writer(f)
+            w.writerow(LOG_COLUMNS)
+            for i in range(len(names)):
+                w.writerow(
+                    [names[i] if c == "mode" else repr(float(self.log[c][i])) for c in LOG_COLUMNS]
+                )
+        return out
+
+    def to_json(self, path: str | Path, include_log: bool = False) -> Path:
+        """Write the metrics (and optionally the log) as JSON."""
+        out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        data: dict[str, Any] = {"seed": self.seed, "metrics": self.metrics}
+        if include_log:
+            data["log"] = {
+                c: [None if not math.isfinite(v) else v for v in self.log[c].tolist()]
+                for c in LOG_COLUMNS
+            }
+        out.write_text(json.dumps(data, indent=2, default=_json_default))
+        return out
+
+
+def _descent_direction(gradient: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
+    """Unit vector of −∇φ, or None without a usable gradient."""
+    if gradient is None:
+        return None
+    n = float(np.hypot(gradient[0], gradient[1]))
+    if n == 0.0 or not math.isfinite(n):
+        return None
+    out: NDArray[np.float64] = -gradient / n
+    return out
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f"cannot serialise {type(value).__name__}")
+
+
+@dataclass
+class Simulator:
+    """A simulated chair in a true world, driven by a user through a coordinator.
+
+    Attributes:
+        world: The true world (static map plus unmodelled obstacles).
+        coordinator: Turns each tick into a command.
+        start: Start pose of the axle (x [m], y [m], θ [rad]).
+        nav: Navigation function of the nominal map to the goal, or None (no goal).
+        user: The joystick user.
+        chair: The chair.
+        laser: Front laser.
+        ir: Rear IR sensors.
+        dt: Tick [s].
+        duration: Time limit [s].
+        goal_tolerance: Distance of q to the goal that counts as arrival [m].
+        goal_speed: Planner speed [m/s]; ``chair.v_max`` by default.
+        slow_radius: The planner slows down linearly within this φ of the goal [m].
+        stop_on_collision: End the episode at the first collision.
+        memory: Short memory of returns (closes the laser's blind spot beside the chair); None
+            uses the current scans only.
+    """
+
+    world: World
+    coordinator: Coordinator
+    start: tuple[float, float, float]
+    nav: NavigationFunction | None = None
+    user: User = field(default_factory=Autonomous)
+    chair: ChairParams = field(default_factory=ChairParams)
+    laser: Laser = field(default_factory=Laser)
+    ir: IRSensors = field(default_factory=IRSensors)
+    dt: float = 0.05
+    duration: float = 60.0
+    goal_tolerance: float = 0.25
+    goal_speed: float | None = None
+    slow_radius: float = 1.0
+    stop_on_collision: bool = True
+    memory: ReturnMemory | None = field(default_factory=ReturnMemory)
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.dt) and self.dt > 0.0):
+            raise ValueError(f"dt: expected a positive number of seconds, got {self.dt}")
+        self._delta = float(getattr(self.coordinator, "delta", 0.5))
+        self.reset(seed=None)
+
+    # ------------------------------------------------------------------ state
+
+    def reset(self, seed: int | None = None) -> Observation:
+        """Start an episode: the chair at rest at the start, fresh generators from the seed.
+
+        Args:
+            seed: Seed of every random draw of the episode (sensor noise, user).
+
+        Returns:
+            The first observation.
+        """
+        self.seed = seed
+        root = np.random.default_rng(seed)
+        self._rng_sensors, rng_user = root.spawn(2)
+        self.user.reset(rng_user)
+        x, y, th = (float(v) for v in self.start)
+        self.state = ChairState(x, y, th)
+        self.time = 0.0
+        self._rows: list[list[float]] = []
+        self._in_collision = False
+        self._collisions = 0
+        if self.memory is not None:
+            self.memory.clear()
+        self.done = False
+        self.reason = ""
+        return self.observation()
+
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """The controlled point now [m]."""
+        return self.state.q(self.chair.d)
+
+    def observation(self) -> Observation:
+        """What the user knows now."""
+        q = self.q
+        gradient = None if self.nav is None else self.nav.gradient(q)
+        return Observation(self.time, self.state.pose, q, _descent_direction(gradient))
+
+    # ------------------------------------------------------------------ one tick
+
+    def step(self) -> Decision:
+        """Run one tick and log it.
+
+        Returns:
+            The coordinator's decision of this tick.
+
+        Raises:
+            RuntimeError: The episode has already ended.
+        """
+        if self.done:
+            raise RuntimeError("the episode has ended; call reset()")
+        t0 = time.perf_counter()
+        pose = self.state.pose
+        laser = self.laser.scan(self.world, pose, self.time, self._rng_sensors)
+        ir = self.ir.scan(self.world, pose, self.time, self._rng_sensors)
+        returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
+        q = self.q
+        if self.memory is not None:
+            returns = self.memory.update(returns, q, self.time, (laser,))
+        t1 = time.perf_counter()
+        gradient = None
+        phi = math.nan
+        speed = self.goal_speed or self.chair.v_max
+        if self.nav is not None:
+            gradient = self.nav.gradient(q)
+            phi = float(self.nav.value(q))
+            speed = speed * min(1.0, max(0.15, phi / self.slow_radius))
+        t2 = time.perf_counter()
+        obs = Observation(self.time, pose, q, _descent_direction(gradient))
+        stick = self.user.command(obs)
+        tick = build_tick(
+            q=q,
+            theta=self.state.theta,
+            chair=self.chair,
+            stick=stick,
+            gradient=gradient,
+            goal_speed=speed,
+            returns=returns,
+            nu_prev=self.state.nu,
+            dt=self.dt,
+            time=self.time,
+        )
+        decision = self.coordinator.decide(tick)
+        t3 = time.perf_counter()
+        nu = apply_limits(decision.nu, self.state.nu, self.chair, self.dt)
+        u_exec = J(self.state.theta, self.chair.d) @ nu
+        violated, violation = self._violations(tick, u_exec)
+        clearance = self.world.clearance(q, self.chair.radius, self.time)
+        uh = np.full(2, np.nan) if tick.u_h is None else tick.u_h
+        self._rows.append(
+            [
+                self.time,
+                pose[0],
+                pose[1],
+                pose[2],
+                q[0],
+                q[1],
+                uh[0],
+                uh[1],
+                decision.u[0],
+                decision.u[1],
+                decision.nu[0],
+                decision.nu[1],
+                nu[0],
+                nu[1],
+                MODES.index(decision.mode.value),
+                len(decision.active),
+                decision.n_rows,
+                clearance,
+                violated,
+                violation,
+                phi,
+                t1 - t0,
+                t2 - t1,
+                t3 - t2,
+            ]
+        )
+        x, y, th = integrate(pose, nu, self.dt)
+        self.state = ChairState(x, y, th, float(nu[0]), float(nu[1]))
+        self.time += self.dt
+        self._check_end()
+        return decision
+
+    def _violations(self, tick: Any, u: NDArray[np.float64]) -> tuple[int, float]:
+        """Rows of the paper (goal, active obstacles) the executed velocity violates."""
+        rows = [
+            r
+            for r in (
+                GoalConstraint().rows(tick),
+                ObstacleConstraint(self.chair, self._delta).rows(tick),
+            )
+            if r is not None
+        ]
+        if not rows:
+            return 0, 0.0
+        worst = 0.0
+        count = 0
+        for r in rows:
+            norms = np.hypot(r.G[:, 0], r.G[:, 1])
+            res = (r.G @ u - r.h) / np.where(norms > 0, norms, 1.0)
+            count += int(np.sum(res > 1e-9))
+            worst = max(worst, float(res.max()))
+        return count, worst
+
+    def _check_end(self) -> None:
+        q = self.q
+        colliding = self.world.collides(q, self.chair.radius, self.time)
+        if colliding and not self._in_collision:
+            self._collisions += 1
+        self._in_collision = colliding
+        if (
+            self.nav is not None
+            and math.hypot(*(q - np.asarray(self.nav.goal))) <= self.goal_tolerance
+        ):
+            self.done, self.reason = True, "goal"
+        elif colliding and self.stop_on_collision:
+            self.done, self.reason = True, "collision"
+        elif self.time >= self.duration - 1e-9:
+            self.done, self.reason = True, "timeout"
+
+    # ------------------------------------------------------------------ episodes
+
+    def run(self, seed: int | None = None) -> Episode:
+        """Reset and run until the goal, a collision or the time limit.
+
+        Metrics: ``reached``, ``reason``, ``time`` [s], ``path_length`` of q [m],
+        ``min_clearance`` [m], ``collisions`` (events), ``mean_deviation`` (mean ‖u − u_h‖ while
+        the user drives) [m/s], ``interventions`` (stretches in which the command differs from
+        the user's), ``goal_progress`` (fraction of φ at the start removed), ``violated_ticks``
+        (ticks whose executed velocity violates a paper row), ``solve_time_median`` and
+        ``solve_time_p99`` [s].
+
+        Args:
+            seed: Seed of the episode.
+
+        Returns:
+            The episode.
+        """
+        self.reset(seed)
+        while not self.done:
+            self.step()
+        return self.episode()
+
+    def log(self) -> dict[str, NDArray[np.float64]]:
+        """The log so far, as arrays."""
+        arr = np.asarray(self._rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
+        return {c: arr[:, i].copy() for i, c in enumerate(LOG_COLUMNS)}
+
+    def episode(self) -> Episode:
+        """The log and metrics of the episode so far."""
+        log = self.log()
+        q = np.stack([log["qx"], log["qy"]], axis=1)
+        q_end = self.q
+        path = np.vstack([q, q_end]) if len(q) else q_end.reshape(1, 2)
+        uh = np.stack([log["uhx"], log["uhy"]], axis=1)
+        u = np.stack([log["ux"], log["uy"]], axis=1)
+        driving = np.all(np.isfinite(uh), axis=1)
+        dev = np.hypot(*(u - uh).T)
+        differs = driving & (dev > 1e-6)
+        interventions = int(
+            np.sum(differs[1:] & ~differs[:-1]) + (differs[0] if len(differs) else 0)
+        )
+        phi = log["phi"]
+        progress = math.nan
+        if self.nav is not None and len(phi) and phi[0] > 0:
+            progress = float((phi[0] - float(self.nav.value(q_end))) / phi[0])
+        t_decide = log["t_decide"]
+        metrics: dict[str, Any] = {
+            "reached": self.reason == "goal",
+            "reason": self.reason,
+            "time": float(self.time),
+            "path_length": float(np.sum(np.hypot(*np.diff(path, axis=0).T))),
+            "min_clearance": float(np.min(log["clearance"])) if len(q) else math.nan,
+            "collisions": self._collisions,
+            "mean_deviation": float(np.mean(dev[driving])) if driving.any() else math.nan,
+            "user_ticks": int(driving.sum()),
+            "interventions": interventions,
+            "goal_progress": progress,
+            "violated_ticks": int(np.sum(log["violated"] > 0)),
+            "max_violation": float(np.max(log["violation"])) if len(q) else 0.0,
+            "solve_time_median": float(np.median(t_decide)) if len(q) else math.nan,
+            "solve_time_p99": float(np.percentile(t_decide, 99)) if len(q) else math.nan,
+            "ticks": len(q),
+        }
+        return Episode(log, metrics, self.seed)

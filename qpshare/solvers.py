@@ -1,0 +1,316 @@
+"""QP backends by name for ``min ½‖u − r‖² s.t. G u <= h`` (2 variables, 1 to ~400 rows).
+
+=====================  ========================================================================
+name                   what it is
+=====================  ========================================================================
+``exact``              the compiled closed-form 2-D solver of :mod:`qpshare._qp2`
+``daqp``               DAQP called directly (dual active set)
+``osqp``               OSQP called directly, one persistent warm-started workspace, tight
+                       tolerances and solution polishing
+``casadi-qpoases``     CasADi's ``conic`` interface to qpOASES, one solver per row count
+``qpsolvers-NAME``     every solver qpsolvers finds installed (osqp, daqp, quadprog, proxqp, ...),
+                       at its default settings
+=====================  ========================================================================
+
+A backend only solves; the coordinator checks every answer itself (see
+:func:`check_answer`) and falls back to ``exact``, then to stopping.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import sparse
+
+from qpshare import _qp2
+from qpshare.errors import SolverError
+
+__all__ = [
+    "DEFAULT_BACKEND",
+    "Backend",
+    "QPResult",
+    "available_backends",
+    "check_answer",
+    "make_backend",
+]
+
+DEFAULT_BACKEND = "exact"
+ANSWER_TOLERANCE = 1e-7
+
+
+@dataclass(frozen=True)
+class QPResult:
+    """A backend's answer.
+
+    Attributes:
+        u: The solution (2,); meaningless unless status is "optimal".
+        status: "optimal", "infeasible", or the backend's own word for a failure.
+    """
+
+    u: NDArray[np.float64]
+    status: str
+
+
+class Backend(Protocol):
+    """Solves ``min ½‖u − r‖² s.t. G u <= h``."""
+
+    name: str
+
+    def solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult:
+        """Solve one problem."""
+        ...
+
+
+class ExactBackend:
+    """The compiled closed-form 2-D solver; exact to rounding."""
+
+    name = "exact"
+
+    def solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult:
+        """Solve one problem."""
+        u, status, _, _ = _qp2.solve(
+            np.ascontiguousarray(G, dtype=float),
+            np.ascontiguousarray(h, dtype=float),
+            np.ascontiguousarray(r, dtype=float),
+        )
+        word = {_qp2.OPTIMAL: "optimal", _qp2.INFEASIBLE: "infeasible"}.get(status, "numerical")
+        return QPResult(u, word)
+
+
+class DAQPBackend:
+    """DAQP called directly."""
+
+    name = "daqp"
+
+    def __init__(self) -> None:
+        import daqp
+
+        self._daqp = daqp
+        self._H = np.eye(2)
+
+    def solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult:
+        """Solve one problem."""
+        m = len(h)
+        x, _, flag, _ = self._daqp.solve(
+            self._H,
+            -np.asarray(r, dtype=float),
+            np.ascontiguousarray(G, dtype=float),
+            np.ascontiguousarray(h, dtype=float),
+            np.full(m, -1e30),
+            np.zeros(m, dtype=np.intc),
+        )
+        status = (
+            "optimal" if flag in (1, 2) else ("infeasible" if flag == -1 else f"daqp flag {flag}")
+        )
+        return QPResult(np.asarray(x, dtype=float), status)
+
+
+class OSQPBackend:
+    """OSQP with one persistent workspace, warm-started from the previous answer.
+
+    The constraint matrix is stored densely with a fixed capacity of rows; unused rows are
+    ``-inf <= 0 <= inf``, so the workspace is only set up again when a problem has more rows
+    than the capacity (which then doubles).
+    """
+
+    name = "osqp"
+    settings: dict[str, Any] = {  # noqa: RUF012
+        "eps_abs": 1e-11,
+        "eps_rel": 1e-11,
+        "max_iter": 20000,
+        "polishing": True,
+        "polish_refine_iter": 10,
+        "warm_starting": True,
+        "verbose": False,
+    }
+
+    def __init__(self) -> None:
+        import osqp
+
+        self._osqp = osqp
+        self._solver: Any = None
+        self._cap = 0
+
+    def _setup(self, cap: int) -> None:
+        self._cap = cap
+        rows = np.tile(np.arange(cap), 2)
+        indptr = np.array([0, cap, 2 * cap])
+        A = sparse.csc_matrix((np.ones(2 * cap), rows, indptr), shape=(cap, 2))
+        P = sparse.csc_matrix(np.triu(np.eye(2)))
+        self._solver = self._osqp.OSQP()
+        self._solver.setup(
+            P, np.zeros(2), A, np.full(cap, -np.inf), np.full(cap, np.inf), **self.settings
+        )
+
+    def solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult:
+        """Solve one problem."""
+        m = len(h)
+        if m > self._cap or self._solver is None:
+            self._setup(max(8, 1 << max(0, m - 1).bit_length()))
+        cap = self._cap
+        Ax = np.zeros(2 * cap)
+        Ax[:m] = G[:, 0]
+        Ax[cap : cap + m] = G[:, 1]
+        upper = np.full(cap, np.inf)
+        upper[:m] = h
+        self._solver.update(q=-np.asarray(r, dtype=float), u=upper, Ax=Ax)
+        res = self._solver.solve(raise_error=False)
+        word = str(res.info.status).lower()
+        if "solved" in word and "inaccurate" not in word:
+            return QPResult(np.asarray(res.x, dtype=float), "optimal")
+        if "infeasible" in word:
+            return QPResult(np.zeros(2), "infeasible")
+        return QPResult(np.asarray(res.x, dtype=float), word)
+
+
+class CasadiBackend:
+    """CasADi ``conic`` with qpOASES, one compiled solver per row count."""
+
+    name = "casadi-qpoases"
+
+    def __init__(self) -> None:
+        import casadi
+
+        self._ca = casadi
+        self._solvers: dict[int, Any] = {}
+
+    def _solver(self, m: int) -> Any:
+        if m not in self._solvers:
+            ca = self._ca
+            spec = {"h": ca.Sparsity.dense(2, 2), "a": ca.Sparsity.dense(m, 2)}
+            opts = {"printLevel": "none", "error_on_fail": False, "verbose": False}
+            self._solvers[m] = ca.conic(f"qp{m}", "qpoases", spec, opts)
+        return self._solvers[m]
+
+    def solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult:
+        """Solve one problem."""
+        m = len(h)
+        solver = self._solver(m)
+        out = solver(
+            h=np.eye(2), g=-np.asarray(r, dtype=float), a=G, lba=np.full(m, -np.inf), uba=h
+        )
+        stats = solver.stats()
+        x = np.asarray(out["x"], dtype=float).reshape(2)
+        if stats.get("success", False):
+            return QPResult(x, "optimal")
+        word = str(stats.get("return_status", "failed")).lower()
+        return QPResult(x, "infeasible" if "infeas" in word else word)
+
+
+class QpsolversBackend:
+    """A solver through ``qpsolvers.solve_problem`` at its default settings."""
+
+    def __init__(self, solver: str) -> None:
+        import qpsolvers
+
+        if solver not in qpsolvers.available_solvers:
+            raise SolverError(f"qpsolvers solver '{solver}' is not installed")
+        self._qp = qpsolvers
+        self._solver = solver
+        self.name = f"qpsolvers-{solver}"
+        self._P = sparse.csc_matrix(np.eye(2)) if solver == "osqp" else np.eye(2)
+
+    def solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult:
+        """Solve one problem."""
+        problem = self._qp.Problem(self._P, -np.asarray(r, dtype=float), G, h)
+        sol = self._qp.solve_problem(problem, solver=self._solver)
+        if sol.found and sol.x is not None:
+            return QPResult(np.asarray(sol.x, dtype=float), "optimal")
+        return QPResult(np.zeros(2), "not found")
+
+
+def _qpsolvers_names() -> list[str]:
+    try:
+        import qpsolvers
+    except ImportError:
+        return []
+    return [f"qpsolvers-{s}" for s in sorted(qpsolvers.available_solvers)]
+
+
+_FACTORIES: dict[str, Callable[[], Backend]] = {
+    "exact": ExactBackend,
+    "daqp": DAQPBackend,
+    "osqp": OSQPBackend,
+    "casadi-qpoases": CasadiBackend,
+}
+
+
+def available_backends() -> list[str]:
+    """Names of every backend that can be made on this machine."""
+    names = []
+    for name, factory in _FACTORIES.items():
+        try:
+            factory()
+        except ImportError:
+            continue
+        names.append(name)
+    return names + _qpsolvers_names()
+
+
+def make_backend(name: str) -> Backend:
+    """A fresh backend by name.
+
+    Args:
+        name: One of :func:`available_backends`.
+
+    Returns:
+        The backend (with its own workspace).
+
+    Raises:
+        SolverError: The name is unknown or its library is not installed.
+    """
+    if name.startswith("qpsolvers-"):
+        try:
+            return QpsolversBackend(name.removeprefix("qpsolvers-"))
+        except ImportError as exc:
+            raise SolverError(f"backend '{name}': qpsolvers is not installed") from exc
+    if name not in _FACTORIES:
+        raise SolverError(f"unknown backend '{name}'; choose one of {available_backends()}")
+    try:
+        return _FACTORIES[name]()
+    except ImportError as exc:
+        raise SolverError(f"backend '{name}' is not installed: {exc}") from exc
+
+
+def check_answer(
+    u: NDArray[np.float64],
+    G: NDArray[np.float64],
+    h: NDArray[np.float64],
+    tol: float = ANSWER_TOLERANCE,
+) -> str:
+    """Why an answer cannot be used, or "" when it can.
+
+    Args:
+        u: The answer.
+        G: Rows (m, 2).
+        h: Bounds (m,).
+        tol: Largest violation allowed, relative to ``1 + |h_i|``.
+
+    Returns:
+        "" when u is finite and satisfies every row within tol, else a reason.
+    """
+    u = np.asarray(u, dtype=float).reshape(-1)
+    if u.shape != (2,) or not np.all(np.isfinite(u)):
+        return "non-finite answer"
+    if len(h):
+        worst = float(np.max((G @ u - h) / (1.0 + np.abs(h))))
+        if worst > tol or math.isnan(worst):
+            return f"violates a row by {worst:.3g}"
+    return ""
