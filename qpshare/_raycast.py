@@ -94,21 +94,21 @@ def cast_grid(
     while True:
         if tx < ty - tol:
             t = tx
-            if t > limit:
+            if t > limit + tol:
                 return np.inf
             px += sx
             tx += step_tx
             hit = occ[py, px] != 0 or (graze_h and occ[py - 1, px] != 0)
         elif ty < tx - tol:
             t = ty
-            if t > limit:
+            if t > limit + tol:
                 return np.inf
             py += sy
             ty += step_ty
             hit = occ[py, px] != 0 or (graze_v and occ[py, px - 1] != 0)
         else:
             t = min(tx, ty)
-            if t > limit:
+            if t > limit + tol:
                 return np.inf
             hit = occ[py, px + sx] != 0 or occ[py + sy, px] != 0 or occ[py + sy, px + sx] != 0
             px += sx

@@ -60,6 +60,52 @@ def _cmd_navfn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from qpshare.plotting import save_figure, trajectory_figure
+    from qpshare.scenarios import COORDINATORS, load_scenario
+
+    scenario = load_scenario(args.scenario)
+    label = "scenario"
+    if args.coordinator is not None:
+        if args.coordinator not in COORDINATORS:
+            raise QPShareError(
+                f"unknown coordinator '{args.coordinator}'; choose one of {sorted(COORDINATORS)}"
+            )
+        spec = dict(COORDINATORS[args.coordinator])
+        label = args.coordinator
+    else:
+        spec = dict(scenario.coordinator_spec)
+    if args.backend is not None:
+        if spec.get("type") != "qp":
+            raise QPShareError("--backend applies to a QP coordinator only")
+        spec["backend"] = args.backend
+    scenario = scenario.with_coordinator(spec)
+    seed = scenario.seed if args.seed is None else args.seed
+    out = Path(args.out or f"runs/{scenario.name}-{label}-seed{seed}")
+    sim = scenario.simulator()
+    episode = sim.run(seed)
+    plan = scenario.simulator(plan_only=True).run(seed)
+    out.mkdir(parents=True, exist_ok=True)
+    episode.to_csv(out / "trajectory.csv")
+    episode.to_json(out / "summary.json")
+    fig = trajectory_figure(
+        sim.world,
+        episode,
+        goal=scenario.goal,
+        plan=plan,
+        title=f"{scenario.name}, {label}: {episode.metrics['reason']}",
+    )
+    save_figure(fig, out / "trajectory.png")
+    m = episode.metrics
+    print(
+        f"{scenario.name} ({label}, seed {seed}): {m['reason']} after {m['time']:.2f} s, "
+        f"path {m['path_length']:.2f} m, min clearance {m['min_clearance']:.3f} m, "
+        f"{m['collisions']} collisions"
+    )
+    print(f"wrote {out}/trajectory.csv, summary.json, trajectory.png")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from qpshare.bench import bench_navfn
 
@@ -97,6 +143,23 @@ def _parser() -> argparse.ArgumentParser:
     )
     nav.add_argument("--out", help="output image (navfn_<map>.png)")
     nav.set_defaults(func=_cmd_navfn)
+
+    run = sub.add_parser("run", help="run a scenario and write its log, summary and plot")
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        default="paper_room",
+        help="built-in scenario name or scenario YAML file (paper_room)",
+    )
+    run.add_argument(
+        "--coordinator",
+        help="paper, qp, qp-paper, qp-limits or qp-barrier "
+        "(default: the scenario's own, qp for the built-ins)",
+    )
+    run.add_argument("--backend", help="QP backend (see `qpshare bench solvers`)")
+    run.add_argument("--seed", type=int, help="seed (default: the scenario's)")
+    run.add_argument("--out", help="output folder (runs/<scenario>-<coordinator>-seed<N>)")
+    run.set_defaults(func=_cmd_run)
 
     bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
     bench.add_argument("what", nargs="?", default="all", choices=("navfn", "all"))

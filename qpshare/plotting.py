@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -11,13 +12,28 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Circle as MplCircle
+from matplotlib.patches import Polygon as MplPolygon
 from matplotlib.transforms import Affine2D, Transform
+from numpy.typing import NDArray
 
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
+from qpshare.sim import Episode
+from qpshare.world import Static, World
 
-__all__ = ["draw_map", "draw_navigation_function", "navigation_figure", "save_figure"]
+__all__ = [
+    "MODE_COLOURS",
+    "draw_map",
+    "draw_navigation_function",
+    "draw_obstacles",
+    "draw_path_by_mode",
+    "navigation_figure",
+    "save_figure",
+    "trajectory_figure",
+]
 
 
 def _grid_transform(ax: Axes, grid: OccupancyGrid) -> Transform:
@@ -165,3 +181,116 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
     fig.savefig(out, dpi=dpi)
     plt.close(fig)
     return out
+
+
+MODE_COLOURS = {
+    "idle": "0.6",
+    "autonomous": "black",
+    "manual": "tab:orange",
+    "goal_projected": "tab:purple",
+    "goal_dropped": "tab:red",
+    "obstacle_projected": "tab:green",
+    "stopped": "tab:brown",
+}
+
+
+def draw_obstacles(ax: Axes, world: World, times: Sequence[float] = (0.0,)) -> None:
+    """Draw the unmodelled obstacles at some instants (later ones darker).
+
+    Args:
+        ax: Target axes.
+        world: The true world.
+        times: Instants to draw [s].
+    """
+    for k, t in enumerate(times):
+        shade = 0.35 + 0.5 * (k + 1) / len(times)
+        snap = world.snapshot(t)
+        for x, y, r in snap.circles:
+            ax.add_patch(MplCircle((x, y), r, color=(0.85, 0.2, 0.1, shade), zorder=4, lw=0))
+        for poly in snap.polygons:
+            ax.add_patch(MplPolygon(poly, closed=True, color=(0.85, 0.2, 0.1, shade), zorder=4))
+
+
+def draw_path_by_mode(
+    ax: Axes, q: NDArray[np.float64], modes: Sequence[str], lw: float = 2.2
+) -> None:
+    """Draw a path of q with each segment coloured by the coordinator's mode.
+
+    Args:
+        ax: Target axes.
+        q: Points (n, 2) [m].
+        modes: Mode name of each point.
+        lw: Line width.
+    """
+    if len(q) < 2:
+        return
+    segs = np.stack([q[:-1], q[1:]], axis=1)
+    colours = [MODE_COLOURS.get(m, "black") for m in modes[:-1]]
+    ax.add_collection(LineCollection(list(segs), colors=colours, linewidths=lw, zorder=5))
+    for mode in dict.fromkeys(modes):
+        ax.plot([], [], color=MODE_COLOURS.get(mode, "black"), lw=lw, label=mode.replace("_", " "))
+
+
+def trajectory_figure(
+    world: World,
+    episode: Episode,
+    *,
+    goal: tuple[float, float] | None,
+    plan: Episode | None = None,
+    title: str = "",
+    zoom: float | None = 1.5,
+) -> Figure:
+    """Fig. 8 of the paper: the run over the map, coloured by the coordinator's mode.
+
+    Drawn: the map, the path the plan alone would take (dashed), the actual path coloured by
+    mode, the unmodelled obstacles, the start and the goal.
+
+    Args:
+        world: The true world.
+        episode: The run.
+        goal: Goal (x, y), or None.
+        plan: A run of the plan alone (no unmodelled obstacle, no user), dashed.
+        title: Title.
+        zoom: Margin around the paths [m]; None shows the whole map.
+
+    Returns:
+        The figure.
+    """
+    log = episode.log
+    q = np.stack([log["qx"], log["qy"]], axis=1)
+    fig, ax = plt.subplots(figsize=(8.0, 6.4))
+    draw_map(ax, world.grid)
+    duration = float(log["time"][-1]) if len(q) else 0.0
+    times = np.linspace(0.0, duration, 4).tolist() if _moving(world) else [0.0]
+    draw_obstacles(ax, world, times)
+    if plan is not None and len(plan.log["qx"]):
+        ax.plot(
+            plan.log["qx"],
+            plan.log["qy"],
+            "--",
+            color="tab:blue",
+            lw=1.5,
+            zorder=4.5,
+            label="plan alone (no obstacle)",
+        )
+    draw_path_by_mode(ax, q, episode.modes())
+    if len(q):
+        ax.plot(*q[0], "o", color="tab:blue", ms=8, zorder=6, label="start")
+    if goal is not None:
+        ax.plot(*goal, "*", color="tab:red", ms=15, zorder=6, linestyle="none", label="goal")
+    if zoom is not None and len(q):
+        pts = q if plan is None else np.vstack([q, np.stack([plan.log["qx"], plan.log["qy"]], 1)])
+        if goal is not None:
+            pts = np.vstack([pts, goal])
+        lo, hi = pts.min(axis=0) - zoom, pts.max(axis=0) + zoom
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+    m = episode.metrics
+    ax.set_title(title or f"{m.get('reason', '')} after {m.get('time', 0.0):.1f} s")
+    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    fig.tight_layout()
+    return fig
+
+
+def _moving(world: World) -> bool:
+    return any(not isinstance(o.motion, Static) for o in world.obstacles)

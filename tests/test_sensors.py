@@ -1,0 +1,155 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from qpshare import OccupancyGrid
+from qpshare._raycast import cast_fan, cast_grid, pad
+from qpshare.reference import (
+    numpy_grid_traversal,
+    rays_vs_boxes,
+    rays_vs_circles,
+    rays_vs_segments,
+)
+from qpshare.sensors import IRSensors, Laser, Scan
+from qpshare.world import Circle, Polygon, World
+
+
+def _agree(a: np.ndarray, b: np.ndarray, atol: float = 1e-9) -> bool:
+    return bool(np.all((a == b) | np.isclose(a, b, rtol=0, atol=atol)))
+
+
+def test_grid_rays_match_brute_force_boxes_including_grazing() -> None:
+    rng = np.random.default_rng(0)
+    for trial in range(400):
+        rows, cols = rng.integers(2, 25, 2)
+        occ = rng.random((rows, cols)) < rng.uniform(0.02, 0.3)
+        if trial % 2 == 0:  # on grid corners and edges: rays graze corners and run along edges
+            x0, y0 = float(rng.integers(0, cols + 1)), float(rng.integers(0, rows + 1))
+            if trial % 4 == 0:
+                x0 += 0.5
+            dirs = rng.integers(-3, 4, (12, 2))
+            dirs = dirs[np.any(dirs != 0, axis=1)]
+            angles = np.arctan2(dirs[:, 1], dirs[:, 0])
+        else:
+            x0, y0 = rng.uniform(-3, cols + 3), rng.uniform(-3, rows + 3)
+            angles = rng.uniform(-math.pi, math.pi, 12)
+        padded = pad(occ)
+        ours = np.array([cast_grid(padded, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles])
+        ref = rays_vs_boxes(occ, x0, y0, angles)
+        assert _agree(ours, ref), (trial, x0, y0, angles, ours, ref)
+        if 0 <= x0 <= cols and 0 <= y0 <= rows:
+            npy = numpy_grid_traversal(occ, x0, y0, angles, 1e3)
+            assert _agree(npy, ref), (trial, npy, ref)
+
+
+def test_a_ray_through_a_corner_hits_the_diagonal_cell() -> None:
+    occ = np.zeros((3, 3), bool)
+    occ[2, 2] = True  # box [2,3] x [2,3]; from (0,0) along the diagonal
+    # a ray from (1, 0) at 45 degrees touches only the corner (2, 1) of cell (row 1, col 2)?
+    occ2 = np.zeros((3, 3), bool)
+    occ2[1, 2] = True  # box [2,3] x [1,2]; the ray from (1,0) at 45° passes its corner (2,1)
+    r = cast_grid(pad(occ2), 1.0, 0.0, math.sqrt(0.5), math.sqrt(0.5), 10.0)
+    assert r == pytest.approx(math.sqrt(2.0))
+    # along an edge: from (0, 1) along +x the edge y = 1 touches cell (row 0) and (row 1)
+    occ3 = np.zeros((3, 3), bool)
+    occ3[0, 2] = True
+    assert cast_grid(pad(occ3), 0.0, 1.0, 1.0, 0.0, 10.0) == pytest.approx(2.0)
+
+
+def test_fans_match_closed_form_shapes() -> None:
+    rng = np.random.default_rng(1)
+    for _ in range(150):
+        rows, cols = rng.integers(5, 40, 2)
+        occ = rng.random((rows, cols)) < 0.04
+        x0, y0 = rng.uniform(0, cols), rng.uniform(0, rows)
+        k, m = rng.integers(0, 6), rng.integers(0, 8)
+        circles = np.column_stack(
+            [rng.uniform(0, cols, k), rng.uniform(0, rows, k), rng.uniform(0.2, 3, k)]
+        )
+        segs = rng.uniform(0, 1, (m, 4)) * [cols, rows, cols, rows]
+        heading, a0 = rng.uniform(-4, 4), -rng.uniform(0, math.pi)
+        n = int(rng.integers(1, 120))
+        da = rng.uniform(0.001, 2 * math.pi / n)
+        max_t = rng.uniform(1, 50)
+        ours = cast_fan(pad(occ), x0, y0, heading, a0, da, n, max_t, circles, segs)
+        ang = np.asarray(heading + a0 + np.arange(n) * da, dtype=np.float64)
+        ref = np.minimum.reduce(
+            [
+                rays_vs_boxes(occ, x0, y0, ang),
+                rays_vs_circles(x0, y0, ang, circles),
+                rays_vs_segments(x0, y0, ang, segs),
+            ]
+        )
+        ref[ref > max_t] = np.inf
+        assert _agree(ours, ref)
+
+
+def _room() -> World:
+    occ = np.zeros((100, 100), bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    return World(OccupancyGrid(occ, resolution=0.05))
+
+
+def test_laser_geometry_and_rep117_values() -> None:
+    world = _room()  # walls: inner faces at 0.05 and 4.95
+    laser = Laser(range_max=3.0, noise_std=0.0, offset=0.0)
+    assert laser.n_beams == 361
+    scan = laser.scan(world, (2.5, 2.5, 0.0))
+    assert isinstance(scan, Scan)
+    mid = laser.n_beams // 2
+    assert scan.angles[mid] == pytest.approx(0.0)
+    assert scan.ranges[mid] == pytest.approx(2.45)
+    assert scan.ranges[0] == pytest.approx(2.45)  # straight to the right wall
+    assert np.isposinf(scan.ranges[mid // 2])  # diagonal: 3.46 m, beyond 3 m
+    pts = scan.points()
+    assert len(pts) == np.isfinite(scan.ranges).sum()
+    on_wall = (
+        np.isclose(pts[:, 0], 4.95) | np.isclose(pts[:, 1], 0.05) | np.isclose(pts[:, 1], 4.95)
+    )
+    assert np.all(on_wall)
+    near = World(world.grid, [Circle((2.52, 2.5), 0.01)])
+    close = Laser(range_min=0.05, noise_std=0.0, offset=0.0).scan(near, (2.5, 2.5, 0.0))
+    assert np.isneginf(close.ranges[mid])
+    shown = close.obstacle_points()  # the -inf beams are placed at range_min
+    assert np.hypot(*(shown - (2.5, 2.5)).T).min() == pytest.approx(0.05)
+    noisy = Laser(dropout=0.5).scan(world, (2.5, 2.5, 0.3), rng=np.random.default_rng(3))
+    assert np.isnan(noisy.ranges).sum() > 100
+
+
+def test_laser_sees_moving_and_polygon_obstacles_and_rotated_maps() -> None:
+    base = _room()
+    world = World(
+        base.grid,
+        [Circle((3.5, 2.5), 0.2), Polygon(((2.0, 3.5), (3.0, 3.5), (3.0, 4.0), (2.0, 4.0)))],
+    )
+    laser = Laser(noise_std=0.0, offset=0.0)
+    scan = laser.scan(world, (2.5, 2.5, 0.0))
+    assert scan.ranges[180] == pytest.approx(0.8)
+    up = laser.scan(world, (2.5, 2.5, math.pi / 2))
+    assert up.ranges[180] == pytest.approx(1.0)
+    yaw = 0.7
+    rot_grid = OccupancyGrid(base.grid.occupied, resolution=0.05, origin=(1.0, -2.0, yaw))
+    c, s = math.cos(yaw), math.sin(yaw)
+
+    def move(p: tuple[float, float]) -> tuple[float, float]:
+        return (1.0 + c * p[0] - s * p[1], -2.0 + s * p[0] + c * p[1])
+
+    box = ((2.0, 3.5), (3.0, 3.5), (3.0, 4.0), (2.0, 4.0))
+    rot_world = World(
+        rot_grid, [Circle(move((3.5, 2.5)), 0.2), Polygon(tuple(move(v) for v in box))]
+    )
+    x, y = move((2.5, 2.5))
+    rot = laser.scan(rot_world, (x, y, 0.3 + yaw))
+    plain = laser.scan(world, (2.5, 2.5, 0.3))
+    np.testing.assert_allclose(rot.ranges, plain.ranges, atol=1e-9)
+
+
+def test_ir_reports_the_nearest_object_in_each_cone() -> None:
+    world = World(_room().grid, [Circle((2.0, 2.5), 0.1)])
+    ir = IRSensors(bearings=(math.pi, math.pi / 2), noise_std=0.0, offset=0.0)
+    scan = ir.scan(world, (2.5, 2.5, 0.0))
+    assert scan.ranges[0] == pytest.approx(0.4, abs=1e-9)
+    assert np.isposinf(scan.ranges[1])  # the wall at 2.45 m is beyond 0.8 m
