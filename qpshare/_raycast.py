@@ -91,28 +91,34 @@ def cast_grid(
     step_tx = abs(1.0 / dx) if sx != 0 else np.inf
     step_ty = abs(1.0 / dy) if sy != 0 else np.inf
     tol = _TIE * max(1.0, limit)
+    stop = limit + tol
+    # walk a flat view: a step in x is ±1, a step in y is ±stride
+    flat = occ.ravel()
+    stride = occ.shape[1]
+    k = py * stride + px
+    kx = sx
+    ky = sy * stride
     while True:
         if tx < ty - tol:
             t = tx
-            if t > limit + tol:
+            if t > stop:
                 return np.inf
-            px += sx
+            k += kx
             tx += step_tx
-            hit = occ[py, px] != 0 or (graze_h and occ[py - 1, px] != 0)
+            hit = flat[k] != 0 or (graze_h and flat[k - stride] != 0)
         elif ty < tx - tol:
             t = ty
-            if t > limit + tol:
+            if t > stop:
                 return np.inf
-            py += sy
+            k += ky
             ty += step_ty
-            hit = occ[py, px] != 0 or (graze_v and occ[py, px - 1] != 0)
+            hit = flat[k] != 0 or (graze_v and flat[k - 1] != 0)
         else:
             t = min(tx, ty)
-            if t > limit + tol:
+            if t > stop:
                 return np.inf
-            hit = occ[py, px + sx] != 0 or occ[py + sy, px] != 0 or occ[py + sy, px + sx] != 0
-            px += sx
-            py += sy
+            hit = flat[k + kx] != 0 or flat[k + ky] != 0 or flat[k + kx + ky] != 0
+            k += kx + ky
             tx += step_tx
             ty += step_ty
         if hit:
@@ -306,3 +312,45 @@ def grid_clearance(occ: NDArray[np.uint8], x0: float, y0: float, max_d: float) -
                 best2 = d2
                 found = True
     return math.sqrt(best2) if found else np.inf
+
+
+@njit(cache=True)
+def cast_rays(
+    occ: NDArray[np.uint8],
+    x0: float,
+    y0: float,
+    angles: NDArray[np.float64],
+    max_t: float,
+    circles: NDArray[np.float64],
+    segments: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """Exact ranges of rays at arbitrary angles (every ray against every shape).
+
+    Args:
+        occ: Occupancy as :func:`pad` lays it out.
+        x0: Origin, grid x [cells].
+        y0: Origin, grid y [cells].
+        angles: Ray directions in the grid frame (n,) [rad].
+        max_t: Largest range [cells].
+        circles: Array (k, 3) of (x, y, radius) [cells].
+        segments: Array (m, 4) of (ax, ay, bx, by) [cells].
+
+    Returns:
+        Ranges (n,) [cells]: ``inf`` where nothing is hit within ``max_t``.
+    """
+    n = angles.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        dx = math.cos(angles[i])
+        dy = math.sin(angles[i])
+        best = np.inf
+        for k in range(circles.shape[0]):
+            best = min(
+                best, _ray_circle(x0, y0, dx, dy, circles[k, 0], circles[k, 1], circles[k, 2])
+            )
+        for k in range(segments.shape[0]):
+            s = segments[k]
+            best = min(best, _ray_segment(x0, y0, dx, dy, s[0], s[1], s[2], s[3]))
+        best = min(best, cast_grid(occ, x0, y0, dx, dy, min(max_t, best)))
+        out[i] = best if best <= max_t else np.inf
+    return out

@@ -6,10 +6,12 @@ every figure that matters is also given relative to a reference implementation t
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,8 +20,24 @@ from scipy.sparse import csgraph
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
 from qpshare.reference import grid_graph
+from qpshare.robot import ChairParams
+from qpshare.tick import Tick
 
-__all__ = ["NavfnBenchmark", "bench_navfn", "random_rect_grid", "time_call"]
+__all__ = [
+    "BackendFigures",
+    "NavfnBenchmark",
+    "bench_coordinators",
+    "bench_navfn",
+    "bench_scan",
+    "bench_solvers",
+    "bench_tick",
+    "random_problem",
+    "random_rect_grid",
+    "random_tick",
+    "solvers_report",
+    "time_call",
+    "time_call_each",
+]
 
 
 def time_call(fn: Callable[[], object], repeats: int) -> list[float]:
@@ -139,3 +157,333 @@ def bench_navfn(
     return NavfnBenchmark(
         size, radius, time_call(ours, repeats), time_call(theirs, baseline_repeats)
     )
+
+
+def random_tick(
+    rng: np.random.Generator,
+    *,
+    goal: bool | None = None,
+    user: bool | None = None,
+    n_obstacles: int | None = None,
+    chair: ChairParams | None = None,
+    delta: float = 0.5,
+) -> Tick:
+    """A random but plausible tick: a chair, maybe a goal, maybe a user, returns around it.
+
+    Returns lie between just outside the chair's disc and a little beyond the activation
+    distance, in clusters like the laser's.
+
+    Args:
+        rng: Random generator.
+        goal: Whether there is a goal (random when None).
+        user: Whether the user pushes the stick (random when None).
+        n_obstacles: Number of returns (random 0..40 when None).
+        chair: The chair (its radius and v_max).
+        delta: Activation distance the returns are placed around [m].
+
+    Returns:
+        The tick.
+    """
+    p = chair or ChairParams()
+    q = rng.uniform(-5.0, 5.0, 2)
+    theta = float(rng.uniform(-math.pi, math.pi))
+    has_goal = bool(rng.random() < 0.7) if goal is None else goal
+    has_user = bool(rng.random() < 0.6) if user is None else user
+    grad = None
+    if has_goal:
+        a = rng.uniform(-math.pi, math.pi)
+        grad = p.v_max * rng.uniform(0.2, 1.0) * np.array([math.cos(a), math.sin(a)])
+    u_h = p.v_max * rng.uniform(-1.0, 1.0, 2) if has_user else None
+    k = int(rng.integers(0, 41)) if n_obstacles is None else n_obstacles
+    centre = rng.uniform(-math.pi, math.pi)
+    spread = rng.uniform(0.05, 2.0)
+    bearings = centre + spread * rng.standard_normal(k)
+    ranges = p.radius + rng.uniform(0.005, delta + 0.3, k)
+    pts = q + ranges[:, None] * np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
+    nu = np.array([rng.uniform(-p.v_max, p.v_max), rng.uniform(-p.omega_max, p.omega_max)])
+    return Tick(q, theta, u_h, grad, pts, nu)
+
+
+def random_problem(
+    rng: np.random.Generator, m: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """A projection QP like a tick's.
+
+    It has m unit rows toward clustered returns and a reference velocity that violates some.
+
+    Half the problems have the paper's rows (h = 0), half barrier rows (h = α (c − c_min) with
+    clearances between 0 and 0.5 m).
+
+    Args:
+        rng: Random generator.
+        m: Number of rows.
+
+    Returns:
+        (G, h, r).
+    """
+    centre = rng.uniform(-math.pi, math.pi)
+    bearings = centre + rng.uniform(0.1, 1.5) * rng.standard_normal(m)
+    G = np.stack([np.cos(bearings), np.sin(bearings)], axis=1)
+    h = np.zeros(m) if rng.random() < 0.5 else 1.5 * (rng.uniform(0.0, 0.5, m) - 0.1)
+    a = centre + rng.uniform(-1.2, 1.2)
+    r = rng.uniform(0.2, 1.1) * np.array([math.cos(a), math.sin(a)])
+    return G, h, r
+
+
+@dataclass(frozen=True)
+class BackendFigures:
+    """Per-size figures of one backend; times in seconds."""
+
+    name: str
+    size: int
+    median: float
+    p99: float
+    max_error: float
+    failures: int
+    ratio_to_qpsolvers_osqp: float
+
+
+def bench_solvers(
+    sizes: tuple[int, ...] = (1, 5, 20, 100, 361), n: int = 300, seed: int = 0
+) -> list[BackendFigures]:
+    """Time every installed backend on the same problems; error against the exact solver.
+
+    Args:
+        sizes: Row counts.
+        n: Problems per size.
+        seed: Seed of the problems.
+
+    Returns:
+        One entry per backend and size.
+    """
+    from qpshare.solvers import available_backends, check_answer, make_backend
+
+    exact = make_backend("exact")
+    names = available_backends()
+    out: list[BackendFigures] = []
+    for m in sizes:
+        rng = np.random.default_rng(seed + m)
+        problems = [random_problem(rng, m) for _ in range(n)]
+        refs = [exact.solve(G, h, r) for G, h, r in problems]
+        medians: dict[str, tuple[float, float, float, int]] = {}
+        for name in names:
+            backend = make_backend(name)
+            backend.solve(*problems[0])  # warm-up: imports, compilation, workspaces
+            times, worst, failures = [], 0.0, 0
+            for (G, h, r), ref in zip(problems, refs, strict=True):
+                t0 = time.perf_counter()
+                try:
+                    res = backend.solve(G, h, r)
+                except Exception:
+                    times.append(time.perf_counter() - t0)
+                    failures += 1
+                    continue
+                times.append(time.perf_counter() - t0)
+                if ref.status != "optimal":
+                    failures += res.status == "optimal"
+                    continue
+                if res.status != "optimal" or check_answer(res.u, G, h):
+                    failures += 1
+                    continue
+                worst = max(worst, float(np.max(np.abs(res.u - ref.u))))
+            medians[name] = (
+                statistics.median(times),
+                float(np.percentile(times, 99)),
+                worst,
+                failures,
+            )
+        base = medians.get("qpsolvers-osqp", (math.nan,))[0]
+        for name, (med, p99, worst, failures) in medians.items():
+            out.append(BackendFigures(name, m, med, p99, worst, failures, med / base))
+    return out
+
+
+def solvers_report(figures: list[BackendFigures]) -> str:
+    """A table of :func:`bench_solvers` for the terminal."""
+    lines = [
+        "QP backends, min ½‖u − r‖² s.t. G u <= h (µs per solve, Python call included)",
+        f"{'backend':20s} {'rows':>5s} {'median':>9s} {'p99':>9s} {'vs qpsolvers-osqp':>18s} "
+        f"{'max |u − u*|':>13s} {'failures':>8s}",
+    ]
+    for f in figures:
+        lines.append(
+            f"{f.name:20s} {f.size:5d} {f.median * 1e6:9.1f} {f.p99 * 1e6:9.1f} "
+            f"{f.ratio_to_qpsolvers_osqp:17.3f}x {f.max_error:13.2e} {f.failures:8d}"
+        )
+    exact = [f for f in figures if f.max_error <= 1e-9 and f.failures == 0]
+    by_name: dict[str, float] = {}
+    for f in exact:
+        by_name[f.name] = by_name.get(f.name, 0.0) + f.median
+    sizes = {f.size for f in figures}
+    complete = {k: v for k, v in by_name.items() if sum(g.name == k for g in exact) == len(sizes)}
+    if complete:
+        best = min(complete, key=complete.__getitem__)
+        lines.append(f"fastest backend exact to 1e-9 at every size: {best}")
+    return "\n".join(lines)
+
+
+def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
+    """Median decision time of the paper's heuristic and of the QP on the same random ticks.
+
+    Args:
+        n: Number of ticks.
+        seed: Seed.
+
+    Returns:
+        Median seconds per decision, by coordinator.
+    """
+    from qpshare.coordinators import PaperCoordinator, QPCoordinator
+
+    rng = np.random.default_rng(seed)
+    ticks = [random_tick(rng) for _ in range(n)]
+    out = {}
+    for name, c in (
+        ("paper", PaperCoordinator()),
+        ("qp (exact)", QPCoordinator()),
+        (
+            "qp barrier + limits",
+            QPCoordinator(stop_rule="none", barrier_gain=1.5, speed_limits=True),
+        ),
+    ):
+        c.decide(ticks[0])
+        out[name] = statistics.median(time_call_each(c.decide, ticks))
+    return out
+
+
+def time_call_each(fn: Callable[[Tick], object], items: list[Tick]) -> list[float]:
+    """Wall-clock time of one call per item [s]."""
+    out = []
+    for item in items:
+        t0 = time.perf_counter()
+        fn(item)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def bench_tick(scenario: str = "paper_room", seed: int = 0) -> dict[str, float]:
+    """The whole control tick of a scenario, broken into its parts (medians, seconds).
+
+    Sensing is the laser, the IR and the return memory; gradient is ∇φ and φ at q; building is
+    the tick builder and the QP's rows; solving is the rest of the coordinator's decision.
+
+    Args:
+        scenario: Built-in scenario name.
+        seed: Seed.
+
+    Returns:
+        Median seconds: ``sensing``, ``gradient``, ``building``, ``solving`` and ``whole tick``
+        (one ``Simulator.step``, logging and clearance included).
+    """
+    from qpshare.coordinators import QPCoordinator
+    from qpshare.scenarios import load_scenario
+
+    sim = load_scenario(scenario).simulator()
+    ticks: list[Tick] = []
+    inner = sim.coordinator
+
+    class _Recorder:
+        delta = getattr(inner, "delta", 0.5)
+
+        def decide(self, tick: Tick) -> Any:
+            ticks.append(tick)
+            return inner.decide(tick)
+
+    sim.coordinator = _Recorder()
+    sim.reset(seed)
+    steps = []
+    while not sim.done:
+        t0 = time.perf_counter()
+        sim.step()
+        steps.append(time.perf_counter() - t0)
+    log = sim.log()
+    qp = inner if isinstance(inner, QPCoordinator) else QPCoordinator()
+    build = time_call_each(qp.build, ticks)
+    decide = time_call_each(qp.decide, ticks)
+    from qpshare.tick import build_tick
+
+    def rebuild(t: Tick) -> object:
+        return build_tick(
+            q=t.q,
+            theta=t.theta,
+            chair=sim.chair,
+            gradient=t.grad_phi,
+            returns=t.obstacles,
+            nu_prev=t.nu_prev,
+        )
+
+    builder = time_call_each(rebuild, ticks)
+    return {
+        "sensing": float(np.median(log["t_sense"])),
+        "gradient": float(np.median(log["t_gradient"])),
+        "building": statistics.median(builder) + statistics.median(build),
+        "solving": max(0.0, statistics.median(decide) - statistics.median(build)),
+        "whole tick": statistics.median(steps),
+        "ticks": float(len(steps)),
+    }
+
+
+def bench_scan(repeats: int = 500, baseline_repeats: int = 20, seed: int = 0) -> dict[str, float]:
+    """Time one 361-beam laser scan against the exact numpy traversal of the reference.
+
+    The world: a 1000 x 1000 grid at 5 cm with random boxes, 8 m range, 10 moving circles and 10
+    boxes (40 segments) unknown to the map; the baseline is :mod:`qpshare.reference`.
+
+    Args:
+        repeats: Timed scans (each from another random free pose).
+        baseline_repeats: Timed numpy scans.
+        seed: Seed of the world and the poses.
+
+    Returns:
+        Median seconds per scan of ``qpshare`` and ``numpy``, and their ``ratio``.
+    """
+    from qpshare.reference import numpy_grid_traversal, rays_vs_circles, rays_vs_segments
+    from qpshare.sensors import Laser
+    from qpshare.world import Circle, ConstantVelocity, Polygon, World
+
+    rng = np.random.default_rng(seed)
+    grid = random_rect_grid(1000, rng)
+    free = grid.cell_to_world(np.argwhere(grid.inflate(0.5).free))
+    obstacles: list[Circle | Polygon] = []
+    for _ in range(10):
+        c = free[rng.integers(len(free))]
+        obstacles.append(
+            Circle(
+                (float(c[0]), float(c[1])),
+                float(rng.uniform(0.2, 0.4)),
+                ConstantVelocity(*rng.uniform(-1.0, 1.0, 2)),
+            )
+        )
+    for _ in range(10):
+        c = free[rng.integers(len(free))]
+        w, h = rng.uniform(0.3, 1.0, 2)
+        obstacles.append(
+            Polygon(((c[0], c[1]), (c[0] + w, c[1]), (c[0] + w, c[1] + h), (c[0], c[1] + h)))
+        )
+    world = World(grid, obstacles)
+    laser = Laser(noise_std=0.0, offset=0.0)
+    poses = [
+        (*free[rng.integers(len(free))], float(rng.uniform(-math.pi, math.pi))) for _ in range(64)
+    ]
+    laser.scan(world, poses[0], 0.0)
+    ours = []
+    for k in range(repeats):
+        pose = poses[k % len(poses)]
+        t = 0.01 * k
+        t0 = time.perf_counter()
+        laser.scan(world, pose, t)
+        ours.append(time.perf_counter() - t0)
+    res = grid.resolution
+    theirs = []
+    for k in range(baseline_repeats):
+        x, y, th = poses[k % len(poses)]
+        t = 0.01 * k
+        t0 = time.perf_counter()
+        snap = world.snapshot(t)
+        g = grid.world_to_grid(np.array([x, y]))
+        ang = th - grid.origin[2] + laser.angles
+        r = numpy_grid_traversal(grid.occupied, float(g[0]), float(g[1]), ang, 8.0 / res) * res
+        r = np.minimum(r, rays_vs_circles(x, y, laser.angles + th, snap.circles))
+        r = np.minimum(r, rays_vs_segments(x, y, laser.angles + th, snap.segments))
+        theirs.append(time.perf_counter() - t0)
+    a, b = statistics.median(ours), statistics.median(theirs)
+    return {"qpshare": a, "numpy": b, "ratio": b / a}

@@ -107,11 +107,33 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from qpshare.bench import bench_navfn
+    from qpshare import bench
 
     if args.what in ("navfn", "all"):
-        result = bench_navfn(size=args.size, repeats=args.repeats)
-        print(result.report())
+        print(bench.bench_navfn(size=args.size, repeats=args.repeats).report())
+    if args.what in ("scan", "all"):
+        r = bench.bench_scan()
+        print(
+            "one 361-beam laser scan, 1000 x 1000 grid at 5 cm, 8 m, 10 moving circles and "
+            "40 segments (median µs):"
+        )
+        print(f"  qpshare Laser.scan      {r['qpshare'] * 1e6:9.1f}  (target <= 150)")
+        print(f"  numpy exact traversal   {r['numpy'] * 1e6:9.1f}")
+        print(f"  ratio numpy / qpshare   {r['ratio']:9.1f}x (target >= 10x)")
+    if args.what in ("solvers", "all"):
+        print(bench.solvers_report(bench.bench_solvers(n=args.problems)))
+        print("coordinators, median µs per decision on the same random ticks:")
+        for name, t in bench.bench_coordinators(n=args.problems).items():
+            print(f"  {name:20s} {t * 1e6:8.1f}")
+    if args.what in ("tick", "all"):
+        parts = bench.bench_tick(args.scenario)
+        ticks = int(parts.pop("ticks"))
+        print(
+            f"one control tick of {args.scenario} ({ticks} ticks, median µs; target <= 300 "
+            "for the whole tick):"
+        )
+        for name, t in parts.items():
+            print(f"  {name:12s} {t * 1e6:8.1f}")
     return 0
 
 
@@ -162,7 +184,11 @@ def _parser() -> argparse.ArgumentParser:
     run.set_defaults(func=_cmd_run)
 
     bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
-    bench.add_argument("what", nargs="?", default="all", choices=("navfn", "all"))
+    bench.add_argument(
+        "what", nargs="?", default="all", choices=("navfn", "scan", "solvers", "tick", "all")
+    )
+    bench.add_argument("--problems", type=int, default=300, help="QPs per size (300)")
+    bench.add_argument("--scenario", default="paper_room", help="scenario of the tick (paper_room)")
     bench.add_argument("--size", type=int, default=2000, help="grid cells per side (2000)")
     bench.add_argument("--repeats", type=int, default=5, help="timed repeats (5)")
     bench.set_defaults(func=_cmd_bench)

@@ -54,15 +54,20 @@ class HalfSpaces:
     soft: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __post_init__(self) -> None:
-        G = np.asarray(self.G, dtype=float).reshape(-1, 2)
-        h = np.asarray(self.h, dtype=float).reshape(-1)
+        G, h = self.G, self.h
+        if not (isinstance(G, np.ndarray) and G.dtype == np.float64 and G.ndim == 2):
+            G = np.asarray(G, dtype=float).reshape(-1, 2)
+        if not (isinstance(h, np.ndarray) and h.dtype == np.float64 and h.ndim == 1):
+            h = np.asarray(h, dtype=float).reshape(-1)
         if G.shape[0] != h.shape[0] or len(self.labels) != h.shape[0]:
             raise ValueError(
                 f"HalfSpaces: {G.shape[0]} rows of G, {h.shape[0]} of h, {len(self.labels)} labels"
             )
-        soft = np.asarray(self.soft, dtype=bool).reshape(-1)
-        if soft.shape[0] == 0:
-            soft = np.zeros(h.shape[0], dtype=bool)
+        soft = self.soft
+        if not (isinstance(soft, np.ndarray) and soft.dtype == np.bool_ and soft.shape == h.shape):
+            soft = np.asarray(soft, dtype=bool).reshape(-1)
+            if soft.shape[0] == 0:
+                soft = np.zeros(h.shape[0], dtype=bool)
         object.__setattr__(self, "G", G)
         object.__setattr__(self, "h", h)
         object.__setattr__(self, "soft", soft)
@@ -174,7 +179,12 @@ class ObstacleConstraint:
 
     def rows(self, tick: Tick) -> HalfSpaces | None:
         """One row per active return, or None when none is active."""
-        grad, clearance = self.active(tick)
+        return self.rows_from(*self.active(tick))
+
+    def rows_from(
+        self, grad: NDArray[np.float64], clearance: NDArray[np.float64]
+    ) -> HalfSpaces | None:
+        """The rows of already computed active returns (see :meth:`active`)."""
         if len(clearance) == 0:
             return None
         if self.barrier_gain > 0.0:

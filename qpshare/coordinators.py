@@ -194,7 +194,8 @@ class QPCoordinator:
         else:
             u_ref = _ZERO.copy()
             base = Mode.IDLE
-        parts = [self._goal.rows(tick), self._obstacles.rows(tick)]
+        grad, clearance = self._obstacles.active(tick)
+        parts = [self._goal.rows(tick), self._obstacles.rows_from(grad, clearance)]
         parts += [c.rows(tick) for c in self._limits]
         for b in self.behaviours:
             rows = b.rows(tick)
@@ -204,15 +205,15 @@ class QPCoordinator:
                 )
         rows = HalfSpaces.stack([p for p in parts if p is not None])
         stop = "return_inside" in tick.flags
-        if self.stop_rule == "paper" and np.any(u_ref):
-            grad, clearance = self._obstacles.active(tick)
-            if len(clearance):
-                closest = grad[int(np.argmin(clearance))]
-                stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
+        if self.stop_rule == "paper" and np.any(u_ref) and len(clearance):
+            closest = grad[int(np.argmin(clearance))]
+            stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
         return QPProblem(u_ref, rows, base, stop)
 
     def _solve(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the backend, check, fall back to exact: (result, backend used, fallback)."""
+        if not len(rows) or not check_answer(r, rows.G, rows.h, tol=0.0):
+            return QPResult(r.copy(), "optimal"), "trivial", ""
         try:
             res = self._backend.solve(rows.G, rows.h, r)
             problem = "" if res.status == "optimal" else res.status
@@ -235,24 +236,27 @@ class QPCoordinator:
         if problem.stop:
             info = SolverInfo(self._backend.name, "stop rule", time.perf_counter() - t0)
             return _stop(tick, self.chair, info, len(rows))
-        stages: list[tuple[tuple[str, ...], HalfSpaces]] = [((), rows)]
-        keep = np.ones(len(rows), dtype=bool)
-        labels = np.asarray(rows.labels)
-        for kind in ("acceleration", "soft", "goal"):
-            drop = rows.soft if kind == "soft" else labels == kind
-            if np.any(keep & drop):
-                keep = keep & ~drop
-                stages.append(((*stages[-1][0], kind), rows.select(keep)))
-        fallback = ""
-        for stage in stages:
-            relaxed, current = stage
-            res, used, fb = self._solve(current, problem.u_ref)
-            fallback = fallback or fb
-            if res.status == "optimal":
-                break
-        else:
-            info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
-            return _stop(tick, self.chair, info, len(rows))
+        relaxed: tuple[str, ...] = ()
+        current = rows
+        res, used, fallback = self._solve(current, problem.u_ref)
+        if res.status != "optimal":
+            # Give way in order; the rows are only sorted out in this rare case.
+            keep = np.ones(len(rows), dtype=bool)
+            labels = np.asarray(rows.labels)
+            for kind in ("acceleration", "soft", "goal"):
+                drop = rows.soft if kind == "soft" else labels == kind
+                if not np.any(keep & drop):
+                    continue
+                keep &= ~drop
+                relaxed = (*relaxed, kind)
+                current = rows.select(keep)
+                res, used, fb = self._solve(current, problem.u_ref)
+                fallback = fallback or fb
+                if res.status == "optimal":
+                    break
+            else:
+                info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
+                return _stop(tick, self.chair, info, len(rows))
         u = res.u
         residual = current.residual(u)
         scale = 1e-9 * (1.0 + np.abs(current.h))

@@ -150,6 +150,21 @@ class OccupancyGrid:
         gy = (-s * dx + c * dy) / self._resolution
         return np.stack([gx, gy], axis=-1)
 
+    def point_to_grid(self, x: float, y: float) -> tuple[float, float]:
+        """:meth:`world_to_grid` of one point, without arrays (for per-tick code).
+
+        Args:
+            x: World x [m].
+            y: World y [m].
+
+        Returns:
+            (col, row) grid coordinates [cells].
+        """
+        c, s = self._rotation()
+        dx = x - self._origin[0]
+        dy = y - self._origin[1]
+        return (c * dx + s * dy) / self._resolution, (-s * dx + c * dy) / self._resolution
+
     def grid_to_world(self, grid_points: ArrayLike) -> NDArray[np.float64]:
         """World points of continuous grid coordinates; the inverse of :meth:`world_to_grid`.
 

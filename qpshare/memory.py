@@ -1,20 +1,22 @@
 """A short memory of sensed returns, so obstacles that slip out of the sensors' view still count.
 
-The front laser sees 180° ahead of its mount and the IR sensors a few narrow cones behind, so an
+The front laser sees 180° ahead of its mount and the IR sensors a few narrow cones, so an
 obstacle the chair is sliding past soon lies beside it, unseen, just when a turn would swing the
-chair into it.  Keeping the returns of the last seconds (in the world frame, which the perfect
-state estimate of the paper's §2.1 allows) closes that blind spot.  A remembered return is
-forgotten when a beam of a current scan passes through where it was (the ray-tracing clearing of
-costmaps: a person who walked away is not remembered), when it is older than the horizon, or
-when the chair is far from it.  Returns are merged on a fine lattice, the newest winning, so the
-memory stays small.
+chair into it.  Keeping recent returns in the world frame (which the perfect state estimate of
+the paper's §2.1 allows) closes that blind spot.  A remembered return is forgotten when a beam of
+the current laser scan passes through where it was (the ray-tracing clearing of costmaps: a
+person who walked away is not remembered), when it is older than the horizon, or when the chair
+is far from it.  Returns are merged on a fine lattice, the newest winning, so the memory stays
+small.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.sensors import Scan
@@ -22,12 +24,79 @@ from qpshare.sensors import Scan
 __all__ = ["ReturnMemory"]
 
 
+@njit(cache=True)
+def _merge(
+    new: NDArray[np.float64],
+    old: NDArray[np.float64],
+    old_t: NDArray[np.float64],
+    t: float,
+    qx: float,
+    qy: float,
+    radius: float,
+    horizon: float,
+    cell: float,
+    scan_x: float,
+    scan_y: float,
+    scan_heading: float,
+    a0: float,
+    da: float,
+    ranges: NDArray[np.float64],
+    margin: float,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n_new = new.shape[0]
+    total = n_new + old.shape[0]
+    pts = np.empty((total, 2))
+    times = np.empty(total)
+    keys = np.empty(total, dtype=np.int64)
+    keep = np.zeros(total, dtype=np.bool_)
+    nb = ranges.shape[0]
+    for i in range(total):
+        if i < n_new:
+            x, y, ti = new[i, 0], new[i, 1], t
+        else:
+            x, y, ti = old[i - n_new, 0], old[i - n_new, 1], old_t[i - n_new]
+            if t - ti > horizon:
+                continue
+            if nb > 1:
+                dx, dy = x - scan_x, y - scan_y
+                b = math.atan2(dy, dx) - scan_heading
+                b = (b + math.pi) % (2.0 * math.pi) - math.pi
+                j = int(math.floor((b - a0) / da + 0.5))
+                if 0 <= j < nb and abs(b - (a0 + j * da)) <= 0.5 * da:
+                    seen = ranges[j]
+                    if not math.isnan(seen) and seen > math.hypot(dx, dy) + margin:
+                        continue
+        if math.hypot(x - qx, y - qy) > radius:
+            continue
+        pts[i, 0] = x
+        pts[i, 1] = y
+        times[i] = ti
+        keys[i] = (int(math.floor(x / cell)) << 32) ^ (int(math.floor(y / cell)) & 0xFFFFFFFF)
+        keep[i] = True
+    idx = np.flatnonzero(keep)
+    if idx.shape[0] == 0:
+        return np.zeros((0, 2)), np.zeros(0)
+    # newest first wins: a stable sort by key keeps the earliest (newest) index of each key
+    order = idx[np.argsort(keys[idx], kind="mergesort")]
+    out_n = 0
+    sel = np.empty(order.shape[0], dtype=np.int64)
+    last = 0
+    for k in range(order.shape[0]):
+        key = keys[order[k]]
+        if k == 0 or key != last:
+            sel[out_n] = order[k]
+            out_n += 1
+            last = key
+    sel = np.sort(sel[:out_n])
+    return pts[sel].copy(), times[sel].copy()
+
+
 @dataclass
 class ReturnMemory:
     """World points of recent returns.
 
     Attributes:
-        horizon: How long a return is remembered [s]; 0 remembers nothing but the current scan.
+        horizon: How long a return is remembered [s].
         radius: Only returns within this distance of the chair are kept [m].
         cell: Lattice size on which returns are merged [m].
         clear_margin: A beam clears a remembered return only if it reaches this much beyond it
@@ -46,30 +115,13 @@ class ReturnMemory:
         self._points = np.zeros((0, 2))
         self._times = np.zeros(0)
 
-    def _cleared(self, pts: NDArray[np.float64], scan: Scan) -> NDArray[np.bool_]:
-        """Remembered points that a beam of the scan passed through."""
-        ox, oy, heading = scan.origin
-        d = pts - np.array([ox, oy])
-        dist = np.hypot(d[:, 0], d[:, 1])
-        bearing = np.arctan2(d[:, 1], d[:, 0]) - heading
-        bearing = (bearing + np.pi) % (2.0 * np.pi) - np.pi
-        angles = scan.angles
-        if len(angles) < 2:
-            return np.zeros(len(pts), dtype=bool)
-        step = angles[1] - angles[0]
-        idx = np.rint((bearing - angles[0]) / step).astype(np.int64)
-        inside = (
-            (idx >= 0)
-            & (idx < len(angles))
-            & (np.abs(bearing - angles[np.clip(idx, 0, len(angles) - 1)]) <= 0.5 * step)
-        )
-        seen = np.where(inside, scan.ranges[np.clip(idx, 0, len(angles) - 1)], -np.inf)
-        seen = np.where(np.isnan(seen), -np.inf, seen)
-        cleared: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
-        return cleared
+    @property
+    def points(self) -> NDArray[np.float64]:
+        """The remembered world points (k, 2) [m]."""
+        return self._points.copy()
 
     def update(
-        self, points: ArrayLike, q: ArrayLike, t: float, scans: tuple[Scan, ...] = ()
+        self, points: ArrayLike, q: ArrayLike, t: float, scan: Scan | None = None
     ) -> NDArray[np.float64]:
         """Add a scan's returns and give back every remembered return near the chair.
 
@@ -77,29 +129,25 @@ class ReturnMemory:
             points: World points (k, 2) sensed at time t [m].
             q: The chair's controlled point [m].
             t: Time [s].
-            scans: Current scans whose beams clear the remembered returns they pass through
-                (beams of evenly spaced scans only).
+            scan: The current laser scan (evenly spaced beams), whose beams clear the
+                remembered returns they pass through.
 
         Returns:
             Remembered world points (m, 2) within ``radius`` of q, merged on the lattice.
         """
-        new = np.asarray(points, dtype=float).reshape(-1, 2)
-        old, old_t = self._points, self._times
-        for scan in scans:
-            if len(old):
-                keep_old = ~self._cleared(old, scan)
-                old, old_t = old[keep_old], old_t[keep_old]
-        self._points, self._times = old, old_t
-        pts = np.vstack([new, self._points])
-        times = np.concatenate([np.full(len(new), t), self._times])
-        qq = np.asarray(q, dtype=float).reshape(2)
-        keep = (t - times <= self.horizon) & (np.hypot(*(pts - qq).T) <= self.radius)
-        pts, times = pts[keep], times[keep]
-        if len(pts):
-            keys = np.floor(pts / self.cell).astype(np.int64)
-            _, first = np.unique(keys, axis=0, return_index=True)
-            first.sort()
-            pts, times = pts[first], times[first]
-        self._points, self._times = pts, times
-        out: NDArray[np.float64] = pts.copy()
-        return out
+        new = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        qx, qy = (float(v) for v in np.asarray(q, dtype=float).reshape(2))
+        if scan is not None and len(scan.angles) > 1:
+            sx, sy, sh = scan.origin
+            a0 = float(scan.angles[0])
+            da = float(scan.angles[1] - scan.angles[0])
+            ranges = np.ascontiguousarray(scan.ranges, dtype=float)
+        else:
+            sx = sy = sh = a0 = 0.0
+            da = 1.0
+            ranges = np.zeros(0)
+        self._points, self._times = _merge(
+            new, self._points, self._times, float(t), qx, qy, self.radius, self.horizon,
+            self.cell, sx, sy, sh, a0, da, ranges, self.clear_margin,
+        )  # fmt: skip
+        return self._points.copy()

@@ -214,6 +214,17 @@ class NavigationFunction:
         world[:, 1] = (s * grad[:, 0] + c * grad[:, 1]) / self._grid.resolution
         return val.reshape(p.shape[:-1]), world.reshape(p.shape)
 
+    def evaluate(self, points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """φ and ∇φ at world points in one pass (see :meth:`value` and :meth:`gradient`).
+
+        Args:
+            points: A point (2,) or points (..., 2) [m].
+
+        Returns:
+            (values, gradients).
+        """
+        return self._evaluate(points)
+
     def value(self, points: ArrayLike) -> NDArray[np.float64]:
         """φ at world points, interpolated bilinearly between cell centres.
 

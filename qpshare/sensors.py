@@ -7,10 +7,12 @@ minimum range, ``nan`` an invalid reading (a dropout).  Ranges are exact (see
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from qpshare import _raycast
@@ -51,11 +53,32 @@ class Scan:
         which is the conservative reading for collision avoidance.  ``nan`` and ``+inf`` show
         nothing.
         """
-        close = self.ranges == -np.inf
-        ok = np.isfinite(self.ranges) | close
-        r = np.where(close, self.range_min, self.ranges)[ok]
-        a = self.angles[ok] + self.origin[2]
-        return np.stack([self.origin[0] + r * np.cos(a), self.origin[1] + r * np.sin(a)], axis=1)
+        x, y, heading = self.origin
+        return _obstacle_points(self.ranges, self.angles, x, y, heading, self.range_min)
+
+
+@njit(cache=True)
+def _obstacle_points(
+    ranges: NDArray[np.float64],
+    angles: NDArray[np.float64],
+    x: float,
+    y: float,
+    heading: float,
+    range_min: float,
+) -> NDArray[np.float64]:
+    out = np.empty((ranges.shape[0], 2))
+    k = 0
+    for i in range(ranges.shape[0]):
+        r = ranges[i]
+        if r == -np.inf:
+            r = range_min
+        elif not math.isfinite(r):
+            continue
+        a = angles[i] + heading
+        out[k, 0] = x + r * math.cos(a)
+        out[k, 1] = y + r * math.sin(a)
+        k += 1
+    return out[:k].copy()
 
 
 def cast(
@@ -88,20 +111,12 @@ def cast(
     grid = world.grid
     res = grid.resolution
     yaw = grid.origin[2]
-    g = grid.world_to_grid(np.array([x, y]))
-    snap = world.snapshot(t)
-    circles = np.empty_like(snap.circles)
-    if len(circles):
-        circles[:, :2] = grid.world_to_grid(snap.circles[:, :2])
-        circles[:, 2] = snap.circles[:, 2] / res
-    segments = np.empty_like(snap.segments)
-    if len(segments):
-        segments[:, :2] = grid.world_to_grid(snap.segments[:, :2])
-        segments[:, 2:] = grid.world_to_grid(snap.segments[:, 2:])
+    gx, gy = grid.point_to_grid(x, y)
+    circles, segments = world.grid_shapes(t)
     out: NDArray[np.float64] = _raycast.cast_fan(
         world.occupancy,
-        float(g[0]),
-        float(g[1]),
+        gx,
+        gy,
         heading - yaw,
         first_angle,
         step,
@@ -171,9 +186,7 @@ class Laser:
     @property
     def angles(self) -> NDArray[np.float64]:
         """Beam angles relative to the heading [rad]."""
-        return np.asarray(
-            -0.5 * self.fov + self.angular_resolution * np.arange(self.n_beams), float
-        )
+        return _fan_angles(self.fov, self.angular_resolution, self.n_beams)
 
     def scan(
         self,
@@ -210,6 +223,20 @@ class Laser:
         return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max)
 
 
+@functools.lru_cache(maxsize=32)
+def _fan_angles(fov: float, step: float, n: int) -> NDArray[np.float64]:
+    out = np.asarray(-0.5 * fov + step * np.arange(n), dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _cone_offsets(cone: float, k: int) -> NDArray[np.float64]:
+    out = np.zeros(1) if k == 1 else np.linspace(-0.5 * cone, 0.5 * cone, k)
+    out.setflags(write=False)
+    return out
+
+
 @dataclass(frozen=True)
 class IRSensors:
     """Rear infrared proximity sensors: a few narrow cones behind the chair.
@@ -242,6 +269,21 @@ class IRSensors:
     dropout: float = 0.0
     offset: float = 0.0
 
+    def _exact(
+        self, world: World, x: float, y: float, heading: float, t: float
+    ) -> NDArray[np.float64]:
+        grid = world.grid
+        gx, gy = grid.point_to_grid(x, y)
+        circles, segments = world.grid_shapes(t)
+        offsets = _cone_offsets(self.cone, self.rays_per_cone)
+        angles = (np.asarray(self.bearings)[:, None] + offsets[None, :]).ravel()
+        angles = angles + (heading - grid.origin[2])
+        r = _raycast.cast_rays(
+            world.occupancy, gx, gy, angles, self.range_max / grid.resolution, circles, segments
+        )
+        exact: NDArray[np.float64] = r.reshape(len(self.bearings), -1).min(axis=1) * grid.resolution
+        return exact
+
     def scan(
         self,
         world: World,
@@ -262,16 +304,7 @@ class IRSensors:
         """
         x, y, th = (float(v) for v in pose)
         sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
-        k = self.rays_per_cone
-        step = self.cone / (k - 1) if k > 1 else 0.0
-        exact = np.array(
-            [
-                cast(
-                    world, sx, sy, th, b - 0.5 * self.cone * (k > 1), step, k, self.range_max, t
-                ).min()
-                for b in self.bearings
-            ]
-        )
+        exact = self._exact(world, sx, sy, th, t)
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
         return Scan(
             np.asarray(self.bearings, dtype=float),

@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.constraints import GoalConstraint, ObstacleConstraint
+from qpshare.constraints import GoalConstraint
 from qpshare.coordinators import Coordinator
 from qpshare.memory import ReturnMemory
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams, ChairState, J, apply_limits, integrate
 from qpshare.sensors import IRSensors, Laser
-from qpshare.tick import Decision, Mode, build_tick
+from qpshare.tick import Decision, Mode, Tick, build_tick
 from qpshare.users import Autonomous, Observation, User
 from qpshare.world import World
 
@@ -166,6 +166,7 @@ class Simulator:
         if not (math.isfinite(self.dt) and self.dt > 0.0):
             raise ValueError(f"dt: expected a positive number of seconds, got {self.dt}")
         self._delta = float(getattr(self.coordinator, "delta", 0.5))
+        self._phi_limit = float(getattr(self.coordinator, "phi_limit", 2.0 * math.pi / 3.0))
         self.reset(seed=None)
 
     # ------------------------------------------------------------------ state
@@ -189,6 +190,7 @@ class Simulator:
         self._rows: list[list[float]] = []
         self._in_collision = False
         self._collisions = 0
+        self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
         if self.memory is not None:
             self.memory.clear()
         self.done = False
@@ -226,14 +228,14 @@ class Simulator:
         returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
         q = self.q
         if self.memory is not None:
-            returns = self.memory.update(returns, q, self.time, (laser,))
+            returns = self.memory.update(returns, q, self.time, laser)
         t1 = time.perf_counter()
         gradient = None
         phi = math.nan
         speed = self.goal_speed or self.chair.v_max
         if self.nav is not None:
-            gradient = self.nav.gradient(q)
-            phi = float(self.nav.value(q))
+            value, gradient = self.nav.evaluate(q)
+            phi = float(value)
             speed = speed * min(1.0, max(0.15, phi / self.slow_radius))
         t2 = time.perf_counter()
         obs = Observation(self.time, pose, q, _descent_direction(gradient))
@@ -255,7 +257,7 @@ class Simulator:
         nu = apply_limits(decision.nu, self.state.nu, self.chair, self.dt)
         u_exec = J(self.state.theta, self.chair.d) @ nu
         violated, violation = self._violations(tick, u_exec)
-        clearance = self.world.clearance(q, self.chair.radius, self.time)
+        clearance = self._clearance
         uh = np.full(2, np.nan) if tick.u_h is None else tick.u_h
         self._rows.append(
             [
@@ -291,30 +293,35 @@ class Simulator:
         self._check_end()
         return decision
 
-    def _violations(self, tick: Any, u: NDArray[np.float64]) -> tuple[int, float]:
-        """Rows of the paper (goal, active obstacles) the executed velocity violates."""
-        rows = [
-            r
-            for r in (
-                GoalConstraint().rows(tick),
-                ObstacleConstraint(self.chair, self._delta).rows(tick),
-            )
-            if r is not None
-        ]
-        if not rows:
-            return 0, 0.0
-        worst = 0.0
+    def _violations(self, tick: Tick, u: NDArray[np.float64]) -> tuple[int, float]:
+        """Rows of the paper (goal unless dropped, active obstacles) the executed u violates.
+
+        Returns:
+            The number of violated rows and the largest violation, as a speed along the row's
+            unit normal [m/s] (0 when none is violated).
+        """
         count = 0
-        for r in rows:
-            norms = np.hypot(r.G[:, 0], r.G[:, 1])
-            res = (r.G @ u - r.h) / np.where(norms > 0, norms, 1.0)
-            count += int(np.sum(res > 1e-9))
-            worst = max(worst, float(res.max()))
-        return count, worst
+        worst = 0.0
+        goal = GoalConstraint(self._phi_limit)
+        if tick.grad_phi is not None and not goal.dropped(tick):
+            g = tick.grad_phi
+            along = float(g @ u) / math.hypot(g[0], g[1])
+            count += along > 1e-9
+            worst = max(worst, along)
+        diff = tick.obstacles - tick.q
+        dist = np.hypot(diff[:, 0], diff[:, 1])
+        near = (dist - self.chair.radius < self._delta) & (dist > 0.0)
+        if near.any():
+            closing = (diff[near] @ u) / dist[near]
+            count += int(np.count_nonzero(closing > 1e-9))
+            worst = max(worst, float(closing.max()))
+        return int(count), worst
 
     def _check_end(self) -> None:
         q = self.q
-        colliding = self.world.collides(q, self.chair.radius, self.time)
+        # the clearance at the end of this tick is the one logged at the start of the next
+        self._clearance = self.world.clearance(q, self.chair.radius, self.time, max_distance=1.5)
+        colliding = self._clearance < 0.0
         if colliding and not self._in_collision:
             self._collisions += 1
         self._in_collision = colliding

@@ -18,8 +18,12 @@ A backend only solves; the coordinator checks every answer itself (see
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+import os
+import sys
+import warnings
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -119,6 +123,10 @@ class DAQPBackend:
 class OSQPBackend:
     """OSQP with one persistent workspace, warm-started from the previous answer.
 
+    Settings: tolerances of 1e-10 with solution polishing, and rho = 1 (P is the identity and the
+    rows have unit length, so no rescaling is needed; the default rho = 0.1 left one problem in
+    300 unconverged after 200,000 iterations on the test corpus).
+
     The constraint matrix is stored densely with a fixed capacity of rows; unused rows are
     ``-inf <= 0 <= inf``, so the workspace is only set up again when a problem has more rows
     than the capacity (which then doubles).
@@ -126,9 +134,10 @@ class OSQPBackend:
 
     name = "osqp"
     settings: dict[str, Any] = {  # noqa: RUF012
-        "eps_abs": 1e-11,
-        "eps_rel": 1e-11,
-        "max_iter": 20000,
+        "rho": 1.0,
+        "eps_abs": 1e-10,
+        "eps_rel": 1e-10,
+        "max_iter": 200000,
         "polishing": True,
         "polish_refine_iter": 10,
         "warm_starting": True,
@@ -192,7 +201,8 @@ class CasadiBackend:
             ca = self._ca
             spec = {"h": ca.Sparsity.dense(2, 2), "a": ca.Sparsity.dense(m, 2)}
             opts = {"printLevel": "none", "error_on_fail": False, "verbose": False}
-            self._solvers[m] = ca.conic(f"qp{m}", "qpoases", spec, opts)
+            with _quiet_stdout():  # qpOASES prints its licence banner on creation
+                self._solvers[m] = ca.conic(f"qp{m}", "qpoases", spec, opts)
         return self._solvers[m]
 
     def solve(
@@ -229,11 +239,30 @@ class QpsolversBackend:
         self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
     ) -> QPResult:
         """Solve one problem."""
-        problem = self._qp.Problem(self._P, -np.asarray(r, dtype=float), G, h)
-        sol = self._qp.solve_problem(problem, solver=self._solver)
+        Gm = sparse.csc_matrix(G) if self._solver == "osqp" else G
+        problem = self._qp.Problem(self._P, -np.asarray(r, dtype=float), Gm, h)
+        with warnings.catch_warnings():
+            # qpsolvers' own warnings about its solvers (status words, deprecations): the
+            # status is read from the solution and reported by the coordinator instead.
+            warnings.simplefilter("ignore")
+            sol = self._qp.solve_problem(problem, solver=self._solver, verbose=False)
         if sol.found and sol.x is not None:
             return QPResult(np.asarray(sol.x, dtype=float), "optimal")
         return QPResult(np.zeros(2), "not found")
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """Silence writes to file descriptor 1 (C libraries print there, not to sys.stdout)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def _qpsolvers_names() -> list[str]:

@@ -203,13 +203,31 @@ class Snapshot:
         time: The instant [s].
         circles: Array (k, 3) of (x, y, radius) [m].
         segments: Array (m, 4) of polygon edges (ax, ay, bx, by) [m].
-        polygons: Corners of each polygon [m].
+        shift: Displacement (p, 2) of each polygon at this instant [m].
     """
 
     time: float
     circles: NDArray[np.float64]
     segments: NDArray[np.float64]
-    polygons: tuple[NDArray[np.float64], ...]
+    shift: NDArray[np.float64]
+    _base: list[NDArray[np.float64]] = field(default_factory=list, repr=False)
+
+    @property
+    def polygons(self) -> tuple[NDArray[np.float64], ...]:
+        """Corners of each polygon at this instant [m]."""
+        return tuple(v + s for v, s in zip(self._base, self.shift, strict=True))
+
+
+def _offsets(motions: list[Motion], t: float) -> NDArray[np.float64]:
+    """Displacements (k, 2) of several obstacles at time t [m]."""
+    out = np.zeros((len(motions), 2))
+    for i, m in enumerate(motions):
+        if isinstance(m, ConstantVelocity):
+            out[i, 0] = m.vx * t
+            out[i, 1] = m.vy * t
+        elif not isinstance(m, Static):
+            out[i] = m.offset(t)
+    return out
 
 
 def _point_in_polygon(p: NDArray[np.float64], poly: NDArray[np.float64]) -> bool:
@@ -248,6 +266,18 @@ class World:
         self.grid = grid
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self._occ = _raycast.pad(grid.occupied)
+        self._cache: tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]] | None = None
+        # Shapes at t = 0 and, for straight-line motions, their velocities: a snapshot is then
+        # a few array operations; only other motions (waypoints) are evaluated one by one.
+        circles = [o for o in self.obstacles if isinstance(o, Circle)]
+        polys = [o for o in self.obstacles if isinstance(o, Polygon)]
+        self._circles0 = np.array([(*o.center, o.radius) for o in circles], float).reshape(-1, 3)
+        self._circle_motion = [o.motion for o in circles]
+        self._poly0 = [np.asarray(o.vertices, dtype=float) for o in polys]
+        self._poly_motion = [o.motion for o in polys]
+        edges = [np.hstack([v, np.roll(v, -1, axis=0)]) for v in self._poly0]
+        self._segments0 = np.vstack(edges) if edges else np.zeros((0, 4))
+        self._seg_owner = np.repeat(np.arange(len(polys)), [len(v) for v in self._poly0])
 
     @property
     def occupancy(self) -> NDArray[np.uint8]:
@@ -263,15 +293,48 @@ class World:
         Returns:
             Their shapes as arrays.
         """
-        circles = [(*o.center_at(t), o.radius) for o in self.obstacles if isinstance(o, Circle)]
-        polys = tuple(o.vertices_at(t) for o in self.obstacles if isinstance(o, Polygon))
-        segs = [np.hstack([p, np.roll(p, -1, axis=0)]) for p in polys]
-        return Snapshot(
-            time=t,
-            circles=np.asarray(circles, dtype=float).reshape(-1, 3),
-            segments=np.vstack(segs) if segs else np.zeros((0, 4)),
-            polygons=polys,
-        )
+        return self._shapes(t)[1]
+
+    def grid_shapes(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The unmodelled obstacles at time t in grid units, as the ray caster reads them.
+
+        Args:
+            t: Time [s].
+
+        Returns:
+            Circles (k, 3) as (x, y, radius) and segments (m, 4) [cells].
+        """
+        _, _, circles, segments = self._shapes(t)
+        return circles, segments
+
+    def _shapes(self, t: float) -> tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]]:
+        # One snapshot per instant: the laser, the IR sensors and the clearance share it.
+        if self._cache is not None and self._cache[0] == t:
+            return self._cache
+        circles = self._circles0.copy()
+        if len(circles):
+            circles[:, :2] += _offsets(self._circle_motion, t)
+        segments = self._segments0.copy()
+        shift = np.zeros((0, 2))
+        if len(self._poly0):
+            shift = _offsets(self._poly_motion, t)
+            segments[:, :2] += shift[self._seg_owner]
+            segments[:, 2:] += shift[self._seg_owner]
+        snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
+        x0, y0, yaw = self.grid.origin
+        res = self.grid.resolution
+        c, s = math.cos(yaw), math.sin(yaw)
+        to_grid = np.array([[c, -s], [s, c]]) / res
+        gc = circles.copy()
+        gc[:, 0] -= x0
+        gc[:, 1] -= y0
+        gc[:, :2] = gc[:, :2] @ to_grid
+        gc[:, 2] /= res
+        gs = segments - np.array([x0, y0, x0, y0])
+        gs[:, :2] = gs[:, :2] @ to_grid
+        gs[:, 2:] = gs[:, 2:] @ to_grid
+        self._cache = (t, snap, gc, gs)
+        return self._cache
 
     def without_obstacles(self) -> World:
         """The same static grid with no unmodelled obstacle (the world the planner assumes)."""
@@ -289,9 +352,9 @@ class World:
             The distance, 0 inside an obstacle; ``inf`` when nothing is within reach.
         """
         p = np.asarray(point, dtype=float).reshape(2)
-        g = self.grid.world_to_grid(p)
+        gx, gy = self.grid.point_to_grid(float(p[0]), float(p[1]))
         res = self.grid.resolution
-        d = _raycast.grid_clearance(self._occ, float(g[0]), float(g[1]), max_distance / res) * res
+        d = _raycast.grid_clearance(self._occ, gx, gy, max_distance / res) * res
         snap = self.snapshot(t)
         if len(snap.circles):
             gap = np.hypot(*(snap.circles[:, :2] - p).T) - snap.circles[:, 2]
