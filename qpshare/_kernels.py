@@ -501,3 +501,15 @@ def eikonal(
         fullest = count.max()
         k += 1
     dist[:, :] = flat2[1:-1, 1:-1]
+
+
+@njit(cache=True)
+def field_at(
+    phi: NDArray[np.float64], reach: NDArray[np.bool_], x: float, y: float, unit: float
+) -> tuple[float, float, float]:
+    """:func:`interpolate_field` at one grid point: (value, d/dcol, d/drow)."""
+    pt = np.empty((1, 2))
+    pt[0, 0] = x
+    pt[0, 1] = y
+    val, grad = interpolate_field(phi, reach, pt, unit)
+    return val[0], grad[0, 0], grad[0, 1]

@@ -20,17 +20,27 @@ _TIE = 1e-12
 
 
 PAD = 2
+SHIFT = 5
+BLOCK = 1 << SHIFT
 
 
 @njit(cache=True)
 def cast_grid(
-    occ: NDArray[np.uint8], x0: float, y0: float, dx: float, dy: float, max_t: float
+    occ: NDArray[np.uint8],
+    coarse: NDArray[np.uint8],
+    x0: float,
+    y0: float,
+    dx: float,
+    dy: float,
+    max_t: float,
 ) -> float:
     """Distance along a unit ray to the first occupied closed cell box, or ``inf``.
 
     Args:
         occ: Occupancy (rows + 2 PAD, cols + 2 PAD), non-zero where occupied, with a border of
             PAD free cells around the grid (see :func:`pad`).
+        coarse: Blocks of BLOCK x BLOCK cells, non-zero where the block or a cell next to it is
+            occupied (see :func:`blocks`).
         x0: Ray origin, grid x (column direction) [cells], in the unpadded grid.
         y0: Ray origin, grid y (row direction) [cells], in the unpadded grid.
         dx: Unit direction, x component.
@@ -69,7 +79,7 @@ def cast_grid(
         t_in = max(t_in - 1.0, 0.0)
         x0s = x0 + t_in * dx
         y0s = y0 + t_in * dy
-        t = cast_grid(occ, x0s, y0s, dx, dy, max_t - t_in)
+        t = cast_grid(occ, coarse, x0s, y0s, dx, dy, max_t - t_in)
         return t + t_in
     on_v = x0 == cx
     on_h = y0 == cy
@@ -99,11 +109,34 @@ def cast_grid(
     kx = sx
     ky = sy * stride
     while True:
+        # skip a whole block when neither it nor the cells around it hold an obstacle
+        if coarse[(cy + BLOCK) >> SHIFT, (cx + BLOCK) >> SHIFT] == 0:
+            bx0 = ((cx + BLOCK) >> SHIFT) * BLOCK - BLOCK
+            by0 = ((cy + BLOCK) >> SHIFT) * BLOCK - BLOCK
+            ex = ((bx0 + BLOCK - x0) / dx if sx > 0 else (bx0 - x0) / dx) if sx != 0 else np.inf
+            ey = ((by0 + BLOCK - y0) / dy if sy > 0 else (by0 - y0) / dy) if sy != 0 else np.inf
+            te = min(ex, ey)
+            if te > stop:
+                return np.inf
+            if ex < ey - tol:
+                cx = bx0 + BLOCK if sx > 0 else bx0 - 1
+                cy = min(max(int(math.floor(y0 + te * dy)), by0), by0 + BLOCK - 1)
+            elif ey < ex - tol:
+                cy = by0 + BLOCK if sy > 0 else by0 - 1
+                cx = min(max(int(math.floor(x0 + te * dx)), bx0), bx0 + BLOCK - 1)
+            else:
+                cx = bx0 + BLOCK if sx > 0 else bx0 - 1
+                cy = by0 + BLOCK if sy > 0 else by0 - 1
+            tx = ((cx + 1) - x0) / dx if sx > 0 else ((cx - x0) / dx if sx < 0 else np.inf)
+            ty = ((cy + 1) - y0) / dy if sy > 0 else ((cy - y0) / dy if sy < 0 else np.inf)
+            k = (cy + PAD) * stride + cx + PAD
+            continue
         if tx < ty - tol:
             t = tx
             if t > stop:
                 return np.inf
             k += kx
+            cx += sx
             tx += step_tx
             hit = flat[k] != 0 or (graze_h and flat[k - stride] != 0)
         elif ty < tx - tol:
@@ -111,6 +144,7 @@ def cast_grid(
             if t > stop:
                 return np.inf
             k += ky
+            cy += sy
             ty += step_ty
             hit = flat[k] != 0 or (graze_v and flat[k - 1] != 0)
         else:
@@ -119,6 +153,8 @@ def cast_grid(
                 return np.inf
             hit = flat[k + kx] != 0 or flat[k + ky] != 0 or flat[k + kx + ky] != 0
             k += kx + ky
+            cx += sx
+            cy += sy
             tx += step_tx
             ty += step_ty
         if hit:
@@ -129,6 +165,29 @@ def pad(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
     """The occupancy layout :func:`cast_grid` reads: uint8 with a free border of PAD cells."""
     out = np.zeros((occupied.shape[0] + 2 * PAD, occupied.shape[1] + 2 * PAD), dtype=np.uint8)
     out[PAD:-PAD, PAD:-PAD] = occupied
+    return out
+
+
+def blocks(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """The coarse layout :func:`cast_grid` skips empty space with.
+
+    Block (i, j) covers cells ``[(j-1) B, j B) x [(i-1) B, i B)`` (one block of margin before the
+    grid, so cells from -B on have a block) and is 1 when an occupied cell lies in it or next to
+    it: a ray inside an empty block can then touch no occupied box, not even at a corner.
+    """
+    rows, cols = occupied.shape
+    grown = np.zeros((rows + 2, cols + 2), dtype=bool)
+    for dr in (0, 1, 2):
+        for dc in (0, 1, 2):
+            grown[dr : dr + rows, dc : dc + cols] |= occupied
+    # grown[r + 1, c + 1] covers cell (r, c) and its neighbours; place it at cell offset B
+    nb_r = (rows + 2 * BLOCK) // BLOCK + 2
+    nb_c = (cols + 2 * BLOCK) // BLOCK + 2
+    canvas = np.zeros((nb_r * BLOCK, nb_c * BLOCK), dtype=bool)
+    canvas[BLOCK - 1 : BLOCK - 1 + rows + 2, BLOCK - 1 : BLOCK - 1 + cols + 2] = grown
+    out: NDArray[np.uint8] = np.asarray(
+        canvas.reshape(nb_r, BLOCK, nb_c, BLOCK).any(axis=(1, 3)), dtype=np.uint8
+    )
     return out
 
 
@@ -198,6 +257,7 @@ def _beam_span(lo: float, width: float, base: float, da: float, n: int) -> tuple
 @njit(cache=True)
 def cast_fan(
     occ: NDArray[np.uint8],
+    coarse: NDArray[np.uint8],
     x0: float,
     y0: float,
     heading: float,
@@ -212,6 +272,7 @@ def cast_fan(
 
     Args:
         occ: Occupancy as :func:`pad` lays it out.
+        coarse: Blocks as :func:`blocks` lays them out.
         x0: Origin, grid x [cells].
         y0: Origin, grid y [cells].
         heading: Heading of the sensor in the grid frame [rad].
@@ -270,7 +331,7 @@ def cast_fan(
                 best[i] = t
     for i in range(n):
         limit = min(max_t, best[i])
-        t = cast_grid(occ, x0, y0, dirx[i], diry[i], limit)
+        t = cast_grid(occ, coarse, x0, y0, dirx[i], diry[i], limit)
         if t < best[i]:
             best[i] = t
         if best[i] > max_t:
@@ -317,6 +378,7 @@ def grid_clearance(occ: NDArray[np.uint8], x0: float, y0: float, max_d: float) -
 @njit(cache=True)
 def cast_rays(
     occ: NDArray[np.uint8],
+    coarse: NDArray[np.uint8],
     x0: float,
     y0: float,
     angles: NDArray[np.float64],
@@ -328,6 +390,7 @@ def cast_rays(
 
     Args:
         occ: Occupancy as :func:`pad` lays it out.
+        coarse: Blocks as :func:`blocks` lays them out.
         x0: Origin, grid x [cells].
         y0: Origin, grid y [cells].
         angles: Ray directions in the grid frame (n,) [rad].
@@ -351,6 +414,6 @@ def cast_rays(
         for k in range(segments.shape[0]):
             s = segments[k]
             best = min(best, _ray_segment(x0, y0, dx, dy, s[0], s[1], s[2], s[3]))
-        best = min(best, cast_grid(occ, x0, y0, dx, dy, min(max_t, best)))
+        best = min(best, cast_grid(occ, coarse, x0, y0, dx, dy, min(max_t, best)))
         out[i] = best if best <= max_t else np.inf
     return out

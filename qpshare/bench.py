@@ -360,8 +360,11 @@ def time_call_each(fn: Callable[[Tick], object], items: list[Tick]) -> list[floa
     return out
 
 
-def bench_tick(scenario: str = "paper_room", seed: int = 0) -> dict[str, float]:
-    """The whole control tick of a scenario, broken into its parts (medians, seconds).
+def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> dict[str, float]:
+    """The whole control tick of a scenario, broken into its parts (seconds).
+
+    Each figure is the median over ``runs`` episodes of the per-episode median, so one noisy
+    stretch of a shared machine does not decide it.
 
     Sensing is the laser, the IR and the return memory; gradient is ∇φ and φ at q; building is
     the tick builder and the QP's rows; solving is the rest of the coordinator's decision.
@@ -369,11 +372,17 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0) -> dict[str, float]:
     Args:
         scenario: Built-in scenario name.
         seed: Seed.
+        runs: Episodes to take the median over.
 
     Returns:
         Median seconds: ``sensing``, ``gradient``, ``building``, ``solving`` and ``whole tick``
-        (one ``Simulator.step``, logging and clearance included).
+        (one ``Simulator.step``, logging and clearance included), and ``ticks`` per episode.
     """
+    per_run = [_tick_parts(scenario, seed) for _ in range(runs)]
+    return {k: statistics.median(r[k] for r in per_run) for k in per_run[0]}
+
+
+def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
     from qpshare.coordinators import QPCoordinator
     from qpshare.scenarios import load_scenario
 

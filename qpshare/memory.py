@@ -104,7 +104,7 @@ class ReturnMemory:
     """
 
     horizon: float = 10.0
-    radius: float = 2.0
+    radius: float = 1.2
     cell: float = 0.04
     clear_margin: float = 0.1
     _points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)), repr=False)

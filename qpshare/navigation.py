@@ -214,6 +214,27 @@ class NavigationFunction:
         world[:, 1] = (s * grad[:, 0] + c * grad[:, 1]) / self._grid.resolution
         return val.reshape(p.shape[:-1]), world.reshape(p.shape)
 
+    def evaluate_point(self, x: float, y: float) -> tuple[float, NDArray[np.float64]]:
+        """φ and ∇φ at one point, without the array handling of :meth:`evaluate` (per tick).
+
+        Args:
+            x: World x [m].
+            y: World y [m].
+
+        Returns:
+            (value, gradient (2,)).
+        """
+        gx, gy = self._grid.point_to_grid(x, y)
+        val, gcol, grow = _kernels.field_at(
+            self._phi, self._reachable, gx, gy, self._grid.resolution
+        )
+        yaw = self._grid.origin[2]
+        res = self._grid.resolution
+        if yaw == 0.0:
+            return val, np.array([gcol / res, grow / res])
+        c, s = math.cos(yaw), math.sin(yaw)
+        return val, np.array([(c * gcol - s * grow) / res, (s * gcol + c * grow) / res])
+
     def evaluate(self, points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """φ and ∇φ at world points in one pass (see :meth:`value` and :meth:`gradient`).
 

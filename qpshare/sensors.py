@@ -115,6 +115,7 @@ def cast(
     circles, segments = world.grid_shapes(t)
     out: NDArray[np.float64] = _raycast.cast_fan(
         world.occupancy,
+        world.blocks,
         gx,
         gy,
         heading - yaw,
@@ -129,6 +130,29 @@ def cast(
     return ranges
 
 
+@njit(cache=True)
+def _rep117(
+    r: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    drop: NDArray[np.bool_],
+    range_min: float,
+    range_max: float,
+) -> NDArray[np.float64]:
+    out = np.empty_like(r)
+    for i in range(r.shape[0]):
+        v = r[i]
+        if math.isfinite(v):
+            v += noise[i]
+        if drop[i]:
+            v = np.nan
+        elif v > range_max:
+            v = np.inf
+        elif v < range_min:
+            v = -np.inf
+        out[i] = v
+    return out
+
+
 def _finish(
     exact: NDArray[np.float64],
     range_min: float,
@@ -137,15 +161,16 @@ def _finish(
     dropout: float,
     rng: np.random.Generator | None,
 ) -> NDArray[np.float64]:
-    r = exact.copy()
+    """Noise, dropout and the REP 117 values on exact ranges."""
+    n = exact.shape[0]
+    noise: NDArray[np.float64] = np.zeros(n)
+    drop: NDArray[np.bool_] = np.zeros(n, dtype=np.bool_)
     if rng is not None and noise_std > 0.0:
-        finite = np.isfinite(r)
-        r[finite] += rng.normal(0.0, noise_std, int(finite.sum()))
-    r[r > range_max] = np.inf
-    r[r < range_min] = -np.inf
+        noise = np.asarray(rng.normal(0.0, noise_std, n), dtype=np.float64)
     if rng is not None and dropout > 0.0:
-        r[rng.random(r.shape[0]) < dropout] = np.nan
-    return r
+        drop = np.asarray(rng.random(n) < dropout, dtype=np.bool_)
+    out: NDArray[np.float64] = _rep117(exact, noise, drop, range_min, range_max)
+    return out
 
 
 @dataclass(frozen=True)
@@ -279,7 +304,14 @@ class IRSensors:
         angles = (np.asarray(self.bearings)[:, None] + offsets[None, :]).ravel()
         angles = angles + (heading - grid.origin[2])
         r = _raycast.cast_rays(
-            world.occupancy, gx, gy, angles, self.range_max / grid.resolution, circles, segments
+            world.occupancy,
+            world.blocks,
+            gx,
+            gy,
+            angles,
+            self.range_max / grid.resolution,
+            circles,
+            segments,
         )
         exact: NDArray[np.float64] = r.reshape(len(self.bearings), -1).min(axis=1) * grid.resolution
         return exact

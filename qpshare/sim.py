@@ -234,8 +234,7 @@ class Simulator:
         phi = math.nan
         speed = self.goal_speed or self.chair.v_max
         if self.nav is not None:
-            value, gradient = self.nav.evaluate(q)
-            phi = float(value)
+            phi, gradient = self.nav.evaluate_point(float(q[0]), float(q[1]))
             speed = speed * min(1.0, max(0.15, phi / self.slow_radius))
         t2 = time.perf_counter()
         obs = Observation(self.time, pose, q, _descent_direction(gradient))

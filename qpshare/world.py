@@ -266,6 +266,7 @@ class World:
         self.grid = grid
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self._occ = _raycast.pad(grid.occupied)
+        self._blocks = _raycast.blocks(grid.occupied)
         self._cache: tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]] | None = None
         # Shapes at t = 0 and, for straight-line motions, their velocities: a snapshot is then
         # a few array operations; only other motions (waypoints) are evaluated one by one.
@@ -278,6 +279,16 @@ class World:
         edges = [np.hstack([v, np.roll(v, -1, axis=0)]) for v in self._poly0]
         self._segments0 = np.vstack(edges) if edges else np.zeros((0, 4))
         self._seg_owner = np.repeat(np.arange(len(polys)), [len(v) for v in self._poly0])
+        self._static = all(isinstance(m, Static) for m in self._circle_motion + self._poly_motion)
+        x0, y0, yaw = grid.origin
+        c, s = math.cos(yaw), math.sin(yaw)
+        self._to_grid = np.array([[c, -s], [s, c]]) / grid.resolution
+        self._grid_origin = np.array([x0, y0])
+
+    @property
+    def blocks(self) -> NDArray[np.uint8]:
+        """Coarse blocks the ray caster skips empty space with (see :func:`_raycast.blocks`)."""
+        return self._blocks
 
     @property
     def occupancy(self) -> NDArray[np.uint8]:
@@ -308,8 +319,9 @@ class World:
         return circles, segments
 
     def _shapes(self, t: float) -> tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]]:
-        # One snapshot per instant: the laser, the IR sensors and the clearance share it.
-        if self._cache is not None and self._cache[0] == t:
+        # One snapshot per instant: the laser, the IR sensors and the clearance share it; a
+        # world whose obstacles all stand still has one snapshot for all time.
+        if self._cache is not None and (self._cache[0] == t or self._static):
             return self._cache
         circles = self._circles0.copy()
         if len(circles):
@@ -321,18 +333,13 @@ class World:
             segments[:, :2] += shift[self._seg_owner]
             segments[:, 2:] += shift[self._seg_owner]
         snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
-        x0, y0, yaw = self.grid.origin
-        res = self.grid.resolution
-        c, s = math.cos(yaw), math.sin(yaw)
-        to_grid = np.array([[c, -s], [s, c]]) / res
-        gc = circles.copy()
-        gc[:, 0] -= x0
-        gc[:, 1] -= y0
-        gc[:, :2] = gc[:, :2] @ to_grid
-        gc[:, 2] /= res
-        gs = segments - np.array([x0, y0, x0, y0])
-        gs[:, :2] = gs[:, :2] @ to_grid
-        gs[:, 2:] = gs[:, 2:] @ to_grid
+        to_grid, origin = self._to_grid, self._grid_origin
+        gc = np.empty_like(circles)
+        gc[:, :2] = (circles[:, :2] - origin) @ to_grid
+        gc[:, 2] = circles[:, 2] / self.grid.resolution
+        gs = np.empty_like(segments)
+        gs[:, :2] = (segments[:, :2] - origin) @ to_grid
+        gs[:, 2:] = (segments[:, 2:] - origin) @ to_grid
         self._cache = (t, snap, gc, gs)
         return self._cache
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from qpshare import OccupancyGrid
-from qpshare._raycast import cast_fan, cast_grid, pad
+from qpshare._raycast import blocks, cast_fan, cast_grid, pad
 from qpshare.reference import (
     numpy_grid_traversal,
     rays_vs_boxes,
@@ -24,7 +24,7 @@ def _agree(a: np.ndarray, b: np.ndarray, atol: float = 1e-9) -> bool:
 def test_grid_rays_match_brute_force_boxes_including_grazing() -> None:
     rng = np.random.default_rng(0)
     for trial in range(400):
-        rows, cols = rng.integers(2, 25, 2)
+        rows, cols = rng.integers(2, 60, 2)
         occ = rng.random((rows, cols)) < rng.uniform(0.02, 0.3)
         if trial % 2 == 0:  # on grid corners and edges: rays graze corners and run along edges
             x0, y0 = float(rng.integers(0, cols + 1)), float(rng.integers(0, rows + 1))
@@ -37,7 +37,10 @@ def test_grid_rays_match_brute_force_boxes_including_grazing() -> None:
             x0, y0 = rng.uniform(-3, cols + 3), rng.uniform(-3, rows + 3)
             angles = rng.uniform(-math.pi, math.pi, 12)
         padded = pad(occ)
-        ours = np.array([cast_grid(padded, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles])
+        coarse = blocks(occ)
+        ours = np.array(
+            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles]
+        )
         ref = rays_vs_boxes(occ, x0, y0, angles)
         assert _agree(ours, ref), (trial, x0, y0, angles, ours, ref)
         if 0 <= x0 <= cols and 0 <= y0 <= rows:
@@ -51,12 +54,12 @@ def test_a_ray_through_a_corner_hits_the_diagonal_cell() -> None:
     # a ray from (1, 0) at 45 degrees touches only the corner (2, 1) of cell (row 1, col 2)?
     occ2 = np.zeros((3, 3), bool)
     occ2[1, 2] = True  # box [2,3] x [1,2]; the ray from (1,0) at 45° passes its corner (2,1)
-    r = cast_grid(pad(occ2), 1.0, 0.0, math.sqrt(0.5), math.sqrt(0.5), 10.0)
+    r = cast_grid(pad(occ2), blocks(occ2), 1.0, 0.0, math.sqrt(0.5), math.sqrt(0.5), 10.0)
     assert r == pytest.approx(math.sqrt(2.0))
     # along an edge: from (0, 1) along +x the edge y = 1 touches cell (row 0) and (row 1)
     occ3 = np.zeros((3, 3), bool)
     occ3[0, 2] = True
-    assert cast_grid(pad(occ3), 0.0, 1.0, 1.0, 0.0, 10.0) == pytest.approx(2.0)
+    assert cast_grid(pad(occ3), blocks(occ3), 0.0, 1.0, 1.0, 0.0, 10.0) == pytest.approx(2.0)
 
 
 def test_fans_match_closed_form_shapes() -> None:
@@ -74,7 +77,7 @@ def test_fans_match_closed_form_shapes() -> None:
         n = int(rng.integers(1, 120))
         da = rng.uniform(0.001, 2 * math.pi / n)
         max_t = rng.uniform(1, 50)
-        ours = cast_fan(pad(occ), x0, y0, heading, a0, da, n, max_t, circles, segs)
+        ours = cast_fan(pad(occ), blocks(occ), x0, y0, heading, a0, da, n, max_t, circles, segs)
         ang = np.asarray(heading + a0 + np.arange(n) * da, dtype=np.float64)
         ref = np.minimum.reduce(
             [
@@ -153,3 +156,31 @@ def test_ir_reports_the_nearest_object_in_each_cone() -> None:
     scan = ir.scan(world, (2.5, 2.5, 0.0))
     assert scan.ranges[0] == pytest.approx(0.4, abs=1e-9)
     assert np.isposinf(scan.ranges[1])  # the wall at 2.45 m is beyond 0.8 m
+
+
+def test_block_skipping_on_large_sparse_grids_matches_brute_force() -> None:
+    rng = np.random.default_rng(4)
+    for _ in range(6):
+        occ = np.zeros((300, 260), bool)
+        for _ in range(12):
+            r, c = rng.integers(0, 300), rng.integers(0, 260)
+            occ[r : r + rng.integers(1, 30), c : c + rng.integers(1, 30)] = True
+        occ |= rng.random(occ.shape) < 0.0005
+        x0, y0 = float(rng.integers(0, 260)), float(rng.integers(0, 300))  # on a grid corner
+        if rng.random() < 0.5:
+            x0, y0 = x0 + rng.random(), y0 + rng.random()
+        dirs = rng.integers(-7, 8, (40, 2))
+        dirs = dirs[np.any(dirs != 0, axis=1)]
+        angles = np.concatenate(
+            [np.arctan2(dirs[:, 1], dirs[:, 0]), rng.uniform(-math.pi, math.pi, 40)]
+        )
+        padded, coarse = pad(occ), blocks(occ)
+        ours = np.array(
+            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
+        )
+        assert _agree(ours, rays_vs_boxes(occ, x0, y0, angles))
+        no_skip = np.ones_like(coarse)  # every block marked busy: plain cell-by-cell walk
+        plain = np.array(
+            [cast_grid(padded, no_skip, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
+        )
+        assert _agree(ours, plain)
