@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.robot import ChairParams, J_inv
@@ -27,6 +28,27 @@ __all__ = [
     "SpeedLimits",
     "angle_between",
 ]
+
+
+@njit(cache=True)
+def _active(
+    points: NDArray[np.float64], qx: float, qy: float, radius: float, delta: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    n = points.shape[0]
+    grad = np.empty((n, 2))
+    clearance = np.empty(n)
+    k = 0
+    for i in range(n):
+        dx = points[i, 0] - qx
+        dy = points[i, 1] - qy
+        d = math.hypot(dx, dy)
+        c = d - radius
+        if c < delta and d > 0.0:
+            grad[k, 0] = dx / d
+            grad[k, 1] = dy / d
+            clearance[k] = c
+            k += 1
+    return grad[:k].copy(), clearance[:k].copy()
 
 
 def angle_between(a: ArrayLike, b: ArrayLike) -> float:
@@ -54,23 +76,21 @@ class HalfSpaces:
     soft: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __post_init__(self) -> None:
-        G, h = self.G, self.h
-        if not (isinstance(G, np.ndarray) and G.dtype == np.float64 and G.ndim == 2):
-            G = np.asarray(G, dtype=float).reshape(-1, 2)
-        if not (isinstance(h, np.ndarray) and h.dtype == np.float64 and h.ndim == 1):
-            h = np.asarray(h, dtype=float).reshape(-1)
+        G, h, soft = self.G, self.h, self.soft
+        # the per-tick path hands over float64 arrays and needs no conversion
+        if not (type(G) is np.ndarray and G.dtype == np.float64 and G.ndim == 2):
+            object.__setattr__(self, "G", G := np.asarray(G, dtype=float).reshape(-1, 2))
+        if not (type(h) is np.ndarray and h.dtype == np.float64 and h.ndim == 1):
+            object.__setattr__(self, "h", h := np.asarray(h, dtype=float).reshape(-1))
         if G.shape[0] != h.shape[0] or len(self.labels) != h.shape[0]:
             raise ValueError(
                 f"HalfSpaces: {G.shape[0]} rows of G, {h.shape[0]} of h, {len(self.labels)} labels"
             )
-        soft = self.soft
-        if not (isinstance(soft, np.ndarray) and soft.dtype == np.bool_ and soft.shape == h.shape):
+        if not (type(soft) is np.ndarray and soft.dtype == np.bool_ and soft.shape == h.shape):
             soft = np.asarray(soft, dtype=bool).reshape(-1)
             if soft.shape[0] == 0:
                 soft = np.zeros(h.shape[0], dtype=bool)
-        object.__setattr__(self, "G", G)
-        object.__setattr__(self, "h", h)
-        object.__setattr__(self, "soft", soft)
+            object.__setattr__(self, "soft", soft)
 
     @classmethod
     def empty(cls) -> HalfSpaces:
@@ -82,10 +102,15 @@ class HalfSpaces:
         """All rows of several sets, in order."""
         if not parts:
             return cls.empty()
+        if len(parts) == 1:
+            return parts[0]
+        labels: tuple[str, ...] = ()
+        for p in parts:
+            labels += p.labels
         return cls(
-            np.vstack([p.G for p in parts]),
+            np.concatenate([p.G for p in parts]),
             np.concatenate([p.h for p in parts]),
-            tuple(label for p in parts for label in p.labels),
+            labels,
             np.concatenate([p.soft for p in parts]),
         )
 
@@ -171,11 +196,10 @@ class ObstacleConstraint:
 
     def active(self, tick: Tick) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unit vectors ∇g (k, 2) toward the active returns and their clearances (k,) [m]."""
-        diff = tick.obstacles - tick.q
-        dist = np.hypot(diff[:, 0], diff[:, 1])
-        clearance = dist - self.chair.radius
-        keep = (clearance < self.delta) & (dist > 0.0)
-        return diff[keep] / dist[keep, None], clearance[keep]
+        q = tick.q
+        grad, clearance = _active(tick.obstacles, float(q[0]), float(q[1]), self.chair.radius,
+                                  self.delta)  # fmt: skip
+        return grad, clearance
 
     def rows(self, tick: Tick) -> HalfSpaces | None:
         """One row per active return, or None when none is active."""

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.constraints import GoalConstraint
+from qpshare.constraints import GoalConstraint, ObstacleConstraint
 from qpshare.coordinators import Coordinator
 from qpshare.memory import ReturnMemory
 from qpshare.navigation import NavigationFunction
@@ -167,6 +167,7 @@ class Simulator:
             raise ValueError(f"dt: expected a positive number of seconds, got {self.dt}")
         self._delta = float(getattr(self.coordinator, "delta", 0.5))
         self._phi_limit = float(getattr(self.coordinator, "phi_limit", 2.0 * math.pi / 3.0))
+        self._obstacle_rows = ObstacleConstraint(self.chair, self._delta)
         self.reset(seed=None)
 
     # ------------------------------------------------------------------ state
@@ -307,11 +308,9 @@ class Simulator:
             along = float(g @ u) / math.hypot(g[0], g[1])
             count += along > 1e-9
             worst = max(worst, along)
-        diff = tick.obstacles - tick.q
-        dist = np.hypot(diff[:, 0], diff[:, 1])
-        near = (dist - self.chair.radius < self._delta) & (dist > 0.0)
-        if near.any():
-            closing = (diff[near] @ u) / dist[near]
+        grad, _ = self._obstacle_rows.active(tick)
+        if len(grad):
+            closing = grad @ u
             count += int(np.count_nonzero(closing > 1e-9))
             worst = max(worst, float(closing.max()))
         return int(count), worst

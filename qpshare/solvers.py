@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy import sparse
 
@@ -336,10 +337,21 @@ def check_answer(
         "" when u is finite and satisfies every row within tol, else a reason.
     """
     u = np.asarray(u, dtype=float).reshape(-1)
-    if u.shape != (2,) or not np.all(np.isfinite(u)):
+    if u.shape != (2,) or not (math.isfinite(u[0]) and math.isfinite(u[1])):
         return "non-finite answer"
     if len(h):
-        worst = float(np.max((G @ u - h) / (1.0 + np.abs(h))))
+        worst = _worst_violation(G, h, float(u[0]), float(u[1]))
         if worst > tol or math.isnan(worst):
             return f"violates a row by {worst:.3g}"
     return ""
+
+
+@njit(cache=True)
+def _worst_violation(G: NDArray[np.float64], h: NDArray[np.float64], x: float, y: float) -> float:
+    worst = -np.inf
+    for i in range(h.shape[0]):
+        v = (G[i, 0] * x + G[i, 1] * y - h[i]) / (1.0 + abs(h[i]))
+        if math.isnan(v):
+            return math.nan
+        worst = max(worst, v)
+    return worst

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.robot import ChairParams
@@ -141,6 +142,24 @@ class Decision:
     flags: tuple[str, ...] = ()
 
 
+@njit(cache=True)
+def _clean_returns(
+    pts: NDArray[np.float64], qx: float, qy: float
+) -> tuple[NDArray[np.float64], bool, float]:
+    """The finite returns, whether any was dropped, and the distance of the nearest to q."""
+    out = np.empty_like(pts)
+    k = 0
+    nearest = np.inf
+    for i in range(pts.shape[0]):
+        x, y = pts[i, 0], pts[i, 1]
+        if math.isfinite(x) and math.isfinite(y):
+            out[k, 0] = x
+            out[k, 1] = y
+            k += 1
+            nearest = min(nearest, math.hypot(x - qx, y - qy))
+    return out[:k].copy(), k < pts.shape[0], nearest
+
+
 def stick_to_velocity(stick: ArrayLike, theta: float, v_max: float) -> NDArray[np.float64]:
     """The velocity of q a stick deflection asks for: ``u_h = v_max R(θ) j``.
 
@@ -212,11 +231,12 @@ def build_tick(
             speed = chair.v_max if goal_speed is None else float(goal_speed)
             grad = g * (speed / n)
     pts = np.zeros((0, 2)) if returns is None else np.asarray(returns, dtype=float).reshape(-1, 2)
-    finite = np.all(np.isfinite(pts), axis=1)
-    if not np.all(finite):
+    pts, dropped, nearest = _clean_returns(
+        np.ascontiguousarray(pts), float(q_arr[0]), float(q_arr[1])
+    )
+    if dropped:
         flags.append("returns_dropped")
-        pts = pts[finite]
-    if len(pts) and float(np.min(np.hypot(*(pts - q_arr).T))) < chair.radius:
+    if nearest < chair.radius:
         flags.append("return_inside")
     return Tick(
         q_arr, float(theta), u_h, grad, pts, np.asarray(nu_prev, float), dt, time, tuple(flags)
