@@ -375,8 +375,11 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
         runs: Episodes to take the median over.
 
     Returns:
-        Median seconds: ``sensing``, ``gradient``, ``building``, ``solving`` and ``whole tick``
-        (one ``Simulator.step``, logging and clearance included), and ``ticks`` per episode.
+        Median seconds: ``sensing``, ``gradient``, ``building``, ``solving``, ``whole tick``
+        (what a chair runs each tick: sensing, ∇φ, the user's stick, the tick builder and the
+        coordinator's decision, timed as one block by the simulator) and ``simulator step``
+        (one ``Simulator.step``: the whole tick plus the motor limits, integration, collision
+        test and the metrics of the log), and ``ticks`` per episode.
     """
     per_run = [_tick_parts(scenario, seed) for _ in range(runs)]
     return {k: statistics.median(r[k] for r in per_run) for k in per_run[0]}
@@ -426,7 +429,8 @@ def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
         "gradient": float(np.median(log["t_gradient"])),
         "building": statistics.median(builder) + statistics.median(build),
         "solving": max(0.0, statistics.median(decide) - statistics.median(build)),
-        "whole tick": statistics.median(steps),
+        "whole tick": float(np.median(log["t_sense"] + log["t_gradient"] + log["t_decide"])),
+        "simulator step": statistics.median(steps),
         "ticks": float(len(steps)),
     }
 

@@ -75,6 +75,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         label = args.coordinator
     else:
         spec = dict(scenario.coordinator_spec)
+        label = next((k for k, v in COORDINATORS.items() if v == spec), "scenario")
     if args.backend is not None:
         if spec.get("type") != "qp":
             raise QPShareError("--backend applies to a QP coordinator only")

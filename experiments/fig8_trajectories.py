@@ -1,0 +1,45 @@
+"""Fig. 8 of the paper, for the paper's heuristic and the QP.
+
+Left: the autonomous run past an unmodelled obstacle; right: the semi-autonomous run in which
+the user joins in.
+
+Usage: ``python experiments/fig8_trajectories.py [--quick] [--out-dir DIR]``
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from _common import parser
+
+from qpshare.plotting import save_figure, trajectory_figure
+from qpshare.scenarios import COORDINATORS, load_scenario
+
+PANELS = (("paper_room", "fig8_left"), ("paper_room_user", "fig8_right"))
+
+
+def main(argv: list[str] | None = None) -> list[Path]:
+    args = parser(__doc__ or "").parse_args(argv)
+    written = []
+    for scenario_name, stem in PANELS:
+        for coordinator in ("paper", "qp"):
+            scenario = load_scenario(scenario_name).with_coordinator(COORDINATORS[coordinator])
+            if args.quick:
+                scenario.duration = 5.0
+            sim = scenario.simulator()
+            episode = sim.run(scenario.seed)
+            plan = scenario.simulator(plan_only=True).run(scenario.seed)
+            m = episode.metrics
+            title = (
+                f"{scenario_name}, {coordinator}: {m['reason']} after {m['time']:.1f} s, "
+                f"min clearance {m['min_clearance']:.2f} m"
+            )
+            fig = trajectory_figure(sim.world, episode, goal=scenario.goal, plan=plan, title=title)
+            written.append(save_figure(fig, args.out_dir / f"{stem}_{coordinator}.png"))
+    for p in written:
+        print(f"wrote {p}")
+    return written
+
+
+if __name__ == "__main__":
+    main()
