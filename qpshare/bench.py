@@ -435,7 +435,7 @@ def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
     }
 
 
-def bench_scan(repeats: int = 500, baseline_repeats: int = 20, seed: int = 0) -> dict[str, float]:
+def bench_scan(repeats: int = 1500, baseline_repeats: int = 20, seed: int = 0) -> dict[str, float]:
     """Time one 361-beam laser scan against the exact numpy traversal of the reference.
 
     The world: a 1000 x 1000 grid at 5 cm with random boxes, 8 m range, 10 moving circles and 10

@@ -188,6 +188,7 @@ class Simulator:
         x, y, th = (float(v) for v in self.start)
         self.state = ChairState(x, y, th)
         self.time = 0.0
+        self._ticks = 0
         self._rows: list[list[float]] = []
         self._in_collision = False
         self._collisions = 0
@@ -289,7 +290,8 @@ class Simulator:
         )
         x, y, th = integrate(pose, nu, self.dt)
         self.state = ChairState(x, y, th, float(nu[0]), float(nu[1]))
-        self.time += self.dt
+        self._ticks += 1
+        self.time = self._ticks * self.dt  # no drift from adding dt again and again
         self._check_end()
         return decision
 

@@ -92,7 +92,10 @@ class ExactBackend:
 
 
 class DAQPBackend:
-    """DAQP called directly."""
+    """DAQP called directly, with a primal tolerance of 1e-12.
+
+    Its default of 1e-6 leaves answers off by 1e-7 on problems with many nearly parallel rows.
+    """
 
     name = "daqp"
 
@@ -114,6 +117,7 @@ class DAQPBackend:
             np.ascontiguousarray(h, dtype=float),
             np.full(m, -1e30),
             np.zeros(m, dtype=np.intc),
+            primal_tol=1e-12,
         )
         status = (
             "optimal" if flag in (1, 2) else ("infeasible" if flag == -1 else f"daqp flag {flag}")

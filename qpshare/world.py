@@ -218,16 +218,24 @@ class Snapshot:
         return tuple(v + s for v, s in zip(self._base, self.shift, strict=True))
 
 
-def _offsets(motions: list[Motion], t: float) -> NDArray[np.float64]:
-    """Displacements (k, 2) of several obstacles at time t [m]."""
-    out = np.zeros((len(motions), 2))
-    for i, m in enumerate(motions):
-        if isinstance(m, ConstantVelocity):
-            out[i, 0] = m.vx * t
-            out[i, 1] = m.vy * t
-        elif not isinstance(m, Static):
+class _Motions:
+    """Displacements of several obstacles: straight-line ones as one array operation."""
+
+    def __init__(self, motions: list[Motion]) -> None:
+        self.velocity = np.array(
+            [(m.vx, m.vy) if isinstance(m, ConstantVelocity) else (0.0, 0.0) for m in motions],
+            dtype=float,
+        ).reshape(-1, 2)
+        self.other = [
+            (i, m) for i, m in enumerate(motions) if not isinstance(m, ConstantVelocity | Static)
+        ]
+
+    def at(self, t: float) -> NDArray[np.float64]:
+        """Displacements (k, 2) at time t [m]."""
+        out: NDArray[np.float64] = self.velocity * t
+        for i, m in self.other:
             out[i] = m.offset(t)
-    return out
+        return out
 
 
 def _point_in_polygon(p: NDArray[np.float64], poly: NDArray[np.float64]) -> bool:
@@ -274,8 +282,10 @@ class World:
         polys = [o for o in self.obstacles if isinstance(o, Polygon)]
         self._circles0 = np.array([(*o.center, o.radius) for o in circles], float).reshape(-1, 3)
         self._circle_motion = [o.motion for o in circles]
+        self._circle_moves = _Motions(self._circle_motion)
         self._poly0 = [np.asarray(o.vertices, dtype=float) for o in polys]
         self._poly_motion = [o.motion for o in polys]
+        self._poly_moves = _Motions(self._poly_motion)
         edges = [np.hstack([v, np.roll(v, -1, axis=0)]) for v in self._poly0]
         self._segments0 = np.vstack(edges) if edges else np.zeros((0, 4))
         self._seg_owner = np.repeat(np.arange(len(polys)), [len(v) for v in self._poly0])
@@ -325,11 +335,11 @@ class World:
             return self._cache
         circles = self._circles0.copy()
         if len(circles):
-            circles[:, :2] += _offsets(self._circle_motion, t)
+            circles[:, :2] += self._circle_moves.at(t)
         segments = self._segments0.copy()
         shift = np.zeros((0, 2))
         if len(self._poly0):
-            shift = _offsets(self._poly_motion, t)
+            shift = self._poly_moves.at(t)
             segments[:, :2] += shift[self._seg_owner]
             segments[:, 2:] += shift[self._seg_owner]
         snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
