@@ -95,6 +95,54 @@ def _grow(buckets: NDArray[np.int32]) -> NDArray[np.int32]:
 
 
 @njit(cache=True)
+def _padded(
+    passable: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    sources: NDArray[np.int64],
+) -> tuple[
+    NDArray[np.bool_],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    float,
+    float,
+]:
+    """The grid with a border of impassable cells, as flat arrays, for the wavefront kernels.
+
+    Returns:
+        (passable, cost, distance, the 2-D distance array the flat one views, the sources' flat
+        indices in the padded grid, the smallest and the largest cost among passable cells and
+        sources).
+    """
+    rows, cols = passable.shape
+    pc = cols + 2
+    n = (rows + 2) * pc
+    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
+    cst2 = np.ones((rows + 2, pc))
+    flat2 = np.full((rows + 2, pc), np.inf)
+    pas2[1:-1, 1:-1] = passable
+    cst2[1:-1, 1:-1] = cost
+    flat2[1:-1, 1:-1] = dist
+    pas = pas2.reshape(n)
+    cst = cst2.reshape(n)
+    lo = np.inf
+    hi = 0.0
+    for i in range(n):
+        if pas[i]:
+            lo = min(lo, cst[i])
+            hi = max(hi, cst[i])
+    src = np.empty(sources.shape[0], dtype=np.int64)
+    for i in range(sources.shape[0]):
+        r = sources[i] // cols
+        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
+        lo = min(lo, cst[src[i]])
+        hi = max(hi, cst[src[i]])
+    return pas, cst, flat2.reshape(n), flat2, src, lo, hi
+
+
+@njit(cache=True)
 def dijkstra(
     passable: NDArray[np.bool_],
     cost: NDArray[np.float64],
@@ -122,32 +170,11 @@ def dijkstra(
         sources: Flat indices of the source cells.
         corner_cut: Allow a diagonal step when an orthogonal cell beside it is not passable.
     """
-    rows, cols = passable.shape
     if sources.shape[0] == 0:
         return
-    pc = cols + 2
-    n = (rows + 2) * pc
-    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
-    cst2 = np.ones((rows + 2, pc))
-    flat2 = np.full((rows + 2, pc), np.inf)
-    pas2[1:-1, 1:-1] = passable
-    cst2[1:-1, 1:-1] = cost
-    flat2[1:-1, 1:-1] = dist
-    pas = pas2.reshape(n)
-    cst = cst2.reshape(n)
-    flat = flat2.reshape(n)
-    lo = np.inf
-    hi = 0.0
-    for i in range(n):
-        if pas[i]:
-            lo = min(lo, cst[i])
-            hi = max(hi, cst[i])
-    src = np.empty(sources.shape[0], dtype=np.int64)
-    for i in range(sources.shape[0]):
-        r = sources[i] // cols
-        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
-        lo = min(lo, cst[src[i]])
-        hi = max(hi, cst[src[i]])
+    pc = passable.shape[1] + 2
+    pas, cst, flat, flat2, src, lo, hi = _padded(passable, cost, dist, sources)
+    n = flat.shape[0]
     offsets = np.array([-pc - 1, -pc, -pc + 1, -1, 1, pc - 1, pc, pc + 1], dtype=np.int64)
     side_a = np.array([-1, 0, 1, 0, 0, -1, 0, 1], dtype=np.int64)
     side_b = np.array([-pc, 0, -pc, 0, 0, pc, 0, pc], dtype=np.int64)
@@ -417,30 +444,11 @@ def eikonal(
             times on return.
         sources: Flat indices of the source cells.
     """
-    rows, cols = passable.shape
     if sources.shape[0] == 0:
         return
-    pc = cols + 2
-    n = (rows + 2) * pc
-    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
-    cst2 = np.ones((rows + 2, pc))
-    flat2 = np.full((rows + 2, pc), np.inf)
-    pas2[1:-1, 1:-1] = passable
-    cst2[1:-1, 1:-1] = cost
-    flat2[1:-1, 1:-1] = dist
-    pas = pas2.reshape(n)
-    cst = cst2.reshape(n)
-    flat = flat2.reshape(n)
-    lo = np.inf
-    hi = 0.0
-    for i in range(n):
-        if pas[i]:
-            lo = min(lo, cst[i])
-            hi = max(hi, cst[i])
-    src = np.empty(sources.shape[0], dtype=np.int64)
-    for i in range(sources.shape[0]):
-        r = sources[i] // cols
-        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
+    pc = passable.shape[1] + 2
+    pas, cst, flat, flat2, src, lo, hi = _padded(passable, cost, dist, sources)
+    n = flat.shape[0]
     width = lo / _SQRT2
     inv_width = 1.0 / width
     n_buckets = 1

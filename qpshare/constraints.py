@@ -27,6 +27,7 @@ __all__ = [
     "ObstacleConstraint",
     "SpeedLimits",
     "angle_between",
+    "nu_band",
 ]
 
 
@@ -218,6 +219,25 @@ class ObstacleConstraint:
         return HalfSpaces(grad, h, (self.name,) * len(h))
 
 
+def nu_band(
+    theta: float, d: float, lo: NDArray[np.float64], hi: NDArray[np.float64], name: str
+) -> HalfSpaces:
+    """``lo <= ν <= hi`` for ν = (v, ω) = J(θ)⁻¹ u, as four rows in u.
+
+    Args:
+        theta: Heading [rad].
+        d: Offset of q ahead of the axle [m].
+        lo: Lower bounds (v [m/s], ω [rad/s]).
+        hi: Upper bounds (v [m/s], ω [rad/s]).
+        name: Row label.
+
+    Returns:
+        The rows.
+    """
+    Ji = J_inv(theta, d)
+    return HalfSpaces(np.concatenate([Ji, -Ji]), np.concatenate([hi, -lo]), (name,) * 4)
+
+
 @dataclass(frozen=True)
 class SpeedLimits:
     """|v| <= v_max and |ω| <= ω_max as four rows in u through ν = J(θ)⁻¹ u.
@@ -232,9 +252,8 @@ class SpeedLimits:
 
     def rows(self, tick: Tick) -> HalfSpaces:
         """The four rows."""
-        Ji = J_inv(tick.theta, self.chair.d)
         lim = np.array([self.chair.v_max, self.chair.omega_max])
-        return HalfSpaces(np.vstack([Ji, -Ji]), np.concatenate([lim, lim]), (self.name,) * 4)
+        return nu_band(tick.theta, self.chair.d, -lim, lim, self.name)
 
 
 @dataclass(frozen=True)
@@ -251,8 +270,7 @@ class AccelerationLimits:
 
     def rows(self, tick: Tick) -> HalfSpaces:
         """The four rows."""
-        Ji = J_inv(tick.theta, self.chair.d)
         step = np.array([self.chair.a_max, self.chair.alpha_max]) * tick.dt
-        prev = tick.nu_prev
-        h = np.concatenate([prev + step, -prev + step])
-        return HalfSpaces(np.vstack([Ji, -Ji]), h, (self.name,) * 4)
+        return nu_band(
+            tick.theta, self.chair.d, tick.nu_prev - step, tick.nu_prev + step, self.name
+        )

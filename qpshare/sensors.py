@@ -231,8 +231,7 @@ class Laser:
         Returns:
             The scan.
         """
-        x, y, th = (float(v) for v in pose)
-        sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
+        sx, sy, th = _mount(pose, self.offset)
         exact = cast(
             world,
             sx,
@@ -246,6 +245,14 @@ class Laser:
         )
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
         return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max)
+
+
+def _mount(
+    pose: NDArray[np.float64] | tuple[float, float, float], offset: float
+) -> tuple[float, float, float]:
+    """World pose of a sensor mounted ``offset`` ahead of the axle [m, m, rad]."""
+    x, y, th = (float(v) for v in pose)
+    return x + offset * math.cos(th), y + offset * math.sin(th), th
 
 
 @functools.lru_cache(maxsize=32)
@@ -334,8 +341,7 @@ class IRSensors:
         Returns:
             A scan with one beam per sensor, at the cone axes.
         """
-        x, y, th = (float(v) for v in pose)
-        sx, sy = x + self.offset * math.cos(th), y + self.offset * math.sin(th)
+        sx, sy, th = _mount(pose, self.offset)
         exact = self._exact(world, sx, sy, th, t)
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
         return Scan(
