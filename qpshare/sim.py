@@ -64,6 +64,9 @@ MODES = tuple(m.value for m in Mode)
 class Episode:
     """The log and metrics of one episode.
 
+    The same seed gives the same log bit for bit, except the wall-clock columns
+    (:data:`TIMING_COLUMNS`), which measure this machine rather than the episode.
+
     Attributes:
         log: Column name to array, one entry per tick (``mode`` holds :data:`MODES` indices).
         metrics: Summary figures (see :meth:`Simulator.run`).

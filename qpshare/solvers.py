@@ -6,7 +6,7 @@ name                   what it is
 ``exact``              the compiled closed-form 2-D solver of :mod:`qpshare._qp2`
 ``daqp``               DAQP called directly (dual active set)
 ``osqp``               OSQP called directly, one persistent warm-started workspace, tight
-                       tolerances and solution polishing
+                       tolerances (1e-11), rho = 1
 ``casadi-qpoases``     CasADi's ``conic`` interface to qpOASES, one solver per row count
 ``qpsolvers-NAME``     every solver qpsolvers finds installed (osqp, daqp, quadprog, proxqp, ...),
                        at its default settings
@@ -128,23 +128,20 @@ class DAQPBackend:
 class OSQPBackend:
     """OSQP with one persistent workspace, warm-started from the previous answer.
 
-    Settings: tolerances of 1e-10 with solution polishing, and rho = 1 (P is the identity and the
-    rows have unit length, so no rescaling is needed; the default rho = 0.1 left one problem in
-    300 unconverged after 200,000 iterations on the test corpus).
-
-    The constraint matrix is stored densely with a fixed capacity of rows; unused rows are
-    ``-inf <= 0 <= inf``, so the workspace is only set up again when a problem has more rows
-    than the capacity (which then doubles).
+    Settings: tolerances of 1e-11 and rho = 1 (P is the identity and the rows have unit length,
+    so no rescaling is needed; the default rho = 0.1 left one problem in 300 unconverged after
+    200,000 iterations on the test corpus).  Solution polishing is off: it is not needed at these
+    tolerances, and OSQP 1.x prints a line to standard output for every problem it finds
+    nothing to polish in, whatever ``verbose`` says.
     """
 
     name = "osqp"
     settings: dict[str, Any] = {  # noqa: RUF012
         "rho": 1.0,
-        "eps_abs": 1e-10,
-        "eps_rel": 1e-10,
+        "eps_abs": 1e-11,
+        "eps_rel": 1e-11,
         "max_iter": 200000,
-        "polishing": True,
-        "polish_refine_iter": 10,
+        "polishing": False,
         "warm_starting": True,
         "verbose": False,
     }
