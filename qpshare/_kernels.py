@@ -143,6 +143,47 @@ def _padded(
 
 
 @njit(cache=True)
+def _new_queue(spread: float, n: int) -> tuple[NDArray[np.int32], NDArray[np.int64], int]:
+    """A circular bucket queue: enough buckets (a power of two) to hold ``spread`` bucket widths.
+
+    Returns:
+        (buckets, count per bucket, index mask).
+    """
+    n_buckets = 1
+    while n_buckets < int(spread) + 2:
+        n_buckets *= 2
+    buckets = np.empty((n_buckets, max(1024, n // 4)), dtype=np.int32)
+    return buckets, np.zeros(n_buckets, dtype=np.int64), n_buckets - 1
+
+
+@njit(cache=True)
+def _enqueue_sources(
+    buckets: NDArray[np.int32],
+    count: NDArray[np.int64],
+    slot: int,
+    order: NDArray[np.int64],
+    si: int,
+    k: int,
+    flat: NDArray[np.float64],
+    inv_width: float,
+) -> tuple[NDArray[np.int32], int, int]:
+    """Put the sources whose bucket has come into the current one.
+
+    Returns:
+        (buckets, possibly grown; index of the next source; number added).
+    """
+    added = 0
+    while si < order.shape[0] and int(flat[order[si]] * inv_width) <= k:
+        if count[slot] == buckets.shape[1]:
+            buckets = _grow(buckets)
+        buckets[slot, count[slot]] = order[si]
+        count[slot] += 1
+        added += 1
+        si += 1
+    return buckets, si, added
+
+
+@njit(cache=True)
 def dijkstra(
     passable: NDArray[np.bool_],
     cost: NDArray[np.float64],
@@ -181,16 +222,11 @@ def dijkstra(
     steps = np.array([_SQRT2, 1.0, _SQRT2, 1.0, 1.0, _SQRT2, 1.0, _SQRT2])
     width = lo
     inv_width = 1.0 / width
-    n_buckets = 1
-    while n_buckets < int(_SQRT2 * hi / width) + 2:
-        n_buckets *= 2
-    mask = n_buckets - 1
+    buckets, count, mask = _new_queue(_SQRT2 * hi / width, n)
+    cap = buckets.shape[1]
     order = src[np.argsort(flat[src])]
-    cap = max(1024, n // 4)
-    buckets = np.empty((n_buckets, cap), dtype=np.int32)
     fullest = 0
     diagonal = side_b != 0
-    count = np.zeros(n_buckets, dtype=np.int64)
     # 0: not passable, 1: passable and open, 2: settled
     state = pas.astype(np.uint8)
     uniform = lo == hi
@@ -202,15 +238,10 @@ def dijkstra(
         if pending == 0:
             k = max(k, int(flat[order[si]] * inv_width))
         slot = k & mask
-        while si < order.shape[0] and int(flat[order[si]] * inv_width) <= k:
-            if count[slot] == cap:
-                buckets = _grow(buckets)
-                cap = buckets.shape[1]
-            buckets[slot, count[slot]] = order[si]
-            count[slot] += 1
-            fullest = max(fullest, count[slot])
-            pending += 1
-            si += 1
+        buckets, si, added = _enqueue_sources(buckets, count, slot, order, si, k, flat, inv_width)
+        cap = buckets.shape[1]
+        fullest = max(fullest, count[slot])
+        pending += added
         i = 0
         while i < count[slot]:
             u = buckets[slot, i]
@@ -451,13 +482,8 @@ def eikonal(
     n = flat.shape[0]
     width = lo / _SQRT2
     inv_width = 1.0 / width
-    n_buckets = 1
-    while n_buckets < int(hi / width) + 2:
-        n_buckets *= 2
-    mask = n_buckets - 1
-    cap = max(1024, n // 4)
-    buckets = np.empty((n_buckets, cap), dtype=np.int32)
-    count = np.zeros(n_buckets, dtype=np.int64)
+    buckets, count, mask = _new_queue(hi / width, n)
+    cap = buckets.shape[1]
     fullest = 0
     offsets = np.array([-pc, -1, 1, pc], dtype=np.int64)
     order = src[np.argsort(flat[src])]
@@ -468,15 +494,10 @@ def eikonal(
         if pending == 0:
             k = max(k, int(flat[order[si]] * inv_width))
         slot = k & mask
-        while si < order.shape[0] and int(flat[order[si]] * inv_width) <= k:
-            if count[slot] == cap:
-                buckets = _grow(buckets)
-                cap = buckets.shape[1]
-            buckets[slot, count[slot]] = order[si]
-            count[slot] += 1
-            fullest = max(fullest, count[slot])
-            pending += 1
-            si += 1
+        buckets, si, added = _enqueue_sources(buckets, count, slot, order, si, k, flat, inv_width)
+        cap = buckets.shape[1]
+        fullest = max(fullest, count[slot])
+        pending += added
         i = 0
         while i < count[slot]:
             u = buckets[slot, i]
