@@ -107,6 +107,23 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_study(args: argparse.Namespace) -> int:
+    from qpshare.study import run_study
+
+    out = run_study(
+        args.out,
+        families=args.families,
+        episodes=args.episodes,
+        users=args.users,
+        coordinators=args.coordinators,
+        workers=args.workers,
+        seed=args.seed,
+        progress=not args.quiet,
+    )
+    print(f"wrote {out}")
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from qpshare import bench
 
@@ -183,6 +200,19 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=int, help="seed (default: the scenario's)")
     run.add_argument("--out", help="output folder (runs/<scenario>-<coordinator>-seed<N>)")
     run.set_defaults(func=_cmd_run)
+
+    from qpshare.study import FAMILIES, STUDY_COORDINATORS, USERS
+
+    study = sub.add_parser("study", help="run or resume the QP-vs-paper comparison study")
+    study.add_argument("--out", default="runs/study.csv", help="CSV of results (runs/study.csv)")
+    study.add_argument("--episodes", type=int, default=200, help="episodes per map family (200)")
+    study.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
+    study.add_argument("--users", nargs="+", default=list(USERS), choices=list(USERS))
+    study.add_argument("--coordinators", nargs="+", default=list(STUDY_COORDINATORS))
+    study.add_argument("--workers", type=int, help="processes (all cores)")
+    study.add_argument("--seed", type=int, default=0, help="seed of the study (0)")
+    study.add_argument("--quiet", action="store_true", help="no progress bar")
+    study.set_defaults(func=_cmd_study)
 
     bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
     bench.add_argument(

@@ -1,0 +1,418 @@
+"""The comparison study: seeded episodes over maps x users x coordinators, to a tidy CSV.
+
+An *episode* is a map family and an index: from them a seed fixes the start, the goal, the
+unmodelled obstacles (static ones near the planned path, and with probability 0.5 a person who
+walks across it) and the sensor noise.  Every user model and every coordinator drive the same
+episode, so the comparison is paired.  An episode is one task: its navigation function is built
+once and all its rows are written together, as soon as it finishes, so an interrupted study
+loses at most the tasks under way and resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import time
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from qpshare.builtin_maps import builtin_map
+from qpshare.errors import GoalError, QPShareError
+from qpshare.grid import OccupancyGrid, load_map
+from qpshare.navigation import NavigationFunction
+from qpshare.robot import ChairParams
+from qpshare.scenarios import COORDINATORS, load_scenario, resolve_shared_map
+
+__all__ = [
+    "FAMILIES",
+    "METRIC_COLUMNS",
+    "STUDY_COORDINATORS",
+    "USERS",
+    "EpisodePlan",
+    "plan_episode",
+    "run_episode_task",
+    "run_study",
+]
+
+FAMILIES: dict[str, str] = {
+    "room": "paper_room",
+    "corridor": "corridor_doorway",
+    "willow": "shared:willow_full_navtut/willow-full.yaml",
+    "mit31": "shared:mit_building_31/building_31.yaml",
+}
+"""Map families: two built-in maps and two real ones."""
+
+USERS = ("autonomous", "consistent", "deviating", "careless", "noisy", "tremor")
+STUDY_COORDINATORS = ("paper", "qp-paper", "qp-limits", "qp-barrier")
+METRIC_COLUMNS = (
+    "reached",
+    "reason",
+    "time",
+    "path_length",
+    "min_clearance",
+    "collisions",
+    "mean_deviation",
+    "user_ticks",
+    "interventions",
+    "goal_progress",
+    "violated_ticks",
+    "max_violation",
+    "solve_time_median",
+    "solve_time_p99",
+    "ticks",
+)
+KEY_COLUMNS = ("family", "episode", "user", "coordinator")
+COLUMNS = (*KEY_COLUMNS, "seed", *METRIC_COLUMNS, "wall_time")
+_NAV = {"clearance_weight": 2.0, "clearance_distance": 0.8}
+
+
+@lru_cache(maxsize=8)
+def _grid(family: str) -> OccupancyGrid:
+    source = FAMILIES[family]
+    if source.startswith("shared:"):
+        return load_map(resolve_shared_map(source.removeprefix("shared:")))
+    return builtin_map(source)
+
+
+@lru_cache(maxsize=8)
+def _start_cells(family: str, margin: float) -> NDArray[np.float64]:
+    grid = _grid(family)
+    clear = grid.distance_to_obstacles() > margin
+    pts = grid.cell_to_world(np.argwhere(clear))
+    if family == "corridor":
+        pts = pts[(pts[:, 0] < 3.0)]
+    return pts
+
+
+@dataclass(frozen=True)
+class EpisodePlan:
+    """The geometry of one episode, shared by every user and coordinator that drive it.
+
+    Attributes:
+        family: Map family.
+        episode: Index within the family.
+        seed: Seed of everything random in the episode.
+        spec: Scenario mapping (map, start, goal, obstacles, duration) without user or
+            coordinator.
+        path: The planned path of q without obstacles (k, 2) [m].
+    """
+
+    family: str
+    episode: int
+    seed: int
+    spec: dict[str, Any]
+    path: NDArray[np.float64]
+
+
+def _episode_seed(family: str, episode: int, base_seed: int) -> int:
+    tag = sum((i + 1) * ord(c) for i, c in enumerate(family))
+    return int(np.random.SeedSequence([base_seed, tag, episode]).generate_state(1)[0])
+
+
+def plan_episode(
+    family: str, episode: int, base_seed: int = 0, chair: ChairParams | None = None
+) -> EpisodePlan:
+    """Draw the start, goal and obstacles of one episode.
+
+    Args:
+        family: One of :data:`FAMILIES`.
+        episode: Index.
+        base_seed: Seed of the whole study.
+        chair: The chair (its radius and d).
+
+    Returns:
+        The episode.
+
+    Raises:
+        QPShareError: No start and goal could be drawn (the map has too little free space).
+    """
+    p = chair or ChairParams()
+    seed = _episode_seed(family, episode, base_seed)
+    rng = np.random.default_rng(seed)
+    grid = _grid(family)
+    starts = _start_cells(family, p.radius + 0.3)
+    lo, hi = (4.0, 9.0) if family in ("room", "corridor") else (6.0, 16.0)
+    for _ in range(200):
+        q0 = starts[rng.integers(len(starts))]
+        d = np.hypot(*(starts - q0).T)
+        ok = (d >= lo) & (d <= hi)
+        if family == "corridor":
+            goals = _start_cells_room(grid, p.radius + 0.3)
+            ok_goals = goals
+        else:
+            ok_goals = starts[ok]
+        if len(ok_goals) == 0:
+            continue
+        goal = ok_goals[rng.integers(len(ok_goals))]
+        try:
+            nav = NavigationFunction(
+                grid,
+                goal,
+                robot_radius=p.radius,
+                start=q0,
+                clearance_weight=_NAV["clearance_weight"],
+                clearance_distance=_NAV["clearance_distance"],
+            )
+        except GoalError:
+            continue
+        path = nav.descend(q0, step=0.05)
+        if len(path) > 40:
+            break
+    else:
+        raise QPShareError(f"no reachable start and goal found for family '{family}'")
+    heading = math.atan2(*(path[min(10, len(path) - 1)] - path[0])[::-1])
+    axle = q0 - p.d * np.array([math.cos(heading), math.sin(heading)])
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    length = float(arc[-1])
+    obstacles: list[dict[str, Any]] = []
+    for _ in range(int(rng.integers(1, 4))):
+        if length < 3.0:
+            break
+        s = rng.uniform(1.5, length - 1.5)
+        i = int(np.searchsorted(arc, s))
+        t = path[min(i + 5, len(path) - 1)] - path[max(i - 5, 0)]
+        n = np.array([-t[1], t[0]]) / max(float(np.hypot(*t)), 1e-9)
+        c = path[i] + rng.uniform(-0.5, 0.5) * n
+        obstacles.append(
+            {
+                "circle": {
+                    "center": [float(c[0]), float(c[1])],
+                    "radius": float(rng.uniform(0.15, 0.35)),
+                }
+            }
+        )
+    if rng.random() < 0.5 and length > 3.0:
+        s = rng.uniform(1.5, length - 1.0)
+        i = int(np.searchsorted(arc, s))
+        t = path[min(i + 5, len(path) - 1)] - path[max(i - 5, 0)]
+        n = np.array([-t[1], t[0]]) / max(float(np.hypot(*t)), 1e-9)
+        side = rng.choice([-1.0, 1.0])
+        far = rng.uniform(1.2, 2.0)
+        speed = rng.uniform(0.5, 1.0)
+        c0 = path[i] + side * far * n
+        walk = -2.0 * side * far * n
+        start_time = max(0.0, s / p.v_max - far / speed + rng.uniform(-2.0, 2.0))
+        obstacles.append(
+            {
+                "circle": {
+                    "center": [float(c0[0]), float(c0[1])],
+                    "radius": 0.25,
+                    "waypoints": [[float(walk[0]), float(walk[1])]],
+                    "speed": float(speed),
+                    "start_time": float(start_time),
+                }
+            }
+        )
+    spec = {
+        "name": f"{family}-{episode}",
+        "map": FAMILIES[family],
+        "start": [float(axle[0]), float(axle[1]), float(heading)],
+        "goal": [float(goal[0]), float(goal[1])],
+        "obstacles": obstacles,
+        "navigation": dict(_NAV),
+        "duration": float(round(2.5 * length / p.v_max + 20.0)),
+        "seed": seed % (2**31),
+    }
+    return EpisodePlan(family, episode, seed % (2**31), spec, path)
+
+
+def _start_cells_room(grid: OccupancyGrid, margin: float) -> NDArray[np.float64]:
+    clear = grid.distance_to_obstacles() > margin
+    pts = grid.cell_to_world(np.argwhere(clear))
+    return pts[pts[:, 0] > 9.0]
+
+
+def user_spec(user: str, plan: EpisodePlan) -> dict[str, Any]:
+    """The user mapping of one user model on one episode (the same for every coordinator).
+
+    Args:
+        user: One of :data:`USERS`.
+        plan: The episode.
+
+    Returns:
+        A scenario ``user`` mapping.
+    """
+    rng = np.random.default_rng([plan.seed, USERS.index(user)])
+    start = float(rng.uniform(1.0, 4.0))
+    consistent = {
+        "type": "consistent",
+        "start": start,
+        "stop": start + float(rng.uniform(3.0, 8.0)),
+        "angle": float(rng.uniform(-40.0, 40.0)),
+        "gain": float(rng.uniform(0.5, 0.9)),
+    }
+    if user == "autonomous":
+        return {"type": "autonomous"}
+    if user == "consistent":
+        return consistent
+    if user == "noisy":
+        return {**consistent, "noise": 0.3}
+    if user == "tremor":
+        return {**consistent, "tremor": {"amplitude": 0.4, "frequency": 5.0}}
+    if user == "deviating":
+        path = plan.path
+        i = int(rng.integers(len(path) // 4, max(len(path) // 4 + 1, 3 * len(path) // 4)))
+        t = path[min(i + 5, len(path) - 1)] - path[max(i - 5, 0)]
+        n = np.array([-t[1], t[0]]) / max(float(np.hypot(*t)), 1e-9)
+        target = path[i] + rng.choice([-1.0, 1.0]) * rng.uniform(1.0, 2.0) * n
+        return {
+            "type": "goal_directed",
+            "target": [float(target[0]), float(target[1])],
+            "start": start,
+            "stop": start + 12.0,
+            "let_go_radius": 0.5,
+        }
+    if user == "careless":
+        obstacles = plan.spec["obstacles"]
+        if obstacles:
+            c = obstacles[0]["circle"]["center"]
+            return {"type": "careless", "target": list(c), "start": start, "stop": start + 5.0}
+        return {"type": "careless", "start": start, "stop": start + 3.0}
+    raise QPShareError(f"unknown user model '{user}'; choose one of {USERS}")
+
+
+def run_episode_task(
+    task: tuple[str, int, int, tuple[str, ...], tuple[str, ...]],
+) -> list[dict[str, Any]]:
+    """Run one episode with every user and coordinator (one worker's unit of work).
+
+    Args:
+        task: (family, episode, base seed, users, coordinators).
+
+    Returns:
+        One row per (user, coordinator), with :data:`COLUMNS`.
+    """
+    family, episode, base_seed, users, coordinators = task
+    plan = plan_episode(family, episode, base_seed)
+    rows = []
+    base = load_scenario(dict(plan.spec, user={"type": "autonomous"}))
+    for user in users:
+        spec = user_spec(user, plan)
+        for name in coordinators:
+            scenario = base.with_coordinator(COORDINATORS[name])
+            scenario.user_spec = spec
+            t0 = time.perf_counter()
+            ep = scenario.simulator().run(plan.seed)
+            row: dict[str, Any] = {
+                "family": family,
+                "episode": episode,
+                "user": user,
+                "coordinator": name,
+                "seed": plan.seed,
+            }
+            row.update({k: ep.metrics[k] for k in METRIC_COLUMNS})
+            row["wall_time"] = time.perf_counter() - t0
+            rows.append(row)
+    return rows
+
+
+def _done_keys(path: Path, per_episode: int) -> set[tuple[str, int]]:
+    """Episodes whose rows are all in the CSV already.
+
+    A batch killed while writing can leave an episode with some of its rows or a cut last line;
+    such rows are dropped (the file is rewritten without them, atomically) and the episode runs
+    again, so no episode is lost or counted twice.
+    """
+    if not path.is_file() or path.stat().st_size == 0:
+        return set()
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        rows = [r for r in reader if None not in r.values() and len(r) == len(COLUMNS)]
+    counts: dict[tuple[str, int], int] = {}
+    for r in rows:
+        key = (r["family"], int(r["episode"]))
+        counts[key] = counts.get(key, 0) + 1
+    done = {k for k, n in counts.items() if n == per_episode}
+    keep = [r for r in rows if (r["family"], int(r["episode"])) in done]
+    with path.open(newline="") as f:
+        total_lines = sum(1 for _ in f) - 1
+    if len(keep) != total_lines:
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        with tmp.open("w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=COLUMNS)
+            writer.writeheader()
+            writer.writerows(keep)
+        tmp.replace(path)
+    return done
+
+
+def run_study(
+    out: str | Path,
+    *,
+    families: Sequence[str] = tuple(FAMILIES),
+    episodes: int = 200,
+    users: Sequence[str] = USERS,
+    coordinators: Sequence[str] = STUDY_COORDINATORS,
+    workers: int | None = None,
+    seed: int = 0,
+    progress: bool = True,
+) -> Path:
+    """Run (or resume) the study, appending rows to a CSV as episodes finish.
+
+    Args:
+        out: CSV file; episodes already in it are not run again.
+        families: Map families.
+        episodes: Episodes per family (each is run by every user and coordinator).
+        users: User models.
+        coordinators: Coordinator names of :data:`qpshare.scenarios.COORDINATORS`.
+        workers: Processes; all cores by default, 1 runs in this process.
+        seed: Seed of the study.
+        progress: Show a progress bar.
+
+    Returns:
+        The CSV path.
+    """
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for name in coordinators:
+        if name not in COORDINATORS:
+            raise QPShareError(
+                f"unknown coordinator '{name}'; choose one of {sorted(COORDINATORS)}"
+            )
+    for user in users:
+        if user not in USERS:
+            raise QPShareError(f"unknown user model '{user}'; choose one of {USERS}")
+    done = _done_keys(path, len(users) * len(coordinators))
+    tasks = [
+        (f, e, seed, tuple(users), tuple(coordinators))
+        for e in range(episodes)
+        for f in families
+        if (f, e) not in done
+    ]
+    new_file = not path.is_file() or path.stat().st_size == 0
+    n_workers = workers or os.cpu_count() or 1
+    with path.open("a", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        if new_file:
+            writer.writeheader()
+            f.flush()
+        for rows in _progress(_results(tasks, n_workers), len(tasks), progress):
+            writer.writerows(rows)
+            f.flush()
+            os.fsync(f.fileno())
+    return path
+
+
+def _results(tasks: list[Any], workers: int) -> Iterator[list[dict[str, Any]]]:
+    if workers <= 1 or len(tasks) <= 1:
+        yield from map(run_episode_task, tasks)
+        return
+    with get_context("spawn").Pool(workers) as pool:
+        yield from pool.imap_unordered(run_episode_task, tasks)
+
+
+def _progress(items: Iterable[Any], total: int, show: bool) -> Iterable[Any]:
+    if not show:
+        return items
+    from tqdm import tqdm
+
+    bar: Iterable[Any] = tqdm(items, total=total, unit="episode", desc="study")
+    return bar
