@@ -147,6 +147,8 @@ class Simulator:
         stop_on_collision: End the episode at the first collision.
         memory: Short memory of returns (closes the laser's blind spot beside the chair); None
             uses the current scans only.
+        stall_time: End the episode ("stalled") when q has moved less than 5 cm in this many
+            seconds; None never does.
     """
 
     world: World
@@ -164,6 +166,7 @@ class Simulator:
     slow_radius: float = 1.0
     stop_on_collision: bool = True
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
+    stall_time: float | None = None
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.dt) and self.dt > 0.0):
@@ -195,6 +198,7 @@ class Simulator:
         self._rows: list[list[float]] = []
         self._in_collision = False
         self._collisions = 0
+        self._anchor = (0.0, self.q)
         self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
         if self.memory is not None:
             self.memory.clear()
@@ -337,18 +341,24 @@ class Simulator:
             self.done, self.reason = True, "collision"
         elif self.time >= self.duration - 1e-9:
             self.done, self.reason = True, "timeout"
+        elif self.stall_time is not None:
+            since, where = self._anchor
+            if math.hypot(*(q - where)) >= 0.05:
+                self._anchor = (self.time, q)
+            elif self.time - since >= self.stall_time:
+                self.done, self.reason = True, "stalled"
 
     # ------------------------------------------------------------------ episodes
 
     def run(self, seed: int | None = None) -> Episode:
         """Reset and run until the goal, a collision or the time limit.
 
-        Metrics: ``reached``, ``reason``, ``time`` [s], ``path_length`` of q [m],
-        ``min_clearance`` [m], ``collisions`` (events), ``mean_deviation`` (mean ‖u − u_h‖ while
-        the user drives) [m/s], ``interventions`` (stretches in which the command differs from
-        the user's), ``goal_progress`` (fraction of φ at the start removed), ``violated_ticks``
-        (ticks whose executed velocity violates a paper row), ``solve_time_median`` and
-        ``solve_time_p99`` [s].
+        Metrics: ``reached``, ``reason`` (goal, collision, timeout, stalled), ``time`` [s],
+        ``path_length`` of q [m], ``min_clearance`` [m], ``collisions`` (events),
+        ``mean_deviation`` (mean ‖u − u_h‖ while the user drives) [m/s], ``interventions``
+        (stretches in which the command differs from the user's), ``goal_progress`` (fraction
+        of φ at the start removed), ``violated_ticks`` (ticks whose executed velocity violates
+        a paper row), ``solve_time_median`` and ``solve_time_p99`` [s].
 
         Args:
             seed: Seed of the episode.

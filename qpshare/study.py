@@ -72,6 +72,8 @@ METRIC_COLUMNS = (
 KEY_COLUMNS = ("family", "episode", "user", "coordinator")
 COLUMNS = (*KEY_COLUMNS, "seed", *METRIC_COLUMNS, "wall_time")
 _NAV = {"clearance_weight": 2.0, "clearance_distance": 0.8}
+STALL_TIME = 10.0
+"""An episode in which q moves less than 5 cm in this long ends as "stalled" (a deadlock)."""
 
 
 @lru_cache(maxsize=8)
@@ -300,7 +302,9 @@ def run_episode_task(
             scenario = base.with_coordinator(COORDINATORS[name])
             scenario.user_spec = spec
             t0 = time.perf_counter()
-            ep = scenario.simulator().run(plan.seed)
+            sim = scenario.simulator()
+            sim.stall_time = STALL_TIME
+            ep = sim.run(plan.seed)
             row: dict[str, Any] = {
                 "family": family,
                 "episode": episode,

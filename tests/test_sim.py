@@ -144,3 +144,13 @@ def test_log_writes_csv_and_json(tmp_path: Path) -> None:
     assert data["seed"] == 3
     assert data["metrics"]["ticks"] == 40
     assert data["log"]["time"][1] == pytest.approx(0.05)
+
+
+def test_a_chair_that_does_not_move_stalls() -> None:
+    scenario = load_scenario("corridor_doorway")
+    idle = Simulator(
+        World(scenario.grid), QPCoordinator(), (1.0, 2.9, 0.0), duration=30.0, stall_time=4.0
+    )
+    m = idle.run(0).metrics
+    assert m["reason"] == "stalled"
+    assert m["time"] == pytest.approx(4.0)
