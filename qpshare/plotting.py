@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -19,9 +20,12 @@ from matplotlib.patches import Polygon as MplPolygon
 from matplotlib.transforms import Affine2D, Transform
 from numpy.typing import NDArray
 
+from qpshare.constraints import ObstacleConstraint
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
+from qpshare.robot import ChairParams
 from qpshare.sim import Episode
+from qpshare.tick import Decision, Tick
 from qpshare.world import Static, World
 
 __all__ = [
@@ -30,6 +34,7 @@ __all__ = [
     "draw_navigation_function",
     "draw_obstacles",
     "draw_path_by_mode",
+    "draw_velocity_space",
     "navigation_figure",
     "save_figure",
     "trajectory_figure",
@@ -294,3 +299,111 @@ def trajectory_figure(
 
 def _moving(world: World) -> bool:
     return any(not isinstance(o.motion, Static) for o in world.obstacles)
+
+
+def draw_velocity_space(
+    ax: Axes,
+    tick: Tick,
+    decisions: dict[str, Decision],
+    *,
+    delta: float = 0.5,
+    phi_limit: float | None = None,
+    gamma_limit: float | None = None,
+    chair: ChairParams | None = None,
+    span: float = 1.1,
+) -> None:
+    """Draw one tick in the plane of velocities u of q (Figs. 3–5 of the paper).
+
+    The goal half-plane U_φ and the obstacle half-planes U_g of the tick's active rows are
+    shaded where they exclude velocities, so the feasible set F is what stays white.  The
+    persistence cone (inputs at least ϕ_limit from u_φ, which drop the goal) and the stop cone
+    (inputs at least γ_limit from u_g, pointing at the obstacle) are wedges; the user's and the
+    planner's velocities and every coordinator's answer are arrows.
+
+    Args:
+        ax: Target axes.
+        tick: The tick.
+        decisions: Coordinator name to its decision on this tick.
+        delta: Activation distance of the obstacle rows [m].
+        phi_limit: Persistence cone [rad] to draw, or None.
+        gamma_limit: Stop cone [rad] to draw, or None.
+        chair: The chair.
+        span: Half-width of the plotted square [m/s].
+    """
+    from matplotlib.patches import Wedge
+
+    p = chair or ChairParams()
+    grid = np.linspace(-span, span, 401)
+    ux, uy = np.meshgrid(grid, grid)
+    rows = [("U_φ", tick.grad_phi, "tab:blue")] if tick.grad_phi is not None else []
+    grad, _ = ObstacleConstraint(p, delta).active(tick)
+    rows += [("U_g", g, "tab:red") for g in grad]
+    for label, g, colour in rows:
+        outside = g[0] * ux + g[1] * uy > 0
+        ax.contourf(ux, uy, outside.astype(float), levels=[0.5, 1.5], colors=[colour], alpha=0.12)
+        t = np.array([-g[1], g[0]]) / np.hypot(*g)
+        ax.plot(
+            [-span * t[0] * 2, span * t[0] * 2],
+            [-span * t[1] * 2, span * t[1] * 2],
+            color=colour,
+            lw=1.0,
+        )
+        ax.annotate(label, xy=-0.8 * span * g / np.hypot(*g), color=colour, fontsize=9, ha="center")
+    r = 0.9 * span
+    if phi_limit is not None and tick.grad_phi is not None:
+        base = math.degrees(math.atan2(tick.grad_phi[1], tick.grad_phi[0]))  # opposite of u_φ
+        rest = 180.0 - math.degrees(phi_limit)
+        ax.add_patch(
+            Wedge(
+                (0, 0),
+                r,
+                base - rest,
+                base + rest,
+                color="tab:blue",
+                alpha=0.18,
+                label=f"persistence cone (ϕ ≥ {math.degrees(phi_limit):.0f}°)",
+            )
+        )
+    if gamma_limit is not None and len(grad):
+        toward = math.degrees(math.atan2(grad[0][1], grad[0][0]))
+        rest = 180.0 - math.degrees(gamma_limit)
+        ax.add_patch(
+            Wedge(
+                (0, 0),
+                r,
+                toward - rest,
+                toward + rest,
+                color="tab:red",
+                alpha=0.25,
+                label=f"stop cone (γ ≥ {math.degrees(gamma_limit):.0f}°)",
+            )
+        )
+    arrows = []
+    if tick.u_phi is not None:
+        arrows.append(("u_φ", tick.u_phi, "tab:blue", "-"))
+    if tick.u_h is not None:
+        arrows.append(("u_h", tick.u_h, "black", "-"))
+    styles = ["tab:green", "tab:purple", "tab:orange"]
+    for k, (name, d) in enumerate(decisions.items()):
+        arrows.append((f"u ({name}: {d.mode.value.replace('_', ' ')})", d.u, styles[k % 3], "--"))
+    for label, v, colour, ls in arrows:
+        ax.annotate(
+            "",
+            xy=(float(v[0]), float(v[1])),
+            xytext=(0, 0),
+            arrowprops={
+                "arrowstyle": "-|>",
+                "color": colour,
+                "lw": 1.8,
+                "linestyle": ls,
+                "mutation_scale": 14,
+            },
+        )
+        ax.plot([], [], color=colour, lw=1.8, linestyle=ls, label=label)
+    ax.plot(0, 0, "k.", ms=4)
+    ax.set_xlim(-span, span)
+    ax.set_ylim(-span, span)
+    ax.set_aspect("equal")
+    ax.set_xlabel("$u_x$ [m/s]")
+    ax.set_ylabel("$u_y$ [m/s]")
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
