@@ -97,6 +97,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         title=f"{scenario.name}, {label}: {episode.metrics['reason']}",
     )
     save_figure(fig, out / "trajectory.png")
+    if args.animate:
+        from qpshare.plotting import animate_run
+
+        written = animate_run(scenario.simulator(), args.animate, seed=seed, goal=scenario.goal)
+        print(f"wrote {written}")
     m = episode.metrics
     print(
         f"{scenario.name} ({label}, seed {seed}): {m['reason']} after {m['time']:.2f} s, "
@@ -199,6 +204,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--backend", help="QP backend (see `qpshare bench solvers`)")
     run.add_argument("--seed", type=int, help="seed (default: the scenario's)")
     run.add_argument("--out", help="output folder (runs/<scenario>-<coordinator>-seed<N>)")
+    run.add_argument("--animate", metavar="FILE", help="also write an animation (.gif or .mp4)")
     run.set_defaults(func=_cmd_run)
 
     from qpshare.study import FAMILIES, STUDY_COORDINATORS, USERS

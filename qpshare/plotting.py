@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -24,12 +25,14 @@ from qpshare.constraints import ObstacleConstraint
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams
-from qpshare.sim import Episode
+from qpshare.sensors import Scan
+from qpshare.sim import Episode, Simulator
 from qpshare.tick import Decision, Tick
 from qpshare.world import Static, World
 
 __all__ = [
     "MODE_COLOURS",
+    "animate_run",
     "draw_map",
     "draw_navigation_function",
     "draw_obstacles",
@@ -311,6 +314,7 @@ def draw_velocity_space(
     gamma_limit: float | None = None,
     chair: ChairParams | None = None,
     span: float = 1.1,
+    resolution: int = 401,
 ) -> None:
     """Draw one tick in the plane of velocities u of q (Figs. 3–5 of the paper).
 
@@ -329,26 +333,40 @@ def draw_velocity_space(
         gamma_limit: Stop cone [rad] to draw, or None.
         chair: The chair.
         span: Half-width of the plotted square [m/s].
+        resolution: Samples per side of the shading.
     """
     from matplotlib.patches import Wedge
 
     p = chair or ChairParams()
-    grid = np.linspace(-span, span, 401)
+    grid = np.linspace(-span, span, resolution)
     ux, uy = np.meshgrid(grid, grid)
-    rows = [("U_φ", tick.grad_phi, "tab:blue")] if tick.grad_phi is not None else []
     grad, _ = ObstacleConstraint(p, delta).active(tick)
-    rows += [("U_g", g, "tab:red") for g in grad]
-    for label, g, colour in rows:
-        outside = g[0] * ux + g[1] * uy > 0
-        ax.contourf(ux, uy, outside.astype(float), levels=[0.5, 1.5], colors=[colour], alpha=0.12)
-        t = np.array([-g[1], g[0]]) / np.hypot(*g)
-        ax.plot(
-            [-span * t[0] * 2, span * t[0] * 2],
-            [-span * t[1] * 2, span * t[1] * 2],
-            color=colour,
-            lw=1.0,
-        )
-        ax.annotate(label, xy=-0.8 * span * g / np.hypot(*g), color=colour, fontsize=9, ha="center")
+    groups = []
+    if tick.grad_phi is not None:
+        groups.append(("U_φ", tick.grad_phi.reshape(1, 2), "tab:blue"))
+    if len(grad):
+        groups.append(("U_g", grad, "tab:red"))
+    for label, gs, colour in groups:
+        # shade, once, the velocities that some row of the group excludes
+        outside = np.zeros(ux.shape, dtype=bool)
+        for g in gs:
+            outside |= g[0] * ux + g[1] * uy > 0
+        ax.contourf(ux, uy, outside.astype(float), levels=[0.5, 1.5], colors=[colour], alpha=0.15)
+        for g in gs[:: max(1, len(gs) // 8)]:
+            t = np.array([-g[1], g[0]]) / np.hypot(*g)
+            ax.plot(
+                [-2 * span * t[0], 2 * span * t[0]],
+                [-2 * span * t[1], 2 * span * t[1]],
+                color=colour,
+                lw=0.8,
+                alpha=0.8,
+            )
+        mean = gs.mean(axis=0)
+        if np.hypot(*mean) > 0:
+            xy = -0.8 * span * mean / np.hypot(*mean)
+            ax.annotate(
+                label, xy=(float(xy[0]), float(xy[1])), color=colour, fontsize=9, ha="center"
+            )
     r = 0.9 * span
     if phi_limit is not None and tick.grad_phi is not None:
         base = math.degrees(math.atan2(tick.grad_phi[1], tick.grad_phi[0]))  # opposite of u_φ
@@ -407,3 +425,123 @@ def draw_velocity_space(
     ax.set_xlabel("$u_x$ [m/s]")
     ax.set_ylabel("$u_y$ [m/s]")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.9)
+
+
+def animate_run(
+    sim: Simulator,
+    path: str | Path,
+    *,
+    seed: int | None = None,
+    every: int = 4,
+    fps: int = 10,
+    goal: tuple[float, float] | None = None,
+) -> Path:
+    """Run a simulator and write an animation of the run (GIF, or MP4 when ffmpeg is there).
+
+    Each frame shows the chair's disc and heading, the laser's returns, the returns whose rows
+    are active, the user's and the commanded velocities at q, and an inset of the tick in the
+    plane of velocities (half-planes, cones and answers, as in Figs. 3–5).
+
+    Args:
+        sim: The simulator (it is reset with ``seed``).
+        path: Output file; ``.gif`` (Pillow) or ``.mp4`` (ffmpeg).
+        seed: Seed of the run.
+        every: Ticks per frame.
+        fps: Frames per second of the animation.
+        goal: Goal to mark.
+
+    Returns:
+        The path written.
+    """
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    sim.reset(seed)
+    frames: list[tuple[float, NDArray[np.float64], Scan, Tick, Decision]] = []
+    k = 0
+    while not sim.done:
+        sim.step()
+        if k % every == 0 and sim.last_scan is not None:
+            assert sim.last_tick is not None
+            assert sim.last_decision is not None
+            frames.append(
+                (sim.time, sim.state.pose, sim.last_scan, sim.last_tick, sim.last_decision)
+            )
+        k += 1
+    log = sim.log()
+    q_all = np.stack([log["qx"], log["qy"]], axis=1)
+    fig = plt.figure(figsize=(9.0, 6.0))
+    ax = fig.add_axes((0.06, 0.08, 0.62, 0.86))
+    inset = fig.add_axes((0.72, 0.30, 0.26, 0.40))
+    draw_map(ax, sim.world.grid)
+    lo, hi = q_all.min(axis=0) - 2.0, q_all.max(axis=0) + 2.0
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.plot(q_all[:, 0], q_all[:, 1], color="0.7", lw=1.0)
+    if goal is not None:
+        ax.plot(*goal, "*", color="tab:red", ms=14)
+    dyn: list[Any] = []
+    radius = sim.chair.radius
+    delta = float(getattr(sim.coordinator, "delta", 0.5))
+
+    def draw(i: int) -> list[Any]:
+        for artist in dyn:
+            artist.remove()
+        dyn.clear()
+        t, pose, scan, tick, decision = frames[i]
+        q = tick.q
+        pts = scan.points()
+        dyn.append(ax.scatter(pts[:, 0], pts[:, 1], s=2, color="tab:orange", zorder=3))
+        grad, _ = ObstacleConstraint(sim.chair, delta).active(tick)
+        if len(grad):
+            near = tick.obstacles[np.hypot(*(tick.obstacles - q).T) - radius < delta]
+            dyn.append(ax.scatter(near[:, 0], near[:, 1], s=6, color="tab:red", zorder=4))
+        dyn.append(
+            ax.add_patch(
+                MplCircle(
+                    (float(q[0]), float(q[1])),
+                    radius,
+                    fill=False,
+                    color="tab:blue",
+                    lw=1.5,
+                    zorder=5,
+                )
+            )
+        )
+        for snap_c in sim.world.snapshot(t).circles:
+            dyn.append(
+                ax.add_patch(
+                    MplCircle(
+                        (snap_c[0], snap_c[1]), snap_c[2], color=(0.85, 0.2, 0.1, 0.8), zorder=4
+                    )
+                )
+            )
+        h = np.array([math.cos(pose[2]), math.sin(pose[2])])
+        dyn.extend(ax.plot(*np.stack([q, q + radius * h]).T, color="tab:blue", lw=1.5, zorder=5))
+        for v, colour in ((tick.u_h, "black"), (decision.u, "tab:green")):
+            if v is not None:
+                dyn.append(
+                    ax.annotate(
+                        "",
+                        xy=(float(q[0] + 2 * v[0]), float(q[1] + 2 * v[1])),
+                        xytext=(float(q[0]), float(q[1])),
+                        zorder=6,
+                        arrowprops={"arrowstyle": "-|>", "color": colour},
+                    )
+                )
+        ax.set_title(f"t = {t:.1f} s   mode: {decision.mode.value.replace('_', ' ')}")
+        inset.clear()
+        draw_velocity_space(inset, tick, {"cmd": decision}, delta=delta, resolution=121)
+        inset.legend().set_visible(False)
+        inset.set_title("velocity of q", fontsize=8)
+        inset.tick_params(labelsize=6)
+        return dyn
+
+    from matplotlib.animation import FuncAnimation
+
+    anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)
+    writer = FFMpegWriter(fps=fps) if out.suffix == ".mp4" else PillowWriter(fps=fps)
+    anim.save(out, writer=writer)
+    plt.close(fig)
+    return out

@@ -23,7 +23,7 @@ from qpshare.coordinators import Coordinator
 from qpshare.memory import ReturnMemory
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams, ChairState, J, apply_limits, integrate
-from qpshare.sensors import IRSensors, Laser
+from qpshare.sensors import IRSensors, Laser, Scan
 from qpshare.tick import Decision, Mode, Tick, build_tick
 from qpshare.users import Autonomous, Observation, User
 from qpshare.world import World
@@ -145,6 +145,9 @@ class Simulator:
         goal_speed: Planner speed [m/s]; ``chair.v_max`` by default.
         slow_radius: The planner slows down linearly within this φ of the goal [m].
         stop_on_collision: End the episode at the first collision.
+        last_scan: The laser scan of the last tick (after a step; for inspection and animation).
+        last_tick: The tick the coordinator saw last.
+        last_decision: The coordinator's last decision.
         memory: Short memory of returns (closes the laser's blind spot beside the chair); None
             uses the current scans only.
         stall_time: End the episode ("stalled") when q has moved less than 5 cm in this many
@@ -169,6 +172,9 @@ class Simulator:
     stall_time: float | None = None
 
     def __post_init__(self) -> None:
+        self.last_scan: Scan | None = None
+        self.last_tick: Tick | None = None
+        self.last_decision: Decision | None = None
         if not (math.isfinite(self.dt) and self.dt > 0.0):
             raise ValueError(f"dt: expected a positive number of seconds, got {self.dt}")
         self._delta = float(getattr(self.coordinator, "delta", 0.5))
@@ -262,6 +268,7 @@ class Simulator:
         )
         decision = self.coordinator.decide(tick)
         t3 = time.perf_counter()
+        self.last_scan, self.last_tick, self.last_decision = laser, tick, decision
         nu = apply_limits(decision.nu, self.state.nu, self.chair, self.dt)
         u_exec = J(self.state.theta, self.chair.d) @ nu
         violated, violation = self._violations(tick, u_exec)

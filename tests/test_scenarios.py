@@ -122,3 +122,17 @@ def test_run_errors_are_one_line(argv: list[str], message: str, tmp_path: Path) 
     assert message in proc.stderr
     assert "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_run_animates_the_chair(tmp_path: Path) -> None:
+    from PIL import Image
+
+    from qpshare.plotting import animate_run
+
+    scenario = load_scenario("paper_room")
+    sim = scenario.simulator()
+    sim.duration = 2.0
+    out = animate_run(sim, tmp_path / "run.gif", seed=0, every=5, goal=scenario.goal)
+    with Image.open(out) as gif:
+        assert gif.n_frames == 8  # 40 ticks, one frame every 5
+        assert gif.size[0] > 400
