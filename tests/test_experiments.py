@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, map_yamls
 
-SCRIPTS = sorted((ROOT / "experiments").glob("fig*.py"))
+SCRIPTS = sorted(p for p in (ROOT / "experiments").glob("*.py") if not p.name.startswith("_"))
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.stem)

@@ -134,5 +134,5 @@ def test_run_animates_the_chair(tmp_path: Path) -> None:
     sim.duration = 2.0
     out = animate_run(sim, tmp_path / "run.gif", seed=0, every=5, goal=scenario.goal)
     with Image.open(out) as gif:
-        assert gif.n_frames == 8  # 40 ticks, one frame every 5
+        assert getattr(gif, "n_frames", 1) == 8  # 40 ticks, one frame every 5
         assert gif.size[0] > 400

@@ -1,0 +1,61 @@
+"""The comparison study: run (or resume) it, then write its summary table and figures.
+
+Full mode runs 200 episodes per map family, each driven by six user models and four
+coordinators, into ``experiments/results/study.csv`` (resumable: run again to continue); the
+summary goes to ``experiments/results/study_summary.md`` and the figures to
+``experiments/figures/``.  Quick mode runs a tiny batch into a temporary file.
+
+Usage: ``python experiments/study.py [--quick] [--out-dir DIR] [--workers N] [--episodes N]``
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from _common import ROOT, parser
+
+from qpshare.analysis import load_results, summarise, to_markdown
+from qpshare.plotting import study_figures
+from qpshare.study import run_study
+
+RESULTS = ROOT / "experiments" / "results"
+
+
+def main(argv: list[str] | None = None) -> list[Path]:
+    p = parser(__doc__ or "")
+    p.add_argument("--workers", type=int, default=None, help="processes (all cores)")
+    p.add_argument("--episodes", type=int, default=200, help="episodes per map family (200)")
+    args = p.parse_args(argv)
+    if args.quick:
+        folder = Path(tempfile.mkdtemp(prefix="qpshare-study-"))
+        csv_path = run_study(
+            folder / "study.csv",
+            families=["room"],
+            episodes=2,
+            users=["autonomous", "consistent"],
+            coordinators=["paper", "qp-barrier"],
+            workers=1,
+            progress=False,
+        )
+        summary_path = folder / "study_summary.md"
+    else:
+        csv_path = run_study(RESULTS / "study.csv", episodes=args.episodes, workers=args.workers)
+        summary_path = RESULTS / "study_summary.md"
+    df = load_results(csv_path)
+    text = "## By coordinator\n\n" + to_markdown(summarise(df))
+    text += "\n## By user model and coordinator\n\n" + to_markdown(
+        summarise(df, by=("user", "coordinator"))
+    )
+    text += "\n## By map family and coordinator\n\n" + to_markdown(
+        summarise(df, by=("family", "coordinator"))
+    )
+    summary_path.write_text(text)
+    written = [summary_path, *study_figures(df, args.out_dir)]
+    for w in written:
+        print(f"wrote {w}")
+    return written
+
+
+if __name__ == "__main__":
+    main()
