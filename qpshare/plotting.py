@@ -305,6 +305,25 @@ def _moving(world: World) -> bool:
     return any(not isinstance(o.motion, Static) for o in world.obstacles)
 
 
+def _cone(
+    ax: Axes,
+    away: NDArray[np.float64],
+    limit: float,
+    r: float,
+    colour: str,
+    alpha: float,
+    label: str,
+) -> None:
+    """The wedge of directions at least ``limit`` from ``-away`` (centred on ``away``)."""
+    from matplotlib.patches import Wedge
+
+    centre = math.degrees(math.atan2(away[1], away[0]))
+    half = 180.0 - math.degrees(limit)
+    ax.add_patch(
+        Wedge((0, 0), r, centre - half, centre + half, color=colour, alpha=alpha, label=label)
+    )
+
+
 def draw_velocity_space(
     ax: Axes,
     tick: Tick,
@@ -336,8 +355,6 @@ def draw_velocity_space(
         span: Half-width of the plotted square [m/s].
         resolution: Samples per side of the shading.
     """
-    from matplotlib.patches import Wedge
-
     p = chair or ChairParams()
     grid = np.linspace(-span, span, resolution)
     ux, uy = np.meshgrid(grid, grid)
@@ -370,32 +387,24 @@ def draw_velocity_space(
             )
     r = 0.9 * span
     if phi_limit is not None and tick.grad_phi is not None:
-        base = math.degrees(math.atan2(tick.grad_phi[1], tick.grad_phi[0]))  # opposite of u_φ
-        rest = 180.0 - math.degrees(phi_limit)
-        ax.add_patch(
-            Wedge(
-                (0, 0),
-                r,
-                base - rest,
-                base + rest,
-                color="tab:blue",
-                alpha=0.18,
-                label=f"persistence cone (ϕ ≥ {math.degrees(phi_limit):.0f}°)",
-            )
+        _cone(
+            ax,
+            tick.grad_phi,
+            phi_limit,
+            r,
+            "tab:blue",
+            0.18,
+            f"persistence cone (ϕ ≥ {math.degrees(phi_limit):.0f}°)",
         )
     if gamma_limit is not None and len(grad):
-        toward = math.degrees(math.atan2(grad[0][1], grad[0][0]))
-        rest = 180.0 - math.degrees(gamma_limit)
-        ax.add_patch(
-            Wedge(
-                (0, 0),
-                r,
-                toward - rest,
-                toward + rest,
-                color="tab:red",
-                alpha=0.25,
-                label=f"stop cone (γ ≥ {math.degrees(gamma_limit):.0f}°)",
-            )
+        _cone(
+            ax,
+            grad[0],
+            gamma_limit,
+            r,
+            "tab:red",
+            0.25,
+            f"stop cone (γ ≥ {math.degrees(gamma_limit):.0f}°)",
         )
     arrows = []
     if tick.u_phi is not None:
