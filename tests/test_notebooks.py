@@ -24,3 +24,27 @@ def test_notebook_executes(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
     assert not [o for o in outputs if o.get("output_type") == "error"]
     text = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream")
     assert "reaches the goal" in text
+
+
+COMMITTED = ROOT / "experiments" / "results" / "study.csv.gz"
+
+
+@pytest.mark.skipif(not COMMITTED.is_file(), reason="no committed study results")
+def test_notebook_reads_the_committed_study(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("QPSHARE_ROOT", str(ROOT))
+    monkeypatch.setenv("QPSHARE_STUDY_CSV", str(COMMITTED))
+    path = ROOT / "notebooks" / "qp_vs_paper.ipynb"
+    nb = nbformat.read(path, as_version=4)  # type: ignore[no-untyped-call]
+    NotebookClient(
+        nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
+    ).execute()
+    text = "".join(
+        o.get("text", "")
+        for c in nb.cells
+        if c.cell_type == "code"
+        for o in c.get("outputs", [])
+        if o.get("output_type") == "stream"
+    )
+    assert "200 episodes per family" in text
