@@ -75,10 +75,11 @@ def cast_grid(
             elif d < 0.0 and o > n:
                 t_in = max(t_in, (n - o) / d)
         if t_in > limit:
-            return np.inf
-        t_in = max(t_in - 1.0, 0.0)
-        x0s = x0 + t_in * dx
-        y0s = y0 + t_in * dy
+            return np.inf  # enters after it leaves: it misses the grid
+        # restart on the grid's boundary (clamped against rounding), where the cells that touch
+        # the entry point are checked first; the restart is inside, so it does not recurse again
+        x0s = min(max(x0 + t_in * dx, 0.0), float(cols))
+        y0s = min(max(y0 + t_in * dy, 0.0), float(rows))
         t = cast_grid(occ, coarse, x0s, y0s, dx, dy, max_t - t_in)
         return t + t_in
     on_v = x0 == cx

@@ -184,3 +184,21 @@ def test_block_skipping_on_large_sparse_grids_matches_brute_force() -> None:
             [cast_grid(padded, no_skip, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
         )
         assert _agree(ours, plain)
+
+
+def test_rays_from_far_outside_the_grid_enter_it_once() -> None:
+    # A ray from well outside, nearly along an axis, once recursed without end (a crash found
+    # by the study when a chair left a map whose border is free space).
+    rng = np.random.default_rng(8)
+    occ = rng.random((40, 30)) < 0.1
+    padded, coarse = pad(occ), blocks(occ)
+    origins = [(15.3, 59.27), (15.3, -19.6), (-20.2, 20.1), (52.4, 20.1), (-5.0, -5.0)]
+    for x0, y0 in origins:
+        toward = math.atan2(20.0 - y0, 15.0 - x0)
+        angles = toward + np.concatenate(
+            [[0.0, 1.5e-7, -1.5e-7, 1e-12], rng.uniform(-0.6, 0.6, 30)]
+        )
+        ours = np.array(
+            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles]
+        )
+        assert _agree(ours, rays_vs_boxes(occ, x0, y0, angles))
