@@ -21,3 +21,10 @@ def parser(description: str) -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="small, fast run (used by the tests)")
     p.add_argument("--out-dir", type=Path, default=FIGURES, help="folder for the figures")
     return p
+
+
+def report(written: list[Path]) -> list[Path]:
+    """Print the files an experiment wrote and hand them back."""
+    for p in written:
+        print(f"wrote {p}")
+    return written

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
-from _common import parser
+from _common import parser, report
 
 from qpshare import PaperCoordinator, QPCoordinator, Tick
 from qpshare.plotting import draw_velocity_space, save_figure
@@ -67,16 +67,16 @@ def main(argv: list[str] | None = None) -> list[Path]:
         for ax, (title, tick) in zip(axes, panels, strict=True):
             decisions = {"paper": paper.decide(tick), "QP": qp.decide(tick)}
             draw_velocity_space(
-                ax, tick, decisions,
+                ax,
+                tick,
+                decisions,
                 phi_limit=paper.phi_limit if stem == "fig5" else None,
                 gamma_limit=paper.gamma_limit if stem == "fig4" else None,
-            )  # fmt: skip
+            )
             ax.set_title(title, fontsize=10)
         fig.tight_layout()
         written.append(save_figure(fig, args.out_dir / f"{stem}_half_planes.png"))
-    for p in written:
-        print(f"wrote {p}")
-    return written
+    return report(written)
 
 
 if __name__ == "__main__":

@@ -8,7 +8,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from _common import maps_dir, parser
+from _common import maps_dir, parser, report
 
 from qpshare import NavigationFunction, load_map
 from qpshare.builtin_maps import builtin_map
@@ -37,9 +37,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
         )
     else:
         print(f"skipped the real map: {path} not found", file=sys.stderr)
-    for p in written:
-        print(f"wrote {p}")
-    return written
+    return report(written)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from _common import parser
+from _common import parser, report
 
 from qpshare.plotting import save_figure, trajectory_figure
 from qpshare.scenarios import COORDINATORS, load_scenario
@@ -36,9 +36,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
             )
             fig = trajectory_figure(sim.world, episode, goal=scenario.goal, plan=plan, title=title)
             written.append(save_figure(fig, args.out_dir / f"{stem}_{coordinator}.png"))
-    for p in written:
-        print(f"wrote {p}")
-    return written
+    return report(written)
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from _common import ROOT, parser
+from _common import ROOT, parser, report
 
 from qpshare.analysis import load_results, summarise, to_markdown
 from qpshare.plotting import study_figures
@@ -52,9 +52,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
     )
     summary_path.write_text(text)
     written = [summary_path, *study_figures(df, args.out_dir)]
-    for w in written:
-        print(f"wrote {w}")
-    return written
+    return report(written)
 
 
 if __name__ == "__main__":
