@@ -198,8 +198,9 @@ class ObstacleConstraint:
     def active(self, tick: Tick) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unit vectors ∇g (k, 2) toward the active returns and their clearances (k,) [m]."""
         q = tick.q
-        grad, clearance = _active(tick.obstacles, float(q[0]), float(q[1]), self.chair.radius,
-                                  self.delta)  # fmt: skip
+        grad, clearance = _active(
+            tick.obstacles, float(q[0]), float(q[1]), self.chair.radius, self.delta
+        )
         return grad, clearance
 
     def rows(self, tick: Tick) -> HalfSpaces | None:

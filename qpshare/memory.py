@@ -147,7 +147,21 @@ class ReturnMemory:
             da = 1.0
             ranges = np.zeros(0)
         self._points, self._times = _merge(
-            new, self._points, self._times, float(t), qx, qy, self.radius, self.horizon,
-            self.cell, sx, sy, sh, a0, da, ranges, self.clear_margin,
-        )  # fmt: skip
+            new,
+            self._points,
+            self._times,
+            float(t),
+            qx,
+            qy,
+            self.radius,
+            self.horizon,
+            self.cell,
+            sx,
+            sy,
+            sh,
+            a0,
+            da,
+            ranges,
+            self.clear_margin,
+        )
         return self._points.copy()
