@@ -156,6 +156,24 @@ def _new_queue(spread: float, n: int) -> tuple[NDArray[np.int32], NDArray[np.int
     return buckets, np.zeros(n_buckets, dtype=np.int64), n_buckets - 1
 
 
+@njit(cache=True, inline="always")
+def _push(
+    buckets: NDArray[np.int32],
+    count: NDArray[np.int64],
+    mask: int,
+    k: int,
+    key: float,
+    w: int,
+) -> int:
+    """File cell w under its bucket (never before the current one, k); the bucket's new size."""
+    b = int(key)
+    b = (b if b > k else k) & mask
+    c = count[b]
+    buckets[b, c] = w
+    count[b] = c + 1
+    return int(c + 1)
+
+
 @njit(cache=True)
 def _enqueue_sources(
     buckets: NDArray[np.int32],
@@ -268,12 +286,7 @@ def dijkstra(
                 nd = du + (edge[j] if uniform else steps[j] * 0.5 * (cu + cst[w]))
                 if nd < flat[w]:
                     flat[w] = nd
-                    b = int(nd * inv_width)
-                    b = (b if b > k else k) & mask
-                    c = count[b]
-                    buckets[b, c] = w
-                    count[b] = c + 1
-                    fullest = max(fullest, c + 1)
+                    fullest = max(fullest, _push(buckets, count, mask, k, nd * inv_width, w))
                     pending += 1
         count[slot] = 0
         fullest = count.max()
@@ -519,12 +532,7 @@ def eikonal(
                     t = min(a, b) + f
                 if t < flat[w] - 1e-12 * (1.0 + t):
                     flat[w] = t
-                    bk = int(t * inv_width)
-                    bk = (bk if bk > k else k) & mask
-                    c = count[bk]
-                    buckets[bk, c] = w
-                    count[bk] = c + 1
-                    fullest = max(fullest, c + 1)
+                    fullest = max(fullest, _push(buckets, count, mask, k, t * inv_width, w))
                     pending += 1
         count[slot] = 0
         fullest = count.max()

@@ -180,6 +180,7 @@ class Simulator:
         self._delta = float(getattr(self.coordinator, "delta", 0.5))
         self._phi_limit = float(getattr(self.coordinator, "phi_limit", 2.0 * math.pi / 3.0))
         self._obstacle_rows = ObstacleConstraint(self.chair, self._delta)
+        self._goal_rows = GoalConstraint(self._phi_limit)
         self.reset(seed=None)
 
     # ------------------------------------------------------------------ state
@@ -318,8 +319,7 @@ class Simulator:
         """
         count = 0
         worst = 0.0
-        goal = GoalConstraint(self._phi_limit)
-        if tick.grad_phi is not None and not goal.dropped(tick):
+        if tick.grad_phi is not None and not self._goal_rows.dropped(tick):
             g = tick.grad_phi
             along = float(g @ u) / math.hypot(g[0], g[1])
             count += along > 1e-9
