@@ -20,6 +20,7 @@ from qpshare.robot import ChairParams, J_inv
 from qpshare.tick import Tick
 
 __all__ = [
+    "DEFAULT_SLACK_WEIGHT",
     "AccelerationLimits",
     "Constraint",
     "GoalConstraint",
@@ -27,8 +28,11 @@ __all__ = [
     "ObstacleConstraint",
     "SpeedLimits",
     "angle_between",
+    "barrier_rows",
     "nu_band",
 ]
+
+DEFAULT_SLACK_WEIGHT = 1000.0
 
 
 @njit(cache=True)
@@ -67,17 +71,18 @@ class HalfSpaces:
         G: Array (m, 2).
         h: Array (m,).
         labels: One label per row.
-        soft: Per row, True when the row may give way to the hard rows (a behaviour's row, not
-            a safety row); see :class:`~qpshare.coordinators.QPCoordinator`.
+        weight: Per row, the weight of its slack: ``inf`` (the default) for a hard row (goal,
+            obstacle, limits), a finite weight for a behaviour's row, which gives way to the
+            hard rows when they conflict (see :class:`~qpshare.coordinators.QPCoordinator`).
     """
 
     G: NDArray[np.float64]
     h: NDArray[np.float64]
     labels: tuple[str, ...]
-    soft: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    weight: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     def __post_init__(self) -> None:
-        G, h, soft = self.G, self.h, self.soft
+        G, h, weight = self.G, self.h, self.weight
         # the per-tick path hands over float64 arrays and needs no conversion
         if not (type(G) is np.ndarray and G.dtype == np.float64 and G.ndim == 2):
             object.__setattr__(self, "G", G := np.asarray(G, dtype=float).reshape(-1, 2))
@@ -87,11 +92,23 @@ class HalfSpaces:
             raise ValueError(
                 f"HalfSpaces: {G.shape[0]} rows of G, {h.shape[0]} of h, {len(self.labels)} labels"
             )
-        if not (type(soft) is np.ndarray and soft.dtype == np.bool_ and soft.shape == h.shape):
-            soft = np.asarray(soft, dtype=bool).reshape(-1)
-            if soft.shape[0] == 0:
-                soft = np.zeros(h.shape[0], dtype=bool)
-            object.__setattr__(self, "soft", soft)
+        if not (
+            type(weight) is np.ndarray and weight.dtype == np.float64 and weight.shape == h.shape
+        ):
+            weight = np.asarray(weight, dtype=float).reshape(-1)
+            if weight.shape[0] == 0:
+                weight = np.full(h.shape[0], np.inf)
+            elif weight.shape[0] == 1:
+                weight = np.full(h.shape[0], float(weight[0]))
+            if weight.shape != h.shape or np.any(np.isnan(weight)) or np.any(weight <= 0.0):
+                raise ValueError("HalfSpaces.weight: one positive weight per row, or one for all")
+            object.__setattr__(self, "weight", weight)
+
+    @property
+    def soft(self) -> NDArray[np.bool_]:
+        """Per row, whether it has a finite slack weight (a behaviour's row)."""
+        out: NDArray[np.bool_] = np.isfinite(self.weight)
+        return out
 
     @classmethod
     def empty(cls) -> HalfSpaces:
@@ -112,7 +129,7 @@ class HalfSpaces:
             np.concatenate([p.G for p in parts]),
             np.concatenate([p.h for p in parts]),
             labels,
-            np.concatenate([p.soft for p in parts]),
+            np.concatenate([p.weight for p in parts]),
         )
 
     def __len__(self) -> int:
@@ -126,7 +143,7 @@ class HalfSpaces:
     def select(self, keep: NDArray[np.bool_]) -> HalfSpaces:
         """The rows where ``keep`` is True."""
         return HalfSpaces(
-            self.G[keep], self.h[keep], tuple(np.asarray(self.labels)[keep]), self.soft[keep]
+            self.G[keep], self.h[keep], tuple(np.asarray(self.labels)[keep]), self.weight[keep]
         )
 
 
@@ -275,3 +292,32 @@ class AccelerationLimits:
         return nu_band(
             tick.theta, self.chair.d, tick.nu_prev - step, tick.nu_prev + step, self.name
         )
+
+
+def barrier_rows(
+    g: NDArray[np.float64],
+    grad: NDArray[np.float64],
+    dg_dt: NDArray[np.float64],
+    gain: float,
+    name: str,
+    weight: float = DEFAULT_SLACK_WEIGHT,
+) -> HalfSpaces:
+    """Rows that keep ``g(q, t) <= 0`` as a barrier: ``ġ <= −α g``.
+
+    With ``ġ = ∇g·u + ∂g/∂t`` this is ``∇g·u <= −α g − ∂g/∂t``: far inside the set the row is
+    loose, on its boundary it forbids leaving, and outside it asks for a return at rate α.
+
+    Args:
+        g: Values (k,) [m].
+        grad: ∇_q g (k, 2) [1].
+        dg_dt: ∂g/∂t (k,), the part of ġ that the chair does not control (a moving companion)
+            [m/s].
+        gain: α [1/s].
+        name: Row label.
+        weight: Slack weight of every row; ``inf`` for hard rows.
+
+    Returns:
+        The rows.
+    """
+    h = -gain * np.asarray(g, dtype=float).reshape(-1) - np.asarray(dg_dt, dtype=float).reshape(-1)
+    return HalfSpaces(grad, h, (name,) * len(h), np.full(len(h), float(weight)))

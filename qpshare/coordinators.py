@@ -5,9 +5,10 @@ knows the simulator.
 
 The QP is ``min ½‖u − u_ref‖²`` subject to the goal row (unless the user's input is persistent),
 one row per active obstacle return, and the rows of any other behaviour; ``u_ref`` is the user's
-velocity when there is one, else the planner's, else 0.  When a problem has no solution the rows
-give way in a fixed order — acceleration limits, then behaviour (soft) rows, then the goal row —
-and the chair stops if even the safety rows alone cannot be met.
+velocity when there is one, else the planner's, else 0.  Behaviour rows are soft: where they
+conflict with the others they give way through a heavily weighted slack, which the decision
+reports.  When even the hard rows have no solution they give way in a fixed order — acceleration
+limits, then the goal row — and the chair stops if the safety rows alone cannot be met.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qpshare.constraints import (
+    DEFAULT_SLACK_WEIGHT,
     AccelerationLimits,
     Constraint,
     GoalConstraint,
@@ -31,7 +33,14 @@ from qpshare.constraints import (
     angle_between,
 )
 from qpshare.robot import ChairParams, J_inv
-from qpshare.solvers import DEFAULT_BACKEND, Backend, QPResult, check_answer, make_backend
+from qpshare.solvers import (
+    DEFAULT_BACKEND,
+    Backend,
+    QPResult,
+    SlackQP,
+    check_answer,
+    make_backend,
+)
 from qpshare.tick import Decision, Mode, SolverInfo, Tick
 
 __all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem"]
@@ -155,7 +164,10 @@ class QPCoordinator:
         barrier_gain: α of the obstacle rows' barrier relaxation [1/s]; 0 for the paper's rows.
         c_min: Clearance kept by the barrier [m].
         backend: Backend name (see :mod:`qpshare.solvers`) or a backend object.
-        behaviours: Extra constraint behaviours (formation, corridor, ...), rows marked soft.
+        behaviours: Extra constraint behaviours (formation, corridor, ...); their rows are
+            soft: they give way to the hard rows through a weighted slack (see
+            :class:`~qpshare.solvers.SlackQP`), and :attr:`~qpshare.tick.Decision.slack`
+            reports by how much.
     """
 
     delta: float = DEFAULT_DELTA
@@ -176,6 +188,7 @@ class QPCoordinator:
             make_backend(self.backend) if isinstance(self.backend, str) else self.backend
         )
         self._exact = make_backend("exact")
+        self._slack = SlackQP()
         self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
         self._limits: list[Constraint] = (
@@ -200,9 +213,11 @@ class QPCoordinator:
         for b in self.behaviours:
             rows = b.rows(tick)
             if rows is not None:
-                parts.append(
-                    HalfSpaces(rows.G, rows.h, rows.labels, np.ones(len(rows), dtype=bool))
-                )
+                if not np.all(rows.soft):
+                    # a behaviour never makes a hard row: it gives way to safety
+                    weight = np.where(rows.soft, rows.weight, DEFAULT_SLACK_WEIGHT)
+                    rows = HalfSpaces(rows.G, rows.h, rows.labels, weight)
+                parts.append(rows)
         rows = HalfSpaces.stack([p for p in parts if p is not None])
         stop = "return_inside" in tick.flags
         if self.stop_rule == "paper" and np.any(u_ref) and len(clearance):
@@ -228,6 +243,40 @@ class QPCoordinator:
         exact = self._exact.solve(rows.G, rows.h, r)
         return exact, "exact", f"exact ({problem})"
 
+    def _solve_soft(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
+        """Solve with the behaviours' rows given a slack where they must give way.
+
+        All rows are first tried as hard rows with the backend; when no behaviour row binds at
+        that answer it is also the answer with slacks (every slack 0).  Otherwise the problem
+        with slacks goes to :class:`~qpshare.solvers.SlackQP`, whose answer is checked against
+        the hard rows.
+        """
+        res, used, fallback = self._solve(rows, r)
+        soft = rows.soft
+        if not soft.any():
+            return res, used, fallback
+        if res.status == "optimal":
+            binding = rows.residual(res.u) > -1e-9 * (1.0 + np.abs(rows.h))
+            if not np.any(binding & soft):
+                return res, used, fallback
+        try:
+            lifted = self._slack.solve(rows.G, rows.h, rows.weight, r)
+            problem = "" if lifted.status == "optimal" else lifted.status
+            hard = ~soft
+            if not problem:
+                problem = check_answer(lifted.u, rows.G[hard], rows.h[hard])
+        except Exception as exc:  # DAQP may fail in any way; the all-hard answer stands in
+            lifted, problem = None, f"{type(exc).__name__}: {exc}"
+        if lifted is not None and not problem:
+            return QPResult(lifted.u, "optimal"), self._slack.name, fallback
+        if res.status == "optimal":
+            return res, used, fallback or f"all rows hard ({problem})"
+        if problem == "infeasible":
+            return QPResult(_ZERO.copy(), "infeasible"), self._slack.name, fallback
+        # the slack problem failed and the rows cannot all be met: behaviours give way entirely
+        res, used, fb = self._solve(rows.select(~soft), r)
+        return res, used, fallback or fb or f"behaviours dropped ({problem})"
+
     def decide(self, tick: Tick) -> Decision:
         """The command for one tick."""
         t0 = time.perf_counter()
@@ -238,19 +287,19 @@ class QPCoordinator:
             return _stop(tick, self.chair, info, len(rows))
         relaxed: tuple[str, ...] = ()
         current = rows
-        res, used, fallback = self._solve(current, problem.u_ref)
+        res, used, fallback = self._solve_soft(current, problem.u_ref)
         if res.status != "optimal":
             # Give way in order; the rows are only sorted out in this rare case.
             keep = np.ones(len(rows), dtype=bool)
             labels = np.asarray(rows.labels)
-            for kind in ("acceleration", "soft", "goal"):
-                drop = rows.soft if kind == "soft" else labels == kind
+            for kind in ("acceleration", "goal"):
+                drop = labels == kind
                 if not np.any(keep & drop):
                     continue
                 keep &= ~drop
                 relaxed = (*relaxed, kind)
                 current = rows.select(keep)
-                res, used, fb = self._solve(current, problem.u_ref)
+                res, used, fb = self._solve_soft(current, problem.u_ref)
                 fallback = fallback or fb
                 if res.status == "optimal":
                     break
@@ -260,15 +309,22 @@ class QPCoordinator:
         u = res.u
         residual = current.residual(u)
         scale = 1e-9 * (1.0 + np.abs(current.h))
-        active = tuple(sorted({current.labels[i] for i in np.flatnonzero(residual > -scale)}))
+        binding = residual > -scale
+        active = tuple(sorted({current.labels[i] for i in np.flatnonzero(binding)}))
+        slack: dict[str, float] = {}
+        for i in np.flatnonzero(current.soft & (residual > scale)):
+            label = current.labels[i]
+            slack[label] = max(slack.get(label, 0.0), float(residual[i]))
         changed = float(np.hypot(*(u - problem.u_ref))) > 1e-9
         mode = problem.base_mode
         if changed and "obstacle" in active:
             mode = Mode.OBSTACLE_PROJECTED
         elif changed and "goal" in active:
             mode = Mode.GOAL_PROJECTED
+        elif changed and np.any(binding & current.soft):
+            mode = Mode.BEHAVIOUR
         if not np.any(u) and np.any(problem.u_ref):
             mode = Mode.STOPPED
         nu = J_inv(tick.theta, self.chair.d) @ u
         info = SolverInfo(used, "optimal", time.perf_counter() - t0, fallback, relaxed)
-        return Decision(u, nu, mode, active, len(rows), info, tick.flags)
+        return Decision(u, nu, mode, active, len(rows), info, tick.flags, slack)

@@ -200,6 +200,7 @@ MODE_COLOURS = {
     "goal_dropped": "tab:red",
     "obstacle_projected": "tab:green",
     "stopped": "tab:brown",
+    "behaviour": "tab:cyan",
 }
 
 

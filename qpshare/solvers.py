@@ -39,6 +39,8 @@ __all__ = [
     "DEFAULT_BACKEND",
     "Backend",
     "QPResult",
+    "SlackQP",
+    "SlackResult",
     "available_backends",
     "check_answer",
     "make_backend",
@@ -251,6 +253,89 @@ class QpsolversBackend:
         if sol.found and sol.x is not None:
             return QPResult(np.asarray(sol.x, dtype=float), "optimal")
         return QPResult(np.zeros(2), "not found")
+
+
+@dataclass(frozen=True)
+class SlackResult:
+    """The answer of a problem with soft rows.
+
+    Attributes:
+        u: The solution (2,); meaningless unless status is "optimal".
+        slack: Slack of every row (m,), 0 for the hard rows.
+        status: "optimal", "infeasible" (the hard rows alone have no solution), or DAQP's flag.
+    """
+
+    u: NDArray[np.float64]
+    slack: NDArray[np.float64]
+    status: str
+
+
+class SlackQP:
+    """Rows that give way: ``min ½‖u − r‖² + Σ (w_k s_k + ½ ρ s_k²)`` over u and s >= 0.
+
+    Subject to the hard rows ``G_i u <= h_i`` (weight ``inf``) and the soft rows
+    ``G_k u <= h_k + s_k``.  The linear term makes the penalty exact: while the soft rows can
+    be met and their multipliers stay below w_k, every slack is 0 and the answer is that of the
+    problem with all rows hard; ρ keeps the Hessian positive definite.  Solved by DAQP (an
+    exact dual active-set method) with the slacks as extra variables.
+
+    Args:
+        rho: ρ, the quadratic part of the penalty.
+    """
+
+    name = "daqp-slack"
+
+    def __init__(self, rho: float = 1.0) -> None:
+        import daqp
+
+        self._daqp = daqp
+        self.rho = float(rho)
+
+    def solve(
+        self,
+        G: NDArray[np.float64],
+        h: NDArray[np.float64],
+        weight: NDArray[np.float64],
+        r: NDArray[np.float64],
+    ) -> SlackResult:
+        """Solve one problem.
+
+        Args:
+            G: Rows (m, 2).
+            h: Bounds (m,).
+            weight: Slack weight per row (m,), ``inf`` for a hard row.
+            r: The reference (2,).
+
+        Returns:
+            The answer.
+        """
+        m = len(h)
+        soft = np.flatnonzero(np.isfinite(weight))
+        k = len(soft)
+        n = 2 + k
+        H = np.diag(np.concatenate([np.ones(2), np.full(k, self.rho)]))
+        f = np.concatenate([-np.asarray(r, dtype=float), weight[soft]])
+        A = np.zeros((m, n))
+        A[:, :2] = G
+        A[soft, 2 + np.arange(k)] = -1.0
+        big = 1e30
+        upper = np.concatenate([np.full(n, big), h])
+        lower = np.concatenate([np.full(2, -big), np.zeros(k), np.full(m, -big)])
+        x, _, flag, _ = self._daqp.solve(
+            H,
+            f,
+            np.ascontiguousarray(A),
+            upper,
+            lower,
+            np.zeros(n + m, dtype=np.intc),
+            primal_tol=1e-12,
+        )
+        x = np.asarray(x, dtype=float)
+        slack = np.zeros(m)
+        if flag in (1, 2):
+            slack[soft] = np.maximum(x[2:], 0.0)
+            return SlackResult(x[:2].copy(), slack, "optimal")
+        return SlackResult(np.zeros(2), slack, "infeasible" if flag == -1 else f"daqp flag {flag}")
 
 
 @contextlib.contextmanager

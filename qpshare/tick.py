@@ -15,12 +15,15 @@ gradient NaN or infinite                       no goal this tick (``gradient_inv
 gradient of zero length (at the goal)          no goal this tick (``at_goal``)
 a return NaN or infinite                       that return is dropped (``returns_dropped``)
 a return inside the chair's disc               the chair stops (``return_inside``)
+a tracked agent's state NaN or infinite        that agent is unknown this tick
+                                               (``agents_dropped``): its behaviours do not apply
 =============================================  ==============================================
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -30,7 +33,15 @@ from numpy.typing import ArrayLike, NDArray
 
 from qpshare.robot import ChairParams
 
-__all__ = ["Decision", "Mode", "SolverInfo", "Tick", "build_tick", "stick_to_velocity"]
+__all__ = [
+    "Agent",
+    "Decision",
+    "Mode",
+    "SolverInfo",
+    "Tick",
+    "build_tick",
+    "stick_to_velocity",
+]
 
 
 class Mode(StrEnum):
@@ -43,6 +54,7 @@ class Mode(StrEnum):
     GOAL_DROPPED = "goal_dropped"
     OBSTACLE_PROJECTED = "obstacle_projected"
     STOPPED = "stopped"
+    BEHAVIOUR = "behaviour"
 
 
 def _vec(value: ArrayLike | None, name: str) -> NDArray[np.float64] | None:
@@ -52,6 +64,42 @@ def _vec(value: ArrayLike | None, name: str) -> NDArray[np.float64] | None:
     if out.shape != (2,):
         raise ValueError(f"{name}: expected a 2-vector, got shape {np.shape(value)}")
     return out
+
+
+@dataclass(frozen=True)
+class Agent:
+    """Another agent the chair tracks: a companion walking with it, or another chair.
+
+    For a chair, ``position`` and ``velocity`` are those of its controlled point.
+
+    Attributes:
+        name: The name behaviours refer to it by.
+        position: Position (2,) [m].
+        velocity: Velocity (2,) [m/s].
+        heading: Heading [rad] (0 for an agent without one).
+        omega: Turn rate [rad/s].
+    """
+
+    name: str
+    position: NDArray[np.float64]
+    velocity: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    heading: float = 0.0
+    omega: float = 0.0
+
+    def __post_init__(self) -> None:
+        for attr in ("position", "velocity"):
+            v = _vec(getattr(self, attr), f"Agent.{attr}")
+            object.__setattr__(self, attr, v)
+
+    @property
+    def finite(self) -> bool:
+        """Whether every part of the state is a finite number."""
+        return bool(
+            np.all(np.isfinite(self.position))
+            and np.all(np.isfinite(self.velocity))
+            and math.isfinite(self.heading)
+            and math.isfinite(self.omega)
+        )
 
 
 @dataclass(frozen=True)
@@ -69,6 +117,7 @@ class Tick:
         dt: Tick length [s].
         time: Time of the tick [s].
         flags: Input problems the tick builder handled (see the module table).
+        agents: Tracked agents (companions, other chairs) for the behaviours.
     """
 
     q: NDArray[np.float64]
@@ -80,6 +129,7 @@ class Tick:
     dt: float = 0.05
     time: float = 0.0
     flags: tuple[str, ...] = ()
+    agents: tuple[Agent, ...] = ()
 
     def __post_init__(self) -> None:
         q = _vec(self.q, "q")
@@ -93,6 +143,13 @@ class Tick:
         object.__setattr__(self, "nu_prev", np.zeros(2) if nu is None else nu)
         if not (np.all(np.isfinite(q)) and math.isfinite(self.theta)):
             raise ValueError("Tick: q and theta must be finite (the pose estimate failed)")
+
+    def agent(self, name: str) -> Agent | None:
+        """The tracked agent of that name, or None when it is not known this tick."""
+        for a in self.agents:
+            if a.name == name:
+                return a
+        return None
 
     @property
     def u_phi(self) -> NDArray[np.float64] | None:
@@ -131,6 +188,8 @@ class Decision:
         n_rows: Number of rows the problem had.
         solver: How the answer was found.
         flags: Input problems handled by the tick builder.
+        slack: Per behaviour that gave way this tick, the largest slack of its rows: how far
+            its rows are violated to keep the hard rows [units of the row's bound].
     """
 
     u: NDArray[np.float64]
@@ -140,6 +199,7 @@ class Decision:
     n_rows: int = 0
     solver: SolverInfo = field(default_factory=lambda: SolverInfo("none"))
     flags: tuple[str, ...] = ()
+    slack: dict[str, float] = field(default_factory=dict)
 
 
 @njit(cache=True)
@@ -188,6 +248,7 @@ def build_tick(
     nu_prev: ArrayLike = (0.0, 0.0),
     dt: float = 0.05,
     time: float = 0.0,
+    agents: Sequence[Agent] = (),
 ) -> Tick:
     """Build a clean Tick from raw inputs, handling bad values as the module table says.
 
@@ -203,6 +264,7 @@ def build_tick(
         nu_prev: (v, ω) of the previous tick.
         dt: Tick length [s].
         time: Time [s].
+        agents: Tracked agents; those with a non-finite state are dropped.
 
     Returns:
         The tick; ``flags`` lists what was handled.
@@ -238,6 +300,18 @@ def build_tick(
         flags.append("returns_dropped")
     if nearest < chair.radius:
         flags.append("return_inside")
+    known = tuple(a for a in agents if a.finite)
+    if len(known) < len(agents):
+        flags.append("agents_dropped")
     return Tick(
-        q_arr, float(theta), u_h, grad, pts, np.asarray(nu_prev, float), dt, time, tuple(flags)
+        q_arr,
+        float(theta),
+        u_h,
+        grad,
+        pts,
+        np.asarray(nu_prev, float),
+        dt,
+        time,
+        tuple(flags),
+        known,
     )
