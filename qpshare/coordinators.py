@@ -6,9 +6,11 @@ knows the simulator.
 The QP is ``min ½‖u − u_ref‖²`` subject to the goal row (unless the user's input is persistent),
 one row per active obstacle return, and the rows of any other behaviour; ``u_ref`` is the user's
 velocity when there is one, else the planner's, else 0.  Behaviour rows are soft: where they
-conflict with the others they give way through a heavily weighted slack, which the decision
-reports.  When even the hard rows have no solution they give way in a fixed order — acceleration
-limits, then the goal row — and the chair stops if the safety rows alone cannot be met.
+conflict with the safety rows (obstacles, speed and acceleration limits) they give way through a
+heavily weighted slack, which the decision reports; the goal row in turn gives way to them (it
+is dropped when that lets the behaviours give way less).  When even the hard rows have no
+solution they give way in a fixed order — acceleration limits, then the goal row — and the
+chair stops if the safety rows alone cannot be met.
 """
 
 from __future__ import annotations
@@ -69,6 +71,16 @@ def _project_onto_line(u: NDArray[np.float64], normal: NDArray[np.float64]) -> N
 
 def _stop(tick: Tick, chair: ChairParams, solver: SolverInfo, n_rows: int = 0) -> Decision:
     return Decision(_ZERO.copy(), np.zeros(2), Mode.STOPPED, (), n_rows, solver, tick.flags)
+
+
+def _weighted_slack(rows: HalfSpaces, u: NDArray[np.float64]) -> float:
+    """Σ w_k max(0, G_k u − h_k) over the soft rows, ignoring violations below 1e-9."""
+    soft = rows.soft
+    if not np.any(soft):
+        return 0.0
+    excess = rows.residual(u)[soft]
+    excess = np.where(excess > 1e-9 * (1.0 + np.abs(rows.h[soft])), excess, 0.0)
+    return float(rows.weight[soft] @ excess)
 
 
 @dataclass
@@ -306,6 +318,17 @@ class QPCoordinator:
             else:
                 info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
                 return _stop(tick, self.chair, info, len(rows))
+        goal = np.asarray(current.labels) == "goal"
+        if np.any(goal) and _weighted_slack(current, res.u) > 0.0:
+            # behaviours outrank the goal row: drop it when that lets them give way less
+            without = current.select(~goal)
+            res2, used2, fb2 = self._solve_soft(without, problem.u_ref)
+            if res2.status == "optimal" and _weighted_slack(without, res2.u) < _weighted_slack(
+                current, res.u
+            ):
+                res, used, current = res2, used2, without
+                fallback = fallback or fb2
+                relaxed = (*relaxed, "goal")
         u = res.u
         residual = current.residual(u)
         scale = 1e-9 * (1.0 + np.abs(current.h))

@@ -11,6 +11,7 @@ import csv
 import json
 import math
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,7 +25,7 @@ from qpshare.memory import ReturnMemory
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams, ChairState, J, apply_limits, integrate
 from qpshare.sensors import IRSensors, Laser, Scan
-from qpshare.tick import Decision, Mode, Tick, build_tick
+from qpshare.tick import Agent, Decision, Mode, Tick, build_tick
 from qpshare.users import Autonomous, Observation, User
 from qpshare.world import World
 
@@ -52,6 +53,7 @@ LOG_COLUMNS = (
     "violated",
     "violation",
     "phi",
+    "slack",
     "t_sense",
     "t_gradient",
     "t_decide",
@@ -152,6 +154,8 @@ class Simulator:
             uses the current scans only.
         stall_time: End the episode ("stalled") when q has moved less than 5 cm in this many
             seconds; None never does.
+        agents: What the chair's tracker knows of other agents (companions, other chairs) at a
+            time, for the behaviours; None tracks nothing.
     """
 
     world: World
@@ -170,6 +174,7 @@ class Simulator:
     stop_on_collision: bool = True
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
     stall_time: float | None = None
+    agents: Callable[[float], Sequence[Agent]] | None = None
 
     def __post_init__(self) -> None:
         self.last_scan: Scan | None = None
@@ -206,6 +211,7 @@ class Simulator:
         self._in_collision = False
         self._collisions = 0
         self._anchor = (0.0, self.q)
+        self._nu_next: NDArray[np.float64] | None = None
         self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
         if self.memory is not None:
             self.memory.clear()
@@ -231,6 +237,24 @@ class Simulator:
 
         Returns:
             The coordinator's decision of this tick.
+
+        Raises:
+            RuntimeError: The episode has already ended.
+        """
+        decision = self.decide()
+        self.move()
+        self.check_end()
+        return decision
+
+    def decide(self) -> Decision:
+        """First phase of a tick: sense, ask the user and the coordinator, log.
+
+        :meth:`step` runs the three phases in turn; :class:`~qpshare.fleet.Fleet` runs each
+        phase for all its chairs before the next, so that every chair senses the others where
+        they are at the same instant.
+
+        Returns:
+            The coordinator's decision.
 
         Raises:
             RuntimeError: The episode has already ended.
@@ -266,11 +290,13 @@ class Simulator:
             nu_prev=self.state.nu,
             dt=self.dt,
             time=self.time,
+            agents=() if self.agents is None else self.agents(self.time),
         )
         decision = self.coordinator.decide(tick)
         t3 = time.perf_counter()
         self.last_scan, self.last_tick, self.last_decision = laser, tick, decision
         nu = apply_limits(decision.nu, self.state.nu, self.chair, self.dt)
+        self._nu_next = nu
         u_exec = J(self.state.theta, self.chair.d) @ nu
         violated, violation = self._violations(tick, u_exec)
         clearance = self._clearance
@@ -298,17 +324,29 @@ class Simulator:
                 violated,
                 violation,
                 phi,
+                max(decision.slack.values(), default=0.0),
                 t1 - t0,
                 t2 - t1,
                 t3 - t2,
             ]
         )
-        x, y, th = integrate(pose, nu, self.dt)
+        return decision
+
+    def move(self) -> None:
+        """Second phase of a tick: integrate the command of :meth:`decide` over the tick."""
+        if self._nu_next is None:
+            raise RuntimeError("move() before decide()")
+        nu, self._nu_next = self._nu_next, None
+        x, y, th = integrate(self.state.pose, nu, self.dt)
         self.state = ChairState(x, y, th, float(nu[0]), float(nu[1]))
         self._ticks += 1
         self.time = self._ticks * self.dt  # no drift from adding dt again and again
-        self._check_end()
-        return decision
+
+    @property
+    def velocity(self) -> NDArray[np.float64]:
+        """Velocity of q now, J(θ) ν [m/s]."""
+        out: NDArray[np.float64] = J(self.state.theta, self.chair.d) @ self.state.nu
+        return out
 
     def _violations(self, tick: Tick, u: NDArray[np.float64]) -> tuple[int, float]:
         """Rows of the paper (goal unless dropped, active obstacles) the executed u violates.
@@ -331,7 +369,8 @@ class Simulator:
             worst = max(worst, float(closing.max()))
         return int(count), worst
 
-    def _check_end(self) -> None:
+    def check_end(self) -> None:
+        """Last phase of a tick: the clearance now, and whether the episode has ended."""
         q = self.q
         # the clearance at the end of this tick is the one logged at the start of the next
         self._clearance = self.world.clearance(q, self.chair.radius, self.time, max_distance=1.5)
@@ -365,7 +404,8 @@ class Simulator:
         ``mean_deviation`` (mean ‖u − u_h‖ while the user drives) [m/s], ``interventions``
         (stretches in which the command differs from the user's), ``goal_progress`` (fraction
         of φ at the start removed), ``violated_ticks`` (ticks whose executed velocity violates
-        a paper row), ``solve_time_median`` and ``solve_time_p99`` [s].
+        a paper row), ``solve_time_median`` and ``solve_time_p99`` [s], ``slack_ticks`` (ticks
+        in which a behaviour gave way) and ``max_slack`` (its largest slack).
 
         Args:
             seed: Seed of the episode.
@@ -417,6 +457,8 @@ class Simulator:
             "max_violation": float(np.max(log["violation"])) if len(q) else 0.0,
             "solve_time_median": float(np.median(t_decide)) if len(q) else math.nan,
             "solve_time_p99": float(np.percentile(t_decide, 99)) if len(q) else math.nan,
+            "slack_ticks": int(np.sum(log["slack"] > 0)),
+            "max_slack": float(np.max(log["slack"])) if len(q) else 0.0,
             "ticks": len(q),
         }
         return Episode(log, metrics, self.seed)

@@ -24,6 +24,7 @@ __all__ = [
     "Polygon",
     "Snapshot",
     "Static",
+    "Tracked",
     "Waypoints",
     "World",
 ]
@@ -91,20 +92,24 @@ class Waypoints(Motion):
     speed: float
     start_time: float = 0.0
     loop: bool = False
-    _cum: tuple[float, ...] = field(init=False, repr=False, compare=False)
+    _cum: NDArray[np.float64] = field(init=False, repr=False, compare=False)
+    _pts: NDArray[np.float64] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.speed) or self.speed <= 0.0:
             raise ValueError(f"Waypoints.speed: expected a positive number, got {self.speed}")
-        pts = self._poly()
+        pts = np.vstack([np.zeros((1, 2)), np.asarray(self.points, dtype=float).reshape(-1, 2)])
+        if not np.all(np.isfinite(pts)):
+            raise ValueError("Waypoints.points: expected finite displacements")
         seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
-        object.__setattr__(self, "_cum", tuple(np.concatenate([[0.0], np.cumsum(seg)]).tolist()))
+        object.__setattr__(self, "_pts", pts)
+        object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
 
     def _poly(self) -> NDArray[np.float64]:
-        return np.vstack([np.zeros((1, 2)), np.asarray(self.points, dtype=float).reshape(-1, 2)])
+        return self._pts
 
     def _arc(self, t: float) -> tuple[float, float]:
-        total = self._cum[-1]
+        total = float(self._cum[-1])
         s = max(0.0, t - self.start_time) * self.speed
         if total == 0.0:
             return 0.0, 1.0
@@ -117,7 +122,7 @@ class Waypoints(Motion):
         """Displacement along the polyline at time t [m]."""
         s, _ = self._arc(t)
         pts = self._poly()
-        cum = np.asarray(self._cum)
+        cum = self._cum
         i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
         if i < 0:
             first: NDArray[np.float64] = pts[0].copy()
@@ -132,7 +137,7 @@ class Waypoints(Motion):
             return np.zeros(2)
         s, direction = self._arc(t)
         pts = self._poly()
-        cum = np.asarray(self._cum)
+        cum = self._cum
         if direction == 0.0 or len(pts) < 2:
             return np.zeros(2)
         i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
@@ -141,6 +146,52 @@ class Waypoints(Motion):
         n = float(np.hypot(*d))
         out: NDArray[np.float64] = np.zeros(2) if n == 0.0 else direction * self.speed * d / n
         return out
+
+
+class Tracked(Motion):
+    """Motion recorded as it happens: another chair, moved by the simulation, not by a script.
+
+    The simulation records where the body is at each instant before anyone looks; between
+    records the last one holds.
+
+    Args:
+        start: Position of the body at t = 0 [m] (the centre its shape is given around).
+    """
+
+    def __init__(self, start: ArrayLike) -> None:
+        self._start = np.asarray(start, dtype=float).reshape(2)
+        self._times: list[float] = [0.0]
+        self._offsets: list[NDArray[np.float64]] = [np.zeros(2)]
+        self._velocity = np.zeros(2)
+
+    def clear(self) -> None:
+        """Forget every record but the start (a new episode)."""
+        self._times, self._offsets, self._velocity = [0.0], [np.zeros(2)], np.zeros(2)
+
+    def record(self, t: float, position: ArrayLike, velocity: ArrayLike) -> None:
+        """Where the body is at time t [m] and how fast it moves [m/s]."""
+        if t < self._times[-1]:
+            raise ValueError(f"Tracked.record: time {t} is before the last record")
+        offset = np.asarray(position, dtype=float).reshape(2) - self._start
+        if t == self._times[-1]:
+            self._offsets[-1] = offset
+        else:
+            self._times.append(t)
+            self._offsets.append(offset)
+            if len(self._times) > 4:  # only the recent past is ever asked for
+                del self._times[0], self._offsets[0]
+        self._velocity = np.asarray(velocity, dtype=float).reshape(2)
+
+    def offset(self, t: float) -> NDArray[np.float64]:
+        """Displacement of the last record at or before t [m]."""
+        for i in range(len(self._times) - 1, -1, -1):
+            if self._times[i] <= t:
+                return self._offsets[i].copy()
+        return self._offsets[0].copy()
+
+    def velocity(self, t: float) -> NDArray[np.float64]:
+        """The velocity last recorded [m/s]."""
+        return self._velocity.copy()
 
 
 @dataclass(frozen=True)
@@ -352,6 +403,10 @@ class World:
         gs[:, 2:] = (segments[:, 2:] - origin) @ to_grid
         self._cache = (t, snap, gc, gs)
         return self._cache
+
+    def invalidate(self) -> None:
+        """Forget the cached snapshot (after a :class:`Tracked` body was recorded anew)."""
+        self._cache = None
 
     def without_obstacles(self) -> World:
         """The same static grid with no unmodelled obstacle (the world the planner assumes)."""

@@ -1,0 +1,284 @@
+"""Built-in group scenarios: a chair following a walking companion, two chairs in formation.
+
+Each builder returns a ready :class:`~qpshare.fleet.Fleet`; ``fleet.run(seed)`` runs it.
+
+* :func:`follow_companion` — a caregiver walks ahead to a spot beside the chair's goal, along
+  their own path around the obstacles they see; the user drives the chair toward the goal (a
+  little slower than the caregiver walks) and a :class:`~qpshare.behaviours.DistanceBand` keeps
+  the chair between ``d_min`` and ``d_max`` of them.  On the built-in room (``paper_room``) an
+  obstacle the map does not know stands on the chair's plan; on the real Willow Garage map
+  (``willow``) a bin stands in the corridor and a person walks the other way.
+* :func:`doorway_formation` — two chairs down the 1.8 m corridor of ``corridor_doorway``: the
+  leader's user drives, the leader keeps to the middle of the corridor
+  (:class:`~qpshare.behaviours.CorridorCentering`), the follower holds a diagonal slot behind it
+  (:class:`~qpshare.behaviours.Formation`); at the 0.9 m doorway there is room for one chair at
+  a time, and the formation gives way to the obstacle rows until both are through.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from qpshare.behaviours import BarrierBehaviour, CorridorCentering, DistanceBand, Formation
+from qpshare.coordinators import QPCoordinator
+from qpshare.fleet import ChairSpec, Companion, Fleet
+from qpshare.grid import OccupancyGrid
+from qpshare.navigation import NavigationFunction
+from qpshare.robot import ChairParams
+from qpshare.scenarios import COORDINATORS, load_scenario, make_coordinator
+from qpshare.users import Consistent, Noisy
+from qpshare.world import Circle, ConstantVelocity, Static, Waypoints, World
+
+__all__ = [
+    "COMPANION_MAPS",
+    "CompanionSetting",
+    "doorway_formation",
+    "follow_companion",
+    "walking_path",
+]
+
+
+def _with_circles(grid: OccupancyGrid, circles: Sequence[Circle]) -> OccupancyGrid:
+    """The grid with static circles burnt in as occupied cells."""
+    occupied = grid.occupied.copy()
+    rows, cols = np.indices(grid.shape)
+    centres = grid.cell_to_world(np.stack([rows.ravel(), cols.ravel()], axis=1))
+    for c in circles:
+        inside = np.hypot(*(centres - np.asarray(c.center)).T) <= c.radius
+        occupied |= inside.reshape(grid.shape)
+    unknown = grid.unknown & ~occupied
+    return OccupancyGrid(occupied, resolution=grid.resolution, origin=grid.origin, unknown=unknown)
+
+
+def walking_path(
+    grid: OccupancyGrid,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    clearance: float = 0.4,
+    spacing: float = 0.2,
+) -> tuple[tuple[float, float], ...]:
+    """A person's walk from start to goal, as :class:`~qpshare.world.Waypoints` displacements.
+
+    The walk follows the navigation function of the grid (cells closer than ``clearance`` to an
+    obstacle are avoided), thinned to about one point per ``spacing``.
+
+    Args:
+        grid: What the person sees (the map with the obstacles they avoid burnt in).
+        start: Start (x, y) [m].
+        goal: Goal (x, y) [m].
+        clearance: Distance kept from obstacles [m].
+        spacing: Distance between waypoints [m].
+
+    Returns:
+        Displacements from start, ending at the goal.
+    """
+    nav = NavigationFunction(
+        grid,
+        goal,
+        robot_radius=clearance,
+        clearance_weight=2.0,
+        clearance_distance=0.8,
+        start=start,
+    )
+    path = nav.descend(start)
+    keep = max(1, int(round(spacing / (0.5 * grid.resolution))))
+    pts = np.vstack([path[keep::keep], np.asarray(goal, dtype=float)]) - np.asarray(start)
+    return tuple((float(x), float(y)) for x, y in pts)
+
+
+@dataclass(frozen=True)
+class CompanionSetting:
+    """Where a companion walks on a map.
+
+    Attributes:
+        scenario: Built-in scenario the chair's map, start and goal come from.
+        start: The companion's start (x, y) [m].
+        goal: Where the companion stops, beside the chair's goal [m].
+        obstacles: Unmodelled obstacles (replacing the scenario's).
+    """
+
+    scenario: str
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    obstacles: tuple[Circle, ...]
+
+
+COMPANION_MAPS: dict[str, CompanionSetting] = {
+    "paper_room": CompanionSetting(
+        "paper_room",
+        (2.3, 4.6),
+        (9.35, 2.9),
+        (
+            Circle((4.39, 5.21), 0.3),
+            Circle((7.6, 7.2), 0.25, Waypoints(((0.0, -4.2),), 0.45, start_time=14.0)),
+        ),
+    ),
+    "willow": CompanionSetting(
+        "willow_corridor",
+        (23.6, 21.2),
+        (43.0, 21.0),
+        (
+            Circle((30.0, 20.4), 0.2),
+            Circle((46.0, 20.5), 0.25, ConstantVelocity(-0.5, 0.0)),
+        ),
+    ),
+}
+"""Built-in settings of :func:`follow_companion`, by map name."""
+
+
+def _qp(
+    spec: str | dict[str, Any],
+    behaviours: Sequence[BarrierBehaviour],
+    chair: ChairParams,
+    where: str,
+) -> QPCoordinator:
+    if isinstance(spec, str):
+        if spec not in COORDINATORS:
+            raise ValueError(f"coordinator: expected one of {sorted(COORDINATORS)}, got {spec!r}")
+        spec = COORDINATORS[spec]
+    coordinator = make_coordinator(dict(spec), chair, where)
+    if not isinstance(coordinator, QPCoordinator):
+        raise ValueError(
+            f"{where}: behaviours need a QP coordinator, got {type(coordinator).__name__}"
+        )
+    return replace(coordinator, behaviours=tuple(behaviours))
+
+
+def follow_companion(
+    map_name: str = "paper_room",
+    *,
+    d_min: float = 0.9,
+    d_max: float = 2.0,
+    gain: float = 1.0,
+    coordinator: str | dict[str, Any] = "qp",
+    band: bool = True,
+    walking_speed: float = 0.5,
+    user_speed: float = 0.55,
+    user_noise: float = 0.1,
+    duration: float = 90.0,
+) -> Fleet:
+    """A chair that follows a walking caregiver while its user drives (see the module).
+
+    Args:
+        map_name: A key of :data:`COMPANION_MAPS`.
+        d_min: Nearest the chair's q may come to the caregiver's centre [m].
+        d_max: Farthest it may fall behind [m].
+        gain: Barrier gain of the band [1/s].
+        coordinator: A preset of :data:`~qpshare.scenarios.COORDINATORS` (a QP) or a spec.
+        band: Whether the chair has the distance band at all (off: the same run without it).
+        walking_speed: The caregiver's speed [m/s].
+        user_speed: The user's stick deflection (times v_max for the speed asked).
+        user_noise: Standard deviation of the noise on the stick.
+        duration: Time limit [s].
+
+    Returns:
+        The fleet (one chair named "chair", one companion named "carer").
+    """
+    if map_name not in COMPANION_MAPS:
+        raise ValueError(f"map_name: expected one of {sorted(COMPANION_MAPS)}, got {map_name!r}")
+    setting = COMPANION_MAPS[map_name]
+    sc = load_scenario(setting.scenario)
+    seen = _with_circles(sc.grid, [c for c in setting.obstacles if isinstance(c.motion, Static)])
+    walk = walking_path(seen, setting.start, setting.goal)
+    carer = Companion(
+        "carer", Circle(setting.start, 0.25, Waypoints(walk, walking_speed, start_time=1.0))
+    )
+    behaviours = [DistanceBand("carer", d_min, d_max, gain)] if band else []
+    user = Noisy(Consistent(angle=0.0, gain=user_speed), user_noise)
+    chair = ChairSpec(
+        "chair",
+        sc.start,
+        _qp(coordinator, behaviours, sc.chair, map_name),
+        user,
+        sc.navigation(),
+        sc.chair,
+    )
+    return Fleet(
+        World(sc.grid, setting.obstacles),
+        [chair],
+        [carer],
+        dt=sc.tick,
+        duration=duration,
+        stall_time=15.0,
+    )
+
+
+DOORWAY_COORDINATOR: dict[str, Any] = {**COORDINATORS["qp"], "c_min": 0.05}
+"""The coordinator of :func:`doorway_formation`."""
+
+
+def doorway_formation(
+    *,
+    offset: tuple[float, float] = (-1.1, -0.45),
+    tolerance: float = 0.3,
+    corridor_tolerance: float = 0.15,
+    gain: float = 1.0,
+    coordinator: str | dict[str, Any] = DOORWAY_COORDINATOR,
+    formation: bool = True,
+    leader_speed: float = 0.6,
+    duration: float = 60.0,
+) -> Fleet:
+    """Two chairs in formation down the corridor and through the doorway (see the module).
+
+    Args:
+        offset: The follower's slot in the leader's frame (forward, left) [m].
+        tolerance: Radius of the slot [m].
+        corridor_tolerance: How far the leader may stray from the corridor's middle [m].
+        gain: Barrier gain of the behaviours [1/s].
+        coordinator: A QP preset or spec, for both chairs; by default the ``qp`` preset with a
+            barrier clearance of 5 cm.  With the preset's 10 cm, exactly what a 0.7 m chair has
+            on each side of the 0.9 m door, sensor noise makes the door look too narrow: the
+            leader waits in it, and the follower, waiting behind for more than the 10 s its
+            memory of returns lasts, forgets the door frame beside it, which neither the laser
+            (ahead of q) nor the side IR cones (at the axle) see, and turns into it.
+        formation: Whether the behaviours are on (off: the same run without them).
+        leader_speed: The leader's user's stick deflection along the plan.
+        duration: Time limit [s].
+
+    Returns:
+        The fleet (chairs "leader" and "follower").
+    """
+    sc = load_scenario("corridor_doorway")
+    goal = (10.5, 3.0)
+    leader_start = (2.2, 2.9, 0.0)
+    follower_start = (leader_start[0] + offset[0] - sc.chair.d, 2.9 + offset[1], 0.0)
+    follower_goal = (goal[0] + offset[0], goal[1] + offset[1])
+    navs = []
+    for start, g in ((leader_start, goal), (follower_start, follower_goal)):
+        q0 = (
+            start[0] + sc.chair.d * math.cos(start[2]),
+            start[1] + sc.chair.d * math.sin(start[2]),
+        )
+        navs.append(
+            NavigationFunction(
+                sc.grid,
+                g,
+                robot_radius=sc.chair.radius,
+                clearance_weight=sc.clearance_weight,
+                clearance_distance=sc.clearance_distance,
+                start=q0,
+            )
+        )
+    lead_b = [CorridorCentering(corridor_tolerance, gain=gain)] if formation else []
+    follow_b = [Formation("leader", offset, tolerance, gain=gain)] if formation else []
+    leader = ChairSpec(
+        "leader",
+        leader_start,
+        _qp(coordinator, lead_b, sc.chair, "leader"),
+        Consistent(angle=0.0, gain=leader_speed),
+        navs[0],
+        sc.chair,
+    )
+    follower = ChairSpec(
+        "follower",
+        follower_start,
+        _qp(coordinator, follow_b, sc.chair, "follower"),
+        nav=navs[1],
+        chair=sc.chair,
+    )
+    return Fleet(World(sc.grid), [leader, follower], dt=sc.tick, duration=duration, stall_time=15.0)
