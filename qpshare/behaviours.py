@@ -290,19 +290,26 @@ class Walls:
 
 
 def _fit_line(
-    points: NDArray[np.float64], q: NDArray[np.float64], inlier: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """Total least squares line through points: (direction, normal toward q, offset c)."""
+    points: NDArray[np.float64], q: NDArray[np.float64], inlier: float, support: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], float] | None:
+    """Total least squares line through points: (direction, normal toward q, offset c).
+
+    Fitted twice, the second time without the points further than ``inlier`` from the first
+    line; None unless at least a fraction ``support`` of the points lies within ``inlier`` of
+    the result (the points are not one straight wall).
+    """
+    kept = points
     for _ in range(2):
-        centre = points.mean(axis=0)
-        _, vectors = np.linalg.eigh(np.cov((points - centre).T))
+        centre = kept.mean(axis=0)
+        _, vectors = np.linalg.eigh(np.cov((kept - centre).T))
         direction = vectors[:, 1]
         normal = np.array([-direction[1], direction[0]])
-        residual = (points - centre) @ normal
-        keep = np.abs(residual) <= inlier
-        if keep.all() or keep.sum() < 3:
-            break
-        points = points[keep]
+        near = np.abs((points - centre) @ normal) <= inlier
+        if near.sum() < 3:
+            return None
+        kept = points[near]
+    if near.mean() < support:
+        return None
     if normal @ (q - centre) < 0.0:
         normal = -normal
     return direction, normal, float(normal @ centre)
@@ -317,12 +324,13 @@ def fit_walls(
     min_points: int = 6,
     max_angle: float = math.radians(25.0),
     inlier: float = 0.08,
+    support: float = 0.7,
 ) -> Walls | None:
     """The corridor's walls from the sensed returns beside the chair, or None if not a corridor.
 
     The returns within ``window`` ahead or behind q and within ``max_width`` to its left (right)
-    are fitted with a line (total least squares, refitted once without outliers); both lines must
-    run within ``max_angle`` of the heading.
+    are fitted with a line (total least squares, refitted once without outliers); most of them
+    must lie on it, and both lines must run within ``max_angle`` of the heading.
 
     Args:
         points: Returns (k, 2) [m].
@@ -333,6 +341,7 @@ def fit_walls(
         min_points: Fewest returns per wall.
         max_angle: Largest angle between a wall and the heading [rad].
         inlier: Largest distance of a return from its wall's line in the refit [m].
+        support: Smallest fraction of a side's returns within ``inlier`` of its line.
 
     Returns:
         The walls, or None where one of them is missing or not along the heading (a doorway, an
@@ -350,7 +359,10 @@ def fit_walls(
         mask = near & side & (np.abs(across) <= max_width)
         if np.count_nonzero(mask) < min_points:
             return None
-        direction, normal, offset = _fit_line(points[mask], q, inlier)
+        line = _fit_line(points[mask], q, inlier, support)
+        if line is None:
+            return None
+        direction, normal, offset = line
         if abs(float(direction @ h)) < math.cos(max_angle):
             return None
         lines.append((normal, offset))

@@ -100,9 +100,9 @@ class HalfSpaces:
                 weight = np.full(h.shape[0], np.inf)
             elif weight.shape[0] == 1:
                 weight = np.full(h.shape[0], float(weight[0]))
-            if weight.shape != h.shape or np.any(np.isnan(weight)) or np.any(weight <= 0.0):
-                raise ValueError("HalfSpaces.weight: one positive weight per row, or one for all")
             object.__setattr__(self, "weight", weight)
+        if weight.shape != h.shape or not np.all(weight > 0.0):
+            raise ValueError("HalfSpaces.weight: one positive weight per row, or one for all")
 
     @property
     def soft(self) -> NDArray[np.bool_]:

@@ -161,6 +161,7 @@ def follow_companion(
     user_speed: float = 0.55,
     user_noise: float = 0.1,
     duration: float = 90.0,
+    obstacles: Sequence[Circle] | None = None,
 ) -> Fleet:
     """A chair that follows a walking caregiver while its user drives (see the module).
 
@@ -175,6 +176,7 @@ def follow_companion(
         user_speed: The user's stick deflection (times v_max for the speed asked).
         user_noise: Standard deviation of the noise on the stick.
         duration: Time limit [s].
+        obstacles: Unmodelled obstacles instead of the map's built-in ones.
 
     Returns:
         The fleet (one chair named "chair", one companion named "carer").
@@ -183,7 +185,8 @@ def follow_companion(
         raise ValueError(f"map_name: expected one of {sorted(COMPANION_MAPS)}, got {map_name!r}")
     setting = COMPANION_MAPS[map_name]
     sc = load_scenario(setting.scenario)
-    seen = _with_circles(sc.grid, [c for c in setting.obstacles if isinstance(c.motion, Static)])
+    obstacles = setting.obstacles if obstacles is None else tuple(obstacles)
+    seen = _with_circles(sc.grid, [c for c in obstacles if isinstance(c.motion, Static)])
     walk = walking_path(seen, setting.start, setting.goal)
     carer = Companion(
         "carer", Circle(setting.start, 0.25, Waypoints(walk, walking_speed, start_time=1.0))
@@ -199,7 +202,7 @@ def follow_companion(
         sc.chair,
     )
     return Fleet(
-        World(sc.grid, setting.obstacles),
+        World(sc.grid, obstacles),
         [chair],
         [carer],
         dt=sc.tick,

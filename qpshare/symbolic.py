@@ -100,8 +100,9 @@ class SymbolicConstraint(BarrierBehaviour):
         self._in = np.zeros(2 + 2 * p.numel())
         self._out = np.zeros(4 * g.numel())
         buffer, self._run = packed.buffer()
-        buffer.set_arg(0, self._in.data, self._in.nbytes)
-        buffer.set_res(0, self._out.data, self._out.nbytes)
+        # CasADi 3.7's stubs ask for a byte count that its runtime does not accept
+        buffer.set_arg(0, memoryview(self._in))  # type: ignore[call-arg, arg-type]
+        buffer.set_res(0, memoryview(self._out))  # type: ignore[call-arg, arg-type]
         self._buffer = buffer
         self.name = name
         self.gain = float(gain)

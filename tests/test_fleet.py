@@ -1,0 +1,160 @@
+"""Several chairs and companions: lockstep stepping, mutual sensing, behaviours in closed loop."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from conftest import map_yamls
+
+from qpshare.behaviours import Formation
+from qpshare.builtin_maps import corridor_doorway, paper_room
+from qpshare.coordinators import QPCoordinator
+from qpshare.fleet import ChairSpec, Companion, Fleet
+from qpshare.groups import COMPANION_MAPS, doorway_formation, follow_companion
+from qpshare.memory import ReturnMemory
+from qpshare.navigation import NavigationFunction
+from qpshare.sim import TIMING_COLUMNS, Simulator
+from qpshare.world import Circle, ConstantVelocity, Static, Tracked, World
+
+
+def _qp() -> QPCoordinator:
+    return QPCoordinator(stop_rule="none", barrier_gain=1.5, speed_limits=True)
+
+
+def test_a_fleet_of_one_steps_exactly_like_the_simulator() -> None:
+    grid = paper_room()
+    nav = NavigationFunction(grid, (8.5, 3.2), robot_radius=0.35, start=(1.25, 4.0))
+    obstacles = [Circle((4.39, 5.21), 0.3), Circle((6.0, 1.0), 0.25, ConstantVelocity(0.0, 0.3))]
+    fleet = Fleet(
+        World(grid, obstacles), [ChairSpec("a", (1.0, 4.0, 0.0), _qp(), nav=nav)], duration=15.0
+    )
+    got = fleet.run(seed=7).episodes["a"]
+    seed = int(np.random.SeedSequence(7).spawn(1)[0].generate_state(1)[0])
+    want = Simulator(World(grid, obstacles), _qp(), (1.0, 4.0, 0.0), nav, duration=15.0).run(seed)
+    for column in want.log:
+        if column not in TIMING_COLUMNS:
+            np.testing.assert_array_equal(got.log[column], want.log[column], err_msg=column)
+
+
+def test_chairs_see_each_other_with_their_sensors_and_trackers() -> None:
+    grid = corridor_doorway()
+    chairs = [
+        ChairSpec("west", (2.0, 2.9, 0.0), _qp()),
+        ChairSpec("east", (4.0, 2.9, math.pi), _qp()),
+    ]
+    fleet = Fleet(World(grid), chairs, duration=1.0)
+    fleet.reset(seed=0)
+    fleet.step()
+    west, east = fleet.sims
+    # west's laser hits east's disc: returns on a circle of the chair's radius about east's q
+    pts = west.last_scan.obstacle_points()  # type: ignore[union-attr]
+    gap = np.hypot(*(pts - east.q).T) - chairs[1].chair.radius
+    assert np.sum(np.abs(gap) < 0.03) > 20
+    agent = west.last_tick.agent("east")  # type: ignore[union-attr]
+    assert agent is not None
+    np.testing.assert_allclose(agent.position, [4.0 - 0.25, 2.9])
+    assert agent.heading == pytest.approx(math.pi)
+    assert west.last_tick.agent("west") is None  # type: ignore[union-attr]
+
+
+def test_same_seed_same_fleet_run() -> None:
+    a = doorway_formation(duration=6.0).run(seed=3)
+    b = doorway_formation(duration=6.0).run(seed=3)
+    for name in a.episodes:
+        np.testing.assert_array_equal(a.episodes[name].log["x"], b.episodes[name].log["x"])
+        np.testing.assert_array_equal(a.episodes[name].log["slack"], b.episodes[name].log["slack"])
+
+
+def test_fleet_rejects_repeated_names_and_shared_memories() -> None:
+    world = World(paper_room())
+    with pytest.raises(ValueError, match="unique"):
+        Fleet(world, [ChairSpec("a", (1, 4, 0), _qp()), ChairSpec("a", (2, 4, 0), _qp())])
+    with pytest.raises(ValueError, match="unique"):
+        Fleet(world, [ChairSpec("a", (1, 4, 0), _qp())], [Companion("a", Circle((3, 3), 0.25))])
+    memory = ReturnMemory()
+    with pytest.raises(ValueError, match="memory"):
+        Fleet(
+            world,
+            [
+                ChairSpec("a", (1, 4, 0), _qp(), memory=memory),
+                ChairSpec("b", (2, 4, 0), _qp(), memory=memory),
+            ],
+        )
+    with pytest.raises(ValueError, match="at least one"):
+        Fleet(world, [])
+
+
+def test_tracked_motion_holds_the_last_record() -> None:
+    track = Tracked((1.0, 2.0))
+    np.testing.assert_array_equal(track.offset(5.0), [0.0, 0.0])
+    track.record(0.5, (1.5, 2.0), (1.0, 0.0))
+    track.record(1.0, (2.0, 2.5), (0.0, 1.0))
+    np.testing.assert_array_equal(track.offset(0.7), [0.5, 0.0])
+    np.testing.assert_array_equal(track.offset(3.0), [1.0, 0.5])
+    np.testing.assert_array_equal(track.velocity(3.0), [0.0, 1.0])
+    with pytest.raises(ValueError, match="before"):
+        track.record(0.2, (0.0, 0.0), (0.0, 0.0))
+
+
+def _band_distances(map_name: str, seed: int) -> tuple[np.ndarray, dict[str, object]]:
+    static = [c for c in COMPANION_MAPS[map_name].obstacles if isinstance(c.motion, Static)]
+    run = follow_companion(map_name, obstacles=static).run(seed)
+    d = np.hypot(*(run.q("chair") - run.companions["carer"]).T)
+    return d, run.episodes["chair"].metrics
+
+
+@pytest.mark.parametrize("map_name", ["paper_room", "willow"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_band_holds_in_closed_loop_where_it_is_feasible(map_name: str, seed: int) -> None:
+    if map_name == "willow" and not map_yamls():
+        pytest.skip("the shared maps are not beside the checkout")
+    d_min, d_max, tolerance = 0.9, 2.0, 0.05
+    d, metrics = _band_distances(map_name, seed)
+    inside = np.flatnonzero((d >= d_min) & (d <= d_max))
+    assert len(inside)
+    after = d[inside[0] :]
+    assert after.min() >= d_min - tolerance and after.max() <= d_max + tolerance
+    assert metrics["reached"] and metrics["collisions"] == 0
+
+
+def test_without_the_band_the_chair_leaves_it() -> None:
+    """The same run with the band switched off: the user, slower than the carer, falls behind."""
+    static = [c for c in COMPANION_MAPS["paper_room"].obstacles if isinstance(c.motion, Static)]
+    run = follow_companion("paper_room", obstacles=static, band=False).run(0)
+    d = np.hypot(*(run.q("chair") - run.companions["carer"]).T)
+    assert d.max() > 2.3
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_formation_gives_way_at_the_doorway_without_collision(seed: int) -> None:
+    fleet = doorway_formation()
+    run = fleet.run(seed)
+    leader, follower = run.episodes["leader"], run.episodes["follower"]
+    for ep in (leader, follower):
+        assert ep.metrics["reached"] and ep.metrics["collisions"] == 0
+        assert ep.metrics["min_clearance"] > 0.0
+    assert run.metrics["chair_collisions"] == 0 and run.metrics["min_separation"] > 0.1
+    # the slot cannot be held through a 0.9 m door: the formation gave way, and said so
+    assert follower.metrics["slack_ticks"] > 20
+    # wherever it did not give way, the follower was in its slot (after first reaching it)
+    formation = Formation("leader", (-1.1, -0.45), 0.3)
+    lq, fq = run.q("leader"), run.q("follower")
+    theta = leader.log["theta"]
+    theta = np.concatenate([theta, np.full(len(lq) - len(theta), theta[-1])])
+    error = np.array(
+        [
+            np.hypot(*(fq[i] - formation.target(np.array([*lq[i], theta[i]]))))
+            for i in range(len(lq))
+        ]
+    )
+    gave_way = np.flatnonzero(follower.log["slack"] > 0.0)
+    first = int(np.flatnonzero(error <= 0.3)[0])
+    # in its slot from first reaching it until the door; back in it by the end
+    assert first < gave_way[0]
+    assert np.all(error[first : gave_way[0]] <= 0.3 + 0.05)
+    assert error[-1] <= 0.3 + 0.05
+    # once the door no longer forces it, the error only shrinks (the barrier's return)
+    released = error[gave_way[-1] + 1 :]
+    assert np.all(np.diff(released) <= 0.01)
