@@ -23,10 +23,11 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from qpshare.behaviours import BarrierBehaviour, CorridorCentering, DistanceBand, Formation
 from qpshare.coordinators import QPCoordinator
-from qpshare.fleet import ChairSpec, Companion, Fleet
+from qpshare.fleet import ChairSpec, Companion, Fleet, FleetEpisode
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams
@@ -36,9 +37,13 @@ from qpshare.world import Circle, ConstantVelocity, Static, Waypoints, World
 
 __all__ = [
     "COMPANION_MAPS",
+    "DOORWAY_COORDINATOR",
     "CompanionSetting",
+    "band_summary",
+    "companion_distance",
     "doorway_formation",
     "follow_companion",
+    "slot_error",
     "walking_path",
 ]
 
@@ -124,7 +129,7 @@ COMPANION_MAPS: dict[str, CompanionSetting] = {
         (43.0, 21.0),
         (
             Circle((30.0, 20.4), 0.2),
-            Circle((46.0, 20.5), 0.25, ConstantVelocity(-0.5, 0.0)),
+            Circle((46.0, 20.35), 0.25, ConstantVelocity(-0.5, 0.0)),
         ),
     ),
 }
@@ -285,3 +290,57 @@ def doorway_formation(
         chair=sc.chair,
     )
     return Fleet(World(sc.grid), [leader, follower], dt=sc.tick, duration=duration, stall_time=15.0)
+
+
+def companion_distance(
+    run: FleetEpisode, chair: str = "chair", companion: str = "carer"
+) -> NDArray[np.float64]:
+    """Distance from a chair's q to a companion's centre at every tick time [m]."""
+    out: NDArray[np.float64] = np.hypot(*(run.q(chair) - run.companions[companion]).T)
+    return out
+
+
+def slot_error(
+    run: FleetEpisode, formation: Formation, follower: str = "follower"
+) -> NDArray[np.float64]:
+    """Distance from the follower's q to its slot behind the leader at every tick time [m]."""
+    leader = run.episodes[formation.leader].log
+    lq, fq = run.q(formation.leader), run.q(follower)
+    theta = np.concatenate(
+        [leader["theta"], np.full(len(lq) - len(leader["theta"]), leader["theta"][-1])]
+    )
+    if formation.frame == "world":
+        theta = np.zeros_like(theta)
+    o = np.asarray(formation.offset, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    slot = lq + np.stack([c * o[0] - s * o[1], s * o[0] + c * o[1]], axis=1)
+    out: NDArray[np.float64] = np.hypot(*(fq - slot).T)
+    return out
+
+
+def band_summary(
+    values: NDArray[np.float64], lo: float, hi: float, tolerance: float = 0.05
+) -> dict[str, float]:
+    """How well a band ``[lo, hi]`` held over a run, counted from when it was first reached.
+
+    Args:
+        values: The banded quantity at every tick [m].
+        lo: Lower bound [m].
+        hi: Upper bound [m].
+        tolerance: Slack allowed on either side [m].
+
+    Returns:
+        ``reached_at`` (tick index, NaN if never), ``inside`` (fraction of ticks within the
+        band ± tolerance after that), ``min`` and ``max`` after that [m].
+    """
+    inside = np.flatnonzero((values >= lo) & (values <= hi))
+    if not len(inside):
+        return {"reached_at": math.nan, "inside": math.nan, "min": math.nan, "max": math.nan}
+    after = values[inside[0] :]
+    ok = (after >= lo - tolerance) & (after <= hi + tolerance)
+    return {
+        "reached_at": float(inside[0]),
+        "inside": float(ok.mean()),
+        "min": float(after.min()),
+        "max": float(after.max()),
+    }

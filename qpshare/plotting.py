@@ -22,6 +22,7 @@ from matplotlib.transforms import Affine2D, Transform
 from numpy.typing import NDArray
 
 from qpshare.constraints import ObstacleConstraint
+from qpshare.fleet import FleetEpisode
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams
@@ -33,6 +34,7 @@ from qpshare.world import Static, World
 __all__ = [
     "MODE_COLOURS",
     "animate_run",
+    "behaviour_figure",
     "draw_map",
     "draw_navigation_function",
     "draw_obstacles",
@@ -298,6 +300,89 @@ def trajectory_figure(
     m = episode.metrics
     ax.set_title(title or f"{m.get('reason', '')} after {m.get('time', 0.0):.1f} s")
     ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    fig.tight_layout()
+    return fig
+
+
+_CHAIR_COLOURS = ("tab:blue", "tab:green", "tab:purple", "tab:olive")
+
+
+def behaviour_figure(
+    world: World,
+    run: FleetEpisode,
+    series: dict[str, tuple[str, NDArray[np.float64]]],
+    band: tuple[float, float],
+    *,
+    ylabel: str,
+    goals: dict[str, tuple[float, float]] | None = None,
+    title: str = "",
+    every: float = 5.0,
+    zoom: float = 1.0,
+) -> Figure:
+    """A group run: the paths over the map, and a banded quantity over time.
+
+    Left: every chair's path of q (its colour; a cross where one of its behaviours gave way),
+    every companion's walk (dashed), the unmodelled obstacles at a few instants, and thin grey
+    links between everyone's positions every ``every`` seconds.  Right: each series over time,
+    the band shaded, the ticks at which the behaviour gave way marked.
+
+    Args:
+        world: The shared true world.
+        run: The run.
+        series: Per label, the chair whose slack marks it and the values at every tick time.
+        band: (lo, hi) of the band [same unit as the values].
+        ylabel: Label of the values' axis.
+        goals: Per chair, its goal.
+        title: Title.
+        every: Time between the links [s].
+        zoom: Margin around the paths [m].
+
+    Returns:
+        The figure.
+    """
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(13.0, 5.4), gridspec_kw={"width_ratios": [1.25, 1]})
+    draw_map(ax, world.grid)
+    times = run.times
+    duration = float(times[-1]) if len(times) else 0.0
+    draw_obstacles(ax, world, np.linspace(0.0, duration, 4).tolist() if _moving(world) else [0.0])
+    paths = {name: run.q(name) for name in run.episodes}
+    walks = dict(run.companions)
+    for (name, q), colour in zip(paths.items(), _CHAIR_COLOURS, strict=False):
+        ax.plot(*q.T, "-", color=colour, lw=2.2, zorder=5, label=f"{name} (q)")
+        slack = run.episodes[name].log["slack"]
+        gave = np.flatnonzero(slack[: len(q)] > 0.0)
+        if len(gave):
+            ax.plot(*q[gave].T, "x", color="tab:red", ms=4, zorder=6)
+        ax.plot(*q[0], "o", color=colour, ms=7, zorder=6)
+        if goals and name in goals:
+            ax.plot(*goals[name], "*", color=colour, ms=14, zorder=6, markeredgecolor="k")
+    for name, walk in walks.items():
+        ax.plot(*walk.T, "--", color="tab:red", lw=1.6, zorder=5, label=f"{name} (walks)")
+    ax.plot([], [], "x", color="tab:red", label="a behaviour gave way")
+    step = max(1, int(round(every / (times[1] - times[0])))) if len(times) > 1 else 1
+    everyone = [*paths.values(), *walks.values()]
+    for i in range(0, len(times), step):
+        pts = np.array([p[i] for p in everyone])
+        ax.plot(*pts.T, "-", color="0.4", lw=0.7, zorder=4.8)
+        ax.plot(*pts.T, ".", color="0.2", ms=4, zorder=6)
+    every_point = np.vstack(everyone)
+    lo_xy, hi_xy = every_point.min(axis=0) - zoom, every_point.max(axis=0) + zoom
+    ax.set_xlim(lo_xy[0], hi_xy[0])
+    ax.set_ylim(lo_xy[1], hi_xy[1])
+    ax.legend(loc="best", fontsize=8, framealpha=0.9)
+    ax.set_title(title)
+    lo, hi = band
+    bx.axhspan(lo, hi, color="tab:green", alpha=0.15, label=f"band [{lo:g}, {hi:g}]")
+    for (label, (chair, values)), colour in zip(series.items(), _CHAIR_COLOURS, strict=False):
+        bx.plot(times[: len(values)], values, "-", color=colour, lw=1.8, label=label)
+        slack = run.episodes[chair].log["slack"][: len(values)]
+        gave = np.flatnonzero(slack > 0.0)
+        if len(gave):
+            bx.plot(times[gave], values[gave], "x", color="tab:red", ms=4)
+    bx.set_xlabel("time [s]")
+    bx.set_ylabel(ylabel)
+    bx.grid(True, alpha=0.4)
+    bx.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
 

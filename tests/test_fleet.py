@@ -12,7 +12,14 @@ from qpshare.behaviours import Formation
 from qpshare.builtin_maps import corridor_doorway, paper_room
 from qpshare.coordinators import QPCoordinator
 from qpshare.fleet import ChairSpec, Companion, Fleet
-from qpshare.groups import COMPANION_MAPS, doorway_formation, follow_companion
+from qpshare.groups import (
+    COMPANION_MAPS,
+    band_summary,
+    companion_distance,
+    doorway_formation,
+    follow_companion,
+    slot_error,
+)
 from qpshare.memory import ReturnMemory
 from qpshare.navigation import NavigationFunction
 from qpshare.sim import TIMING_COLUMNS, Simulator
@@ -101,8 +108,7 @@ def test_tracked_motion_holds_the_last_record() -> None:
 def _band_distances(map_name: str, seed: int) -> tuple[np.ndarray, dict[str, object]]:
     static = [c for c in COMPANION_MAPS[map_name].obstacles if isinstance(c.motion, Static)]
     run = follow_companion(map_name, obstacles=static).run(seed)
-    d = np.hypot(*(run.q("chair") - run.companions["carer"]).T)
-    return d, run.episodes["chair"].metrics
+    return companion_distance(run), run.episodes["chair"].metrics
 
 
 @pytest.mark.parametrize("map_name", ["paper_room", "willow"])
@@ -110,12 +116,12 @@ def _band_distances(map_name: str, seed: int) -> tuple[np.ndarray, dict[str, obj
 def test_the_band_holds_in_closed_loop_where_it_is_feasible(map_name: str, seed: int) -> None:
     if map_name == "willow" and not map_yamls():
         pytest.skip("the shared maps are not beside the checkout")
-    d_min, d_max, tolerance = 0.9, 2.0, 0.05
     d, metrics = _band_distances(map_name, seed)
-    inside = np.flatnonzero((d >= d_min) & (d <= d_max))
+    inside = np.flatnonzero((d >= 0.9) & (d <= 2.0))
     assert len(inside)
     after = d[inside[0] :]
-    assert after.min() >= d_min - tolerance and after.max() <= d_max + tolerance
+    assert after.min() >= 0.9 - 0.05 and after.max() <= 2.0 + 0.05
+    assert band_summary(d, 0.9, 2.0)["inside"] == 1.0
     assert metrics["reached"] and metrics["collisions"] == 0
 
 
@@ -123,8 +129,7 @@ def test_without_the_band_the_chair_leaves_it() -> None:
     """The same run with the band switched off: the user, slower than the carer, falls behind."""
     static = [c for c in COMPANION_MAPS["paper_room"].obstacles if isinstance(c.motion, Static)]
     run = follow_companion("paper_room", obstacles=static, band=False).run(0)
-    d = np.hypot(*(run.q("chair") - run.companions["carer"]).T)
-    assert d.max() > 2.3
+    assert companion_distance(run).max() > 2.3
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -139,16 +144,7 @@ def test_formation_gives_way_at_the_doorway_without_collision(seed: int) -> None
     # the slot cannot be held through a 0.9 m door: the formation gave way, and said so
     assert follower.metrics["slack_ticks"] > 20
     # wherever it did not give way, the follower was in its slot (after first reaching it)
-    formation = Formation("leader", (-1.1, -0.45), 0.3)
-    lq, fq = run.q("leader"), run.q("follower")
-    theta = leader.log["theta"]
-    theta = np.concatenate([theta, np.full(len(lq) - len(theta), theta[-1])])
-    error = np.array(
-        [
-            np.hypot(*(fq[i] - formation.target(np.array([*lq[i], theta[i]]))))
-            for i in range(len(lq))
-        ]
-    )
+    error = slot_error(run, Formation("leader", (-1.1, -0.45), 0.3))
     gave_way = np.flatnonzero(follower.log["slack"] > 0.0)
     first = int(np.flatnonzero(error <= 0.3)[0])
     # in its slot from first reaching it until the door; back in it by the end
