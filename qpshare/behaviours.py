@@ -301,8 +301,10 @@ def _fit_line(
     kept = points
     for _ in range(2):
         centre = kept.mean(axis=0)
-        _, vectors = np.linalg.eigh(np.cov((kept - centre).T))
-        direction = vectors[:, 1]
+        d = kept - centre
+        sxx, syy, sxy = float(d[:, 0] @ d[:, 0]), float(d[:, 1] @ d[:, 1]), float(d[:, 0] @ d[:, 1])
+        angle = 0.5 * math.atan2(2.0 * sxy, sxx - syy)  # major axis of the 2x2 scatter
+        direction = np.array([math.cos(angle), math.sin(angle)])
         normal = np.array([-direction[1], direction[0]])
         near = np.abs((points - centre) @ normal) <= inlier
         if near.sum() < 3:

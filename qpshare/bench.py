@@ -26,6 +26,7 @@ from qpshare.tick import Tick
 __all__ = [
     "BackendFigures",
     "NavfnBenchmark",
+    "bench_behaviours",
     "bench_coordinators",
     "bench_navfn",
     "bench_scan",
@@ -347,6 +348,81 @@ def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
     ):
         c.decide(ticks[0])
         out[name] = statistics.median(time_call_each(c.decide, ticks))
+    return out
+
+
+def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
+    """What behaviours cost per tick, on the same random ticks.
+
+    Rows of a :class:`~qpshare.behaviours.DistanceBand` written by hand and symbolically, the
+    generated CasADi function called the ordinary way (the baseline for the buffer interface
+    the symbolic form uses), and whole decisions of the QP with and without the three
+    behaviours (the band, a formation slot and corridor centering).
+
+    Args:
+        n: Number of ticks.
+        seed: Seed.
+
+    Returns:
+        Median seconds per call, by what was timed.
+    """
+    from qpshare.behaviours import CorridorCentering, DistanceBand, Formation
+    from qpshare.coordinators import QPCoordinator
+    from qpshare.tick import Agent
+
+    rng = np.random.default_rng(seed)
+    ticks = []
+    for _ in range(n):
+        t = random_tick(rng)
+        h = np.array([math.cos(t.theta), math.sin(t.theta)])
+        side = np.array([-h[1], h[0]])
+        s = np.linspace(-1.5, 1.5, 30)[:, None]
+        walls = np.vstack([t.q + s * h + 0.9 * side, t.q + s * h - 0.9 * side])
+        agents = (
+            Agent("carer", t.q + rng.uniform(-2, 2, 2), rng.normal(0, 0.5, 2)),
+            Agent("leader", t.q + rng.uniform(-2, 2, 2), rng.normal(0, 0.5, 2), 0.3, 0.1),
+        )
+        ticks.append(
+            Tick(
+                t.q,
+                t.theta,
+                t.u_h,
+                t.grad_phi,
+                np.vstack([t.obstacles, walls]),
+                t.nu_prev,
+                agents=agents,
+            )
+        )
+    band = DistanceBand("carer", 0.9, 2.0)
+    symbolic = band.symbolic()
+    behaviours = (band, Formation("leader", (-1.1, -0.45)), CorridorCentering())
+    plain = QPCoordinator(stop_rule="none", barrier_gain=1.5, speed_limits=True)
+    with_b = QPCoordinator(
+        stop_rule="none", barrier_gain=1.5, speed_limits=True, behaviours=behaviours
+    )
+    sym_b = QPCoordinator(
+        stop_rule="none",
+        barrier_gain=1.5,
+        speed_limits=True,
+        behaviours=tuple(b.symbolic() for b in behaviours),
+    )
+    f = symbolic.function
+
+    def ordinary_call(tick: Tick) -> object:
+        p, p_dot = band.parameters(tick)  # type: ignore[misc]
+        return [np.asarray(v) for v in f(tick.q, p, p_dot)]
+
+    out = {}
+    for name, fn in (
+        ("band rows, hand-written", band.rows),
+        ("band rows, symbolic (buffer)", symbolic.rows),
+        ("band function, ordinary CasADi call", ordinary_call),
+        ("decision, no behaviours", plain.decide),
+        ("decision, 3 behaviours hand-written", with_b.decide),
+        ("decision, 3 behaviours symbolic", sym_b.decide),
+    ):
+        fn(ticks[0])
+        out[name] = statistics.median(time_call_each(fn, ticks))
     return out
 
 

@@ -148,6 +148,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print("coordinators, median µs per decision on the same random ticks:")
         for name, t in bench.bench_coordinators(n=args.problems).items():
             print(f"  {name:20s} {t * 1e6:8.1f}")
+    if args.what in ("behaviours", "all"):
+        print("behaviours, median µs per call on the same random ticks:")
+        for name, t in bench.bench_behaviours(n=args.problems).items():
+            print(f"  {name:38s} {t * 1e6:8.1f}")
     if args.what in ("tick", "all"):
         parts = bench.bench_tick(args.scenario)
         ticks = int(parts.pop("ticks"))
@@ -222,7 +226,10 @@ def _parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
     bench.add_argument(
-        "what", nargs="?", default="all", choices=("navfn", "scan", "solvers", "tick", "all")
+        "what",
+        nargs="?",
+        default="all",
+        choices=("navfn", "scan", "solvers", "behaviours", "tick", "all"),
     )
     bench.add_argument("--problems", type=int, default=300, help="QPs per size (300)")
     bench.add_argument("--scenario", default="paper_room", help="scenario of the tick (paper_room)")

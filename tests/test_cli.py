@@ -59,3 +59,10 @@ def test_bench_navfn_prints_the_ratio(capsys: pytest.CaptureFixture[str]) -> Non
     assert main(["bench", "navfn", "--size", "150", "--repeats", "1"]) == 0
     out = capsys.readouterr().out
     assert "ratio scipy / qpshare" in out
+
+
+def test_bench_behaviours_prints_every_figure(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "behaviours", "--problems", "40"]) == 0
+    out = capsys.readouterr().out
+    for name in ("symbolic (buffer)", "ordinary CasADi call", "decision, no behaviours"):
+        assert name in out
