@@ -100,7 +100,7 @@ class SymbolicConstraint(BarrierBehaviour):
         self._in = np.zeros(2 + 2 * p.numel())
         self._out = np.zeros(4 * g.numel())
         buffer, self._run = packed.buffer()
-        # CasADi 3.7's stubs ask for a byte count that its runtime does not accept
+        # CasADi 3.8's stubs ask for a byte count that its runtime does not accept
         buffer.set_arg(0, memoryview(self._in))  # type: ignore[call-arg, arg-type]
         buffer.set_res(0, memoryview(self._out))  # type: ignore[call-arg, arg-type]
         self._buffer = buffer
