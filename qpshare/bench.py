@@ -357,7 +357,9 @@ def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
     Rows of a :class:`~qpshare.behaviours.DistanceBand` written by hand and symbolically, the
     generated CasADi function called the ordinary way (the baseline for the buffer interface
     the symbolic form uses), and whole decisions of the QP with and without the three
-    behaviours (the band, a formation slot and corridor centering).
+    behaviours (the band, a formation slot and corridor centering).  First, the user, tick and
+    decision part of a control tick (``t_decide`` of the log) in the built-in group scenarios,
+    with and without their behaviours.
 
     Args:
         n: Number of ticks.
@@ -412,7 +414,21 @@ def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
         p, p_dot = band.parameters(tick)  # type: ignore[misc]
         return [np.asarray(v) for v in f(tick.q, p, p_dot)]
 
+    from qpshare.fleet import Fleet
+    from qpshare.groups import doorway_formation, follow_companion
+
     out = {}
+    scenes: list[tuple[str, Fleet]] = [
+        ("closed loop, follow, band on", follow_companion("paper_room")),
+        ("closed loop, follow, band off", follow_companion("paper_room", band=False)),
+        ("closed loop, doorway, behaviours on", doorway_formation()),
+        ("closed loop, doorway, behaviours off", doorway_formation(formation=False)),
+    ]
+    for name, fleet in scenes:
+        run = fleet.run(seed)
+        out[name] = statistics.median(
+            float(t) for ep in run.episodes.values() for t in ep.log["t_decide"]
+        )
     for name, fn in (
         ("band rows, hand-written", band.rows),
         ("band rows, symbolic (buffer)", symbolic.rows),

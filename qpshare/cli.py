@@ -149,7 +149,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         for name, t in bench.bench_coordinators(n=args.problems).items():
             print(f"  {name:20s} {t * 1e6:8.1f}")
     if args.what in ("behaviours", "all"):
-        print("behaviours, median µs per call on the same random ticks:")
+        print(
+            "behaviours, median µs (closed loop: the user, tick and decision of a control tick; "
+            "the rest: per call on the same random ticks):"
+        )
         for name, t in bench.bench_behaviours(n=args.problems).items():
             print(f"  {name:38s} {t * 1e6:8.1f}")
     if args.what in ("tick", "all"):

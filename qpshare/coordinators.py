@@ -83,6 +83,30 @@ def _weighted_slack(rows: HalfSpaces, u: NDArray[np.float64]) -> float:
     return float(rows.weight[soft] @ excess)
 
 
+def _zero_slack_is_optimal(
+    rows: HalfSpaces, u: NDArray[np.float64], r: NDArray[np.float64]
+) -> bool:
+    """Whether u, optimal with every row hard, is also optimal when soft rows have slacks.
+
+    At u the multipliers λ of the binding rows solve ``r − u = Σ λ_i G_i``; u is optimal with
+    slacks too when every λ_i of a soft row is at most its weight.  True when no soft row
+    binds; False, leaving it to SlackQP, when more than two rows bind or they are dependent.
+    """
+    binding = rows.residual(u) > -1e-9 * (1.0 + np.abs(rows.h))
+    if not np.any(binding & rows.soft):
+        return True
+    A = rows.G[binding]
+    if len(A) > 2:
+        return False
+    step = r - u
+    lam, _, rank, _ = np.linalg.lstsq(A.T, step, rcond=None)
+    if rank < len(A) or not np.allclose(
+        A.T @ lam, step, rtol=0.0, atol=1e-9 * (1.0 + np.abs(step).max())
+    ):
+        return False
+    return bool(np.all(lam >= -1e-9) and np.all(lam <= rows.weight[binding]))
+
+
 @dataclass
 class PaperCoordinator:
     """Fig. 6 of the paper, with its missing ``else`` restored (DESIGN §1).
@@ -258,19 +282,18 @@ class QPCoordinator:
     def _solve_soft(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the behaviours' rows given a slack where they must give way.
 
-        All rows are first tried as hard rows with the backend; when no behaviour row binds at
-        that answer it is also the answer with slacks (every slack 0).  Otherwise the problem
-        with slacks goes to :class:`~qpshare.solvers.SlackQP`, whose answer is checked against
-        the hard rows.
+        All rows are first tried as hard rows with the backend.  That answer is also the
+        answer with slacks (every slack 0) when the multipliers of the rows binding there are
+        each at most its row's slack weight (the optimality conditions of
+        :class:`~qpshare.solvers.SlackQP` at zero slack).  Otherwise the problem with slacks
+        goes to SlackQP, whose answer is checked against the hard rows.
         """
         res, used, fallback = self._solve(rows, r)
         soft = rows.soft
         if not soft.any():
             return res, used, fallback
-        if res.status == "optimal":
-            binding = rows.residual(res.u) > -1e-9 * (1.0 + np.abs(rows.h))
-            if not np.any(binding & soft):
-                return res, used, fallback
+        if res.status == "optimal" and _zero_slack_is_optimal(rows, res.u, r):
+            return res, used, fallback
         try:
             lifted = self._slack.solve(rows.G, rows.h, rows.weight, r)
             problem = "" if lifted.status == "optimal" else lifted.status
@@ -319,7 +342,8 @@ class QPCoordinator:
                 info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
                 return _stop(tick, self.chair, info, len(rows))
         goal = np.asarray(current.labels) == "goal"
-        if np.any(goal) and _weighted_slack(current, res.u) > 0.0:
+        goal_binds = np.any(goal & (current.residual(res.u) > -1e-9))
+        if goal_binds and _weighted_slack(current, res.u) > 0.0:
             # behaviours outrank the goal row: drop it when that lets them give way less
             without = current.select(~goal)
             res2, used2, fb2 = self._solve_soft(without, problem.u_ref)

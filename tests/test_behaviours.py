@@ -376,3 +376,36 @@ def test_halfspaces_weights() -> None:
     assert np.all(np.isinf(HalfSpaces(np.eye(2), np.ones(2), ("a", "b")).weight))
     with pytest.raises(ValueError, match="weight"):
         HalfSpaces(np.eye(2), np.ones(2), ("a", "b"), np.array([1.0, -1.0]))
+
+
+def test_decisions_are_the_slack_problem_s_optimum_on_random_ticks() -> None:
+    """Fast path (all rows hard, multipliers within the weights) or SlackQP: the same optimum."""
+    rng = np.random.default_rng(RNG_SEED + 10)
+    chair = ChairParams()
+    coordinator = QPCoordinator(stop_rule="none", barrier_gain=1.5, behaviours=tuple(BEHAVIOURS))
+    reference = SlackQP()
+    fast = lifted = 0
+    for _ in range(400):
+        base = _random_tick(rng)
+        tick = build_tick(
+            q=base.q,
+            theta=base.theta,
+            chair=chair,
+            stick=rng.uniform(-1, 1, 2),
+            gradient=rng.normal(size=2),
+            returns=np.vstack([base.obstacles, base.q + rng.uniform(-0.9, 0.9, (4, 2))]),
+            agents=base.agents,
+        )
+        decision = coordinator.decide(tick)
+        if decision.solver.relaxed or decision.solver.status != "optimal":
+            continue
+        problem = coordinator.build(tick)
+        want = reference.solve(problem.rows.G, problem.rows.h, problem.rows.weight, problem.u_ref)
+        assert want.status == "optimal"
+        np.testing.assert_allclose(decision.u, want.u, atol=1e-7)
+        soft_binding = any(b.name in decision.active for b in BEHAVIOURS)
+        if decision.solver.backend == "daqp-slack":
+            lifted += 1
+        elif soft_binding:
+            fast += 1
+    assert fast >= 5 and lifted >= 50  # both paths were taken
