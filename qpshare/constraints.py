@@ -20,6 +20,7 @@ from qpshare.robot import ChairParams, J_inv
 from qpshare.tick import Tick
 
 __all__ = [
+    "DEFAULT_C_MIN",
     "DEFAULT_SLACK_WEIGHT",
     "AccelerationLimits",
     "Constraint",
@@ -33,6 +34,9 @@ __all__ = [
 ]
 
 DEFAULT_SLACK_WEIGHT = 1000.0
+DEFAULT_C_MIN = 0.05
+"""Clearance the barrier rows keep [m]: a 0.7 m chair has 0.1 m a side in a 0.9 m door, and a
+barrier that keeps all of it makes the door look too narrow under 1 cm of range noise."""
 
 
 @njit(cache=True)
@@ -209,7 +213,7 @@ class ObstacleConstraint:
     chair: ChairParams = field(default_factory=ChairParams)
     delta: float = 0.5
     barrier_gain: float = 0.0
-    c_min: float = 0.1
+    c_min: float = DEFAULT_C_MIN
     name: str = "obstacle"
 
     def active(self, tick: Tick) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

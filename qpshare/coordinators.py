@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from qpshare.constraints import (
+    DEFAULT_C_MIN,
     DEFAULT_SLACK_WEIGHT,
     AccelerationLimits,
     Constraint,
@@ -213,7 +214,7 @@ class QPCoordinator:
     stop_rule: Literal["paper", "none"] = "paper"
     speed_limits: bool = False
     barrier_gain: float = 0.0
-    c_min: float = 0.1
+    c_min: float = DEFAULT_C_MIN
     backend: str | Backend = DEFAULT_BACKEND
     behaviours: Sequence[Constraint] = ()
 

@@ -37,7 +37,6 @@ from qpshare.world import Circle, ConstantVelocity, Static, Waypoints, World
 
 __all__ = [
     "COMPANION_MAPS",
-    "DOORWAY_COORDINATOR",
     "CompanionSetting",
     "band_summary",
     "companion_distance",
@@ -216,17 +215,13 @@ def follow_companion(
     )
 
 
-DOORWAY_COORDINATOR: dict[str, Any] = {**COORDINATORS["qp"], "c_min": 0.05}
-"""The coordinator of :func:`doorway_formation`."""
-
-
 def doorway_formation(
     *,
     offset: tuple[float, float] = (-1.1, -0.45),
     tolerance: float = 0.3,
     corridor_tolerance: float = 0.15,
     gain: float = 1.0,
-    coordinator: str | dict[str, Any] = DOORWAY_COORDINATOR,
+    coordinator: str | dict[str, Any] = "qp",
     formation: bool = True,
     leader_speed: float = 0.6,
     duration: float = 60.0,
@@ -238,12 +233,7 @@ def doorway_formation(
         tolerance: Radius of the slot [m].
         corridor_tolerance: How far the leader may stray from the corridor's middle [m].
         gain: Barrier gain of the behaviours [1/s].
-        coordinator: A QP preset or spec, for both chairs; by default the ``qp`` preset with a
-            barrier clearance of 5 cm.  With the preset's 10 cm, exactly what a 0.7 m chair has
-            on each side of the 0.9 m door, sensor noise makes the door look too narrow: the
-            leader waits in it, and the follower, waiting behind for more than the 10 s its
-            memory of returns lasts, forgets the door frame beside it, which neither the laser
-            (ahead of q) nor the side IR cones (at the axle) see, and turns into it.
+        coordinator: A QP preset or spec, for both chairs.
         formation: Whether the behaviours are on (off: the same run without them).
         leader_speed: The leader's user's stick deflection along the plan.
         duration: Time limit [s].

@@ -5,9 +5,12 @@ obstacle the chair is sliding past soon lies beside it, unseen, just when a turn
 chair into it.  Keeping recent returns in the world frame (which the perfect state estimate of
 the paper's §2.1 allows) closes that blind spot.  A remembered return is forgotten when a beam of
 the current laser scan passes through where it was (the ray-tracing clearing of costmaps: a
-person who walked away is not remembered), when it is older than the horizon, or when the chair
-is far from it.  Returns are merged on a fine lattice, the newest winning, so the memory stays
-small.
+person who walked away is not remembered), when the chair has travelled some way since it was
+last seen, when the chair is far from it, or, as a backstop, when it is very old.  Age counts in
+distance travelled, not in time: a chair that waits beside a door frame for the way to clear
+must still know the frame is there when it moves on, and neither the laser (ahead of q) nor the
+side IR cones (at the axle) see it there.  Returns are merged on a fine lattice, the newest
+winning, so the memory stays small.
 """
 
 from __future__ import annotations
@@ -29,11 +32,14 @@ def _merge(
     new: NDArray[np.float64],
     old: NDArray[np.float64],
     old_t: NDArray[np.float64],
+    old_odo: NDArray[np.float64],
     t: float,
+    odo: float,
     qx: float,
     qy: float,
     radius: float,
     horizon: float,
+    travel: float,
     cell: float,
     scan_x: float,
     scan_y: float,
@@ -42,20 +48,26 @@ def _merge(
     da: float,
     ranges: NDArray[np.float64],
     margin: float,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     n_new = new.shape[0]
     total = n_new + old.shape[0]
     pts = np.empty((total, 2))
     times = np.empty(total)
+    odos = np.empty(total)
     keys = np.empty(total, dtype=np.int64)
     keep = np.zeros(total, dtype=np.bool_)
     nb = ranges.shape[0]
     for i in range(total):
         if i < n_new:
-            x, y, ti = new[i, 0], new[i, 1], t
+            x, y, ti, oi = new[i, 0], new[i, 1], t, odo
         else:
-            x, y, ti = old[i - n_new, 0], old[i - n_new, 1], old_t[i - n_new]
-            if t - ti > horizon:
+            x, y, ti, oi = (
+                old[i - n_new, 0],
+                old[i - n_new, 1],
+                old_t[i - n_new],
+                old_odo[i - n_new],
+            )
+            if t - ti > horizon or odo - oi > travel:
                 continue
             if nb > 1:
                 dx, dy = x - scan_x, y - scan_y
@@ -71,11 +83,12 @@ def _merge(
         pts[i, 0] = x
         pts[i, 1] = y
         times[i] = ti
+        odos[i] = oi
         keys[i] = (int(math.floor(x / cell)) << 32) ^ (int(math.floor(y / cell)) & 0xFFFFFFFF)
         keep[i] = True
     idx = np.flatnonzero(keep)
     if idx.shape[0] == 0:
-        return np.zeros((0, 2)), np.zeros(0)
+        return np.zeros((0, 2)), np.zeros(0), np.zeros(0)
     # newest first wins: a stable sort by key keeps the earliest (newest) index of each key
     order = idx[np.argsort(keys[idx], kind="mergesort")]
     out_n = 0
@@ -88,7 +101,7 @@ def _merge(
             out_n += 1
             last = key
     sel = np.sort(sel[:out_n])
-    return pts[sel].copy(), times[sel].copy()
+    return pts[sel].copy(), times[sel].copy(), odos[sel].copy()
 
 
 @dataclass
@@ -96,24 +109,32 @@ class ReturnMemory:
     """World points of recent returns.
 
     Attributes:
-        horizon: How long a return is remembered [s].
+        travel: A return is forgotten once q has travelled this far since it was last seen [m].
+        horizon: ... or once it is this old, however still the chair stood [s].
         radius: Only returns within this distance of the chair are kept [m].
         cell: Lattice size on which returns are merged [m].
         clear_margin: A beam clears a remembered return only if it reaches this much beyond it
             [m].
     """
 
-    horizon: float = 10.0
+    travel: float = 1.5
+    horizon: float = 60.0
     radius: float = 1.2
     cell: float = 0.04
     clear_margin: float = 0.1
     _points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
     _times: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
+    _odos: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
+    _odometer: float = field(default=0.0, repr=False)
+    _last_q: NDArray[np.float64] | None = field(default=None, repr=False)
 
     def clear(self) -> None:
         """Forget everything."""
         self._points = np.zeros((0, 2))
         self._times = np.zeros(0)
+        self._odos = np.zeros(0)
+        self._odometer = 0.0
+        self._last_q = None
 
     @property
     def points(self) -> NDArray[np.float64]:
@@ -136,7 +157,11 @@ class ReturnMemory:
             Remembered world points (m, 2) within ``radius`` of q, merged on the lattice.
         """
         new = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
-        qx, qy = (float(v) for v in np.asarray(q, dtype=float).reshape(2))
+        q_now = np.asarray(q, dtype=float).reshape(2)
+        qx, qy = float(q_now[0]), float(q_now[1])
+        if self._last_q is not None:
+            self._odometer += math.hypot(qx - self._last_q[0], qy - self._last_q[1])
+        self._last_q = q_now.copy()
         if scan is not None and len(scan.angles) > 1:
             sx, sy, sh = scan.origin
             a0 = float(scan.angles[0])
@@ -146,15 +171,18 @@ class ReturnMemory:
             sx = sy = sh = a0 = 0.0
             da = 1.0
             ranges = np.zeros(0)
-        self._points, self._times = _merge(
+        self._points, self._times, self._odos = _merge(
             new,
             self._points,
             self._times,
+            self._odos,
             float(t),
+            self._odometer,
             qx,
             qy,
             self.radius,
             self.horizon,
+            self.travel,
             self.cell,
             sx,
             sy,

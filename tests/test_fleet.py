@@ -129,7 +129,8 @@ def test_without_the_band_the_chair_leaves_it() -> None:
     """The same run with the band switched off: the user, slower than the carer, falls behind."""
     static = [c for c in COMPANION_MAPS["paper_room"].obstacles if isinstance(c.motion, Static)]
     run = follow_companion("paper_room", obstacles=static, band=False).run(0)
-    assert companion_distance(run).max() > 2.3
+    d = companion_distance(run)
+    assert d.max() > 2.2 and band_summary(d, 0.9, 2.0)["inside"] < 0.9
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])

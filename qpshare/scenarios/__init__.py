@@ -19,6 +19,7 @@ from typing import Any
 import yaml
 
 from qpshare.builtin_maps import BUILTIN_MAPS, builtin_map
+from qpshare.constraints import DEFAULT_C_MIN
 from qpshare.coordinators import Coordinator, PaperCoordinator, QPCoordinator
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
 from qpshare.grid import OccupancyGrid, load_map
@@ -319,7 +320,7 @@ def make_coordinator(
     kw["stop_rule"] = f.string("stop_rule", "paper", ("paper", "none"))
     kw["speed_limits"] = f.boolean("speed_limits", False)
     kw["barrier_gain"] = f.number("barrier_gain", 0.0, minimum=0.0)
-    kw["c_min"] = f.number("c_min", 0.1, minimum=0.0)
+    kw["c_min"] = f.number("c_min", DEFAULT_C_MIN, minimum=0.0)
     kw["backend"] = f.string("backend", "exact")
     try:
         return QPCoordinator(**kw)
