@@ -18,34 +18,19 @@ Usage: ``python experiments/formation.py [--quick] [--seeds N] [--out-dir DIR]``
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from _common import ROOT, maps_dir, parser, report
 
-from qpshare.behaviours import Formation
-from qpshare.fleet import Fleet, FleetEpisode
-from qpshare.groups import (
-    band_summary,
-    companion_distance,
-    doorway_formation,
-    follow_companion,
-    slot_error,
-)
+from qpshare.fleet import FleetEpisode
+from qpshare.groups import GROUP_SCENARIOS, band_summary
 from qpshare.plotting import behaviour_figure, save_figure
 
-BAND = (0.9, 2.0)
-SLOT = Formation("leader", (-1.1, -0.45), 0.3)
-
-
-def _follow(map_name: str, band: bool) -> tuple[Fleet, Any]:
-    fleet = follow_companion(map_name, band=band)
-    return fleet, lambda run: {"companion distance": ("chair", companion_distance(run))}
-
-
-def _formation(on: bool) -> tuple[Fleet, Any]:
-    fleet = doorway_formation(formation=on)
-    return fleet, lambda run: {"follower's slot error": ("follower", slot_error(run, SLOT))}
+CONFIGS = (
+    ("follow_paper_room", "follow paper_room, band"),
+    ("follow_willow", "follow willow, band"),
+    ("doorway_formation", "doorway, behaviours"),
+)
 
 
 def _row(
@@ -74,29 +59,13 @@ def main(argv: list[str] | None = None) -> list[Path]:
     )
     args = p.parse_args(argv)
     seeds = range(1 if args.quick else args.seeds)
-    maps = ["paper_room"] + (["willow"] if (maps_dir() / "willow_full_navtut").is_dir() else [])
-    configs: list[tuple[str, str, Any, tuple[float, float], str]] = []
-    for m in maps:
-        for on in (True, False):
-            configs.append(
-                (
-                    f"follow_{m}_{'band' if on else 'noband'}",
-                    f"follow {m}, band {'on' if on else 'off'}",
-                    (m, on),
-                    BAND,
-                    "distance to the caregiver [m]",
-                )
-            )
-    for on in (True, False):
-        configs.append(
-            (
-                f"formation_doorway_{'on' if on else 'off'}",
-                f"doorway, behaviours {'on' if on else 'off'}",
-                (None, on),
-                (0.0, SLOT.tolerance),
-                "follower's distance to its slot [m]",
-            )
-        )
+    have_willow = (maps_dir() / "willow_full_navtut").is_dir()
+    configs = [
+        (f"{key}_{'on' if on else 'off'}", f"{title} {'on' if on else 'off'}", key, on)
+        for key, title in CONFIGS
+        if have_willow or key != "follow_willow"
+        for on in (True, False)
+    ]
     written = []
     lines = [
         "# Formation-style behaviours in closed loop",
@@ -111,29 +80,27 @@ def main(argv: list[str] | None = None) -> list[Path]:
         "worst [m] | gave way [s] | min clearance [m] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for stem, name, (m, on), band, ylabel in configs:
+    for stem, name, key, on in configs:
+        scene = GROUP_SCENARIOS[key]
         runs, values = [], []
         for seed in seeds:
-            fleet, measure = _follow(m, on) if m is not None else _formation(on)
+            fleet = scene.build(on)
             run = fleet.run(seed)
-            series = measure(run)
             runs.append(run)
-            values.append(next(iter(series.values()))[1])
+            values.append(scene.measure(run))
             if seed == seeds[0]:
-                goals = {
-                    spec.name: tuple(spec.nav.goal) for spec in fleet.chairs if spec.nav is not None
-                }
+                goals = {s.name: s.nav.goal for s in fleet.chairs if s.nav is not None}
                 fig = behaviour_figure(
                     fleet.world,
                     run,
-                    series,
-                    band,
-                    ylabel=ylabel,
-                    goals=goals,  # type: ignore[arg-type]
+                    {scene.label.split(" [")[0]: (scene.chair, values[-1])},
+                    scene.band,
+                    ylabel=scene.label,
+                    goals=goals,
                     title=f"{name} (seed {seed})",
                 )
                 written.append(save_figure(fig, args.out_dir / f"{stem}.png"))
-        lines.append(_row(name, runs, values, band))
+        lines.append(_row(name, runs, values, scene.band))
     if not args.quick:
         args.summary.parent.mkdir(parents=True, exist_ok=True)
         args.summary.write_text("\n".join(lines) + "\n")

@@ -112,6 +112,58 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_group(args: argparse.Namespace) -> int:
+    import json
+
+    from qpshare.groups import GROUP_SCENARIOS, band_summary
+    from qpshare.plotting import behaviour_figure, save_figure
+
+    scene = GROUP_SCENARIOS[args.scenario]
+    on = not args.no_behaviours
+    fleet = scene.build(on)
+    run = fleet.run(args.seed)
+    values = scene.measure(run)
+    held = band_summary(values, *scene.band)
+    out = Path(args.out or f"runs/{args.scenario}-{'on' if on else 'off'}-seed{args.seed}")
+    out.mkdir(parents=True, exist_ok=True)
+    for name, episode in run.episodes.items():
+        episode.to_csv(out / f"{name}.csv")
+    summary = {
+        "scenario": args.scenario,
+        "behaviours": on,
+        "seed": args.seed,
+        "fleet": run.metrics,
+        "band": {"lo": scene.band[0], "hi": scene.band[1], "quantity": scene.label, **held},
+        "chairs": {name: episode.metrics for name, episode in run.episodes.items()},
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    goals = {s.name: s.nav.goal for s in fleet.chairs if s.nav is not None}
+    fig = behaviour_figure(
+        fleet.world,
+        run,
+        {scene.label.split(" [")[0]: (scene.chair, values)},
+        scene.band,
+        ylabel=scene.label,
+        goals=goals,
+        title=f"{args.scenario}, behaviours {'on' if on else 'off'} (seed {args.seed})",
+    )
+    save_figure(fig, out / "figure.png")
+    for name, episode in run.episodes.items():
+        m = episode.metrics
+        print(
+            f"{name}: {m['reason']} after {m['time']:.2f} s, min clearance "
+            f"{m['min_clearance']:.3f} m, {m['collisions']} collisions, a behaviour gave way "
+            f"in {m['slack_ticks']} ticks"
+        )
+    lo, hi = scene.band
+    print(
+        f"{scene.label}: within [{lo:g}, {hi:g}] ± 0.05 for {100 * held['inside']:.1f}% of the "
+        f"ticks after first reaching it, between {held['min']:.2f} and {held['max']:.2f}"
+    )
+    print(f"wrote {out}/{{{','.join(run.episodes)}}}.csv, summary.json, figure.png")
+    return 0
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     from qpshare.study import run_study
 
@@ -213,6 +265,19 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (runs/<scenario>-<coordinator>-seed<N>)")
     run.add_argument("--animate", metavar="FILE", help="also write an animation (.gif or .mp4)")
     run.set_defaults(func=_cmd_run)
+
+    from qpshare.groups import GROUP_SCENARIOS
+
+    group = sub.add_parser(
+        "group", help="run a group scenario: a chair following a caregiver, or two in formation"
+    )
+    group.add_argument("scenario", choices=sorted(GROUP_SCENARIOS))
+    group.add_argument(
+        "--no-behaviours", action="store_true", help="the same run without the behaviours"
+    )
+    group.add_argument("--seed", type=int, default=0, help="seed (0)")
+    group.add_argument("--out", help="output folder (runs/<scenario>-<on|off>-seed<N>)")
+    group.set_defaults(func=_cmd_group)
 
     from qpshare.study import FAMILIES, STUDY_COORDINATORS, USERS
 

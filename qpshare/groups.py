@@ -18,7 +18,7 @@ Each builder returns a ready :class:`~qpshare.fleet.Fleet`; ``fleet.run(seed)`` 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -37,7 +37,9 @@ from qpshare.world import Circle, ConstantVelocity, Static, Waypoints, World
 
 __all__ = [
     "COMPANION_MAPS",
+    "GROUP_SCENARIOS",
     "CompanionSetting",
+    "GroupScenario",
     "band_summary",
     "companion_distance",
     "doorway_formation",
@@ -334,3 +336,50 @@ def band_summary(
         "min": float(after.min()),
         "max": float(after.max()),
     }
+
+
+@dataclass(frozen=True)
+class GroupScenario:
+    """A built-in group scenario and the banded quantity it is judged by.
+
+    Attributes:
+        build: Makes the fleet, with its behaviours on (True) or off (False).
+        measure: The banded quantity of a run at every tick time.
+        chair: The chair whose behaviour the band belongs to (its slack marks the figures).
+        band: (lo, hi) of the band.
+        label: What the quantity is, with its unit.
+    """
+
+    build: Callable[[bool], Fleet]
+    measure: Callable[[FleetEpisode], NDArray[np.float64]]
+    chair: str
+    band: tuple[float, float]
+    label: str
+
+
+_SLOT = Formation("leader", (-1.1, -0.45), 0.3)
+
+GROUP_SCENARIOS: dict[str, GroupScenario] = {
+    "follow_paper_room": GroupScenario(
+        lambda on: follow_companion("paper_room", band=on),
+        companion_distance,
+        "chair",
+        (0.9, 2.0),
+        "distance to the caregiver [m]",
+    ),
+    "follow_willow": GroupScenario(
+        lambda on: follow_companion("willow", band=on),
+        companion_distance,
+        "chair",
+        (0.9, 2.0),
+        "distance to the caregiver [m]",
+    ),
+    "doorway_formation": GroupScenario(
+        lambda on: doorway_formation(formation=on),
+        lambda run: slot_error(run, _SLOT),
+        "follower",
+        (0.0, _SLOT.tolerance),
+        "follower's distance to its slot [m]",
+    ),
+}
+"""The group scenarios of ``qpshare group`` and ``experiments/formation.py``, by name."""

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -66,3 +67,21 @@ def test_bench_behaviours_prints_every_figure(capsys: pytest.CaptureFixture[str]
     out = capsys.readouterr().out
     for name in ("symbolic (buffer)", "ordinary CasADi call", "decision, no behaviours"):
         assert name in out
+
+
+def test_group_writes_every_chair_and_the_band(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "door"
+    assert main(["group", "doorway_formation", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "leader: goal" in text and "follower: goal" in text
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["fleet"]["chair_collisions"] == 0
+    assert summary["chairs"]["follower"]["slack_ticks"] > 0
+    assert summary["band"]["max"] > summary["band"]["hi"]  # the door makes the formation give way
+    for name in ("leader.csv", "follower.csv", "figure.png"):
+        assert (out / name).stat().st_size > 1000
+    off = tmp_path / "off"
+    assert main(["group", "doorway_formation", "--no-behaviours", "--out", str(off)]) == 0
+    assert json.loads((off / "summary.json").read_text())["chairs"]["follower"]["slack_ticks"] == 0
