@@ -321,6 +321,22 @@ def test_the_goal_row_gives_way_to_a_behaviour() -> None:
     assert decision.u[0] < 0.0
 
 
+def _driven_tick(
+    rng: np.random.Generator, base: Tick, extra: np.ndarray, nu_prev: np.ndarray
+) -> Tick:
+    """A random tick's agents and returns plus more returns, a random stick and gradient."""
+    return build_tick(
+        q=base.q,
+        theta=base.theta,
+        chair=ChairParams(),
+        stick=rng.uniform(-1, 1, 2),
+        gradient=rng.normal(size=2),
+        returns=np.vstack([base.obstacles, extra]),
+        nu_prev=nu_prev,
+        agents=base.agents,
+    )
+
+
 def test_the_qp_is_feasible_or_says_why_on_random_ticks() -> None:
     rng = np.random.default_rng(RNG_SEED + 9)
     chair = ChairParams()
@@ -334,21 +350,8 @@ def test_the_qp_is_feasible_or_says_why_on_random_ticks() -> None:
         ring = (chair.radius + rng.uniform(0.02, 0.6, (12, 1))) * np.stack(
             [np.cos(angles), np.sin(angles)], 1
         )
-        pts = np.vstack(
-            [
-                base.obstacles,
-                base.q + ring[: rng.integers(0, 12)],
-            ]
-        )
-        tick = build_tick(
-            q=base.q,
-            theta=base.theta,
-            chair=chair,
-            stick=rng.uniform(-1, 1, 2),
-            gradient=rng.normal(size=2),
-            returns=pts,
-            nu_prev=rng.uniform(-0.5, 0.5, 2),
-            agents=base.agents,
+        tick = _driven_tick(
+            rng, base, base.q + ring[: rng.integers(0, 12)], rng.uniform(-0.5, 0.5, 2)
         )
         decision = coordinator.decide(tick)
         if decision.solver.status != "optimal":
@@ -381,21 +384,12 @@ def test_halfspaces_weights() -> None:
 def test_decisions_are_the_slack_problem_s_optimum_on_random_ticks() -> None:
     """Fast path (all rows hard, multipliers within the weights) or SlackQP: the same optimum."""
     rng = np.random.default_rng(RNG_SEED + 10)
-    chair = ChairParams()
     coordinator = QPCoordinator(stop_rule="none", barrier_gain=1.5, behaviours=tuple(BEHAVIOURS))
     reference = SlackQP()
     fast = lifted = 0
     for _ in range(400):
         base = _random_tick(rng)
-        tick = build_tick(
-            q=base.q,
-            theta=base.theta,
-            chair=chair,
-            stick=rng.uniform(-1, 1, 2),
-            gradient=rng.normal(size=2),
-            returns=np.vstack([base.obstacles, base.q + rng.uniform(-0.9, 0.9, (4, 2))]),
-            agents=base.agents,
-        )
+        tick = _driven_tick(rng, base, base.q + rng.uniform(-0.9, 0.9, (4, 2)), np.zeros(2))
         decision = coordinator.decide(tick)
         if decision.solver.relaxed or decision.solver.status != "optimal":
             continue
