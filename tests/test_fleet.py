@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from conftest import map_yamls
 
-from qpshare.behaviours import Formation
+from qpshare.behaviours import CorridorCentering, Formation
 from qpshare.builtin_maps import corridor_doorway, paper_room
 from qpshare.coordinators import QPCoordinator
 from qpshare.fleet import ChairSpec, Companion, Fleet
@@ -22,7 +23,9 @@ from qpshare.groups import (
 )
 from qpshare.memory import ReturnMemory
 from qpshare.navigation import NavigationFunction
+from qpshare.scenarios import COORDINATORS, load_scenario, make_coordinator
 from qpshare.sim import TIMING_COLUMNS, Simulator
+from qpshare.users import Consistent
 from qpshare.world import Circle, ConstantVelocity, Static, Tracked, World
 
 
@@ -155,3 +158,31 @@ def test_formation_gives_way_at_the_doorway_without_collision(seed: int) -> None
     # once the door no longer forces it, the error only shrinks (the barrier's return)
     released = error[gave_way[-1] + 1 :]
     assert np.all(np.diff(released) <= 0.01)
+
+
+@pytest.mark.parametrize("angle", [40.0, 60.0])
+def test_corridor_centering_holds_against_a_user_who_drifts(angle: float) -> None:
+    """The user pushes 40° or 60° off the plan; the corridor of ``corridor_doorway`` runs along
+    x from 0 to 8 m between walls at y = 2.0 and 3.8 m, so its middle is y = 2.9 m."""
+    scenario = load_scenario("corridor_doorway")
+    spreads = {}
+    for on in (True, False):
+        behaviours = (CorridorCentering(0.15),) if on else ()
+        base = make_coordinator(COORDINATORS["qp"], scenario.chair)
+        assert isinstance(base, QPCoordinator)
+        qp = replace(base, behaviours=behaviours)
+        sim = Simulator(
+            World(scenario.grid),
+            qp,
+            scenario.start,
+            scenario.navigation(),
+            Consistent(angle=math.radians(angle), gain=0.7),
+            scenario.chair,
+            duration=40.0,
+        )
+        episode = sim.run(seed=0)
+        assert episode.metrics["reached"] and episode.metrics["collisions"] == 0
+        inside = (episode.log["qx"] > 2.0) & (episode.log["qx"] < 7.0)
+        spreads[on] = float(np.abs(episode.log["qy"][inside] - 2.9).max())
+    assert spreads[True] <= 0.15 + 0.01
+    assert spreads[False] > 0.19
