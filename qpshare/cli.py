@@ -160,7 +160,8 @@ def _cmd_group(args: argparse.Namespace) -> int:
         f"{scene.label}: within [{lo:g}, {hi:g}] ± 0.05 for {100 * held['inside']:.1f}% of the "
         f"ticks after first reaching it, between {held['min']:.2f} and {held['max']:.2f}"
     )
-    print(f"wrote {out}/{{{','.join(run.episodes)}}}.csv, summary.json, figure.png")
+    csvs = ", ".join(f"{name}.csv" for name in run.episodes)
+    print(f"wrote {out}/ {csvs}, summary.json, figure.png")
     return 0
 
 
