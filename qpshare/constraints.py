@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -67,6 +68,20 @@ def angle_between(a: ArrayLike, b: ArrayLike) -> float:
     return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
 
 
+_HARD_WEIGHTS: dict[int, NDArray[np.float64]] = {}
+
+
+def _hard_weights(n: int) -> NDArray[np.float64]:
+    """A read-only array of n infinite weights, shared between row sets of the same size."""
+    w = _HARD_WEIGHTS.get(n)
+    if w is None:
+        w = np.full(n, np.inf)
+        w.setflags(write=False)
+        if n <= 1024:
+            _HARD_WEIGHTS[n] = w
+    return w
+
+
 @dataclass(frozen=True)
 class HalfSpaces:
     """Rows ``G u <= h`` with a label per row naming the behaviour it comes from.
@@ -96,19 +111,21 @@ class HalfSpaces:
             raise ValueError(
                 f"HalfSpaces: {G.shape[0]} rows of G, {h.shape[0]} of h, {len(self.labels)} labels"
             )
-        if not (
-            type(weight) is np.ndarray and weight.dtype == np.float64 and weight.shape == h.shape
-        ):
+        n = h.shape[0]
+        if type(weight) is np.ndarray and weight.shape[0] == 0 and weight.ndim == 1:
+            weight, ok = _hard_weights(n), True
+        elif type(weight) is np.ndarray and weight.dtype == np.float64 and weight.shape == h.shape:
+            ok = n == 0 or weight.min() > 0.0  # NaN fails too
+        else:
             weight = np.asarray(weight, dtype=float).reshape(-1)
-            if weight.shape[0] == 0:
-                weight = np.full(h.shape[0], np.inf)
-            elif weight.shape[0] == 1:
-                weight = np.full(h.shape[0], float(weight[0]))
-            object.__setattr__(self, "weight", weight)
-        if weight.shape != h.shape or not np.all(weight > 0.0):
+            if weight.shape[0] == 1:
+                weight = np.full(n, float(weight[0]))
+            ok = weight.shape == h.shape and (n == 0 or weight.min() > 0.0)
+        if not ok:
             raise ValueError("HalfSpaces.weight: one positive weight per row, or one for all")
+        object.__setattr__(self, "weight", weight)
 
-    @property
+    @cached_property
     def soft(self) -> NDArray[np.bool_]:
         """Per row, whether it has a finite slack weight (a behaviour's row)."""
         out: NDArray[np.bool_] = np.isfinite(self.weight)

@@ -342,9 +342,12 @@ class QPCoordinator:
             else:
                 info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
                 return _stop(tick, self.chair, info, len(rows))
-        goal = np.asarray(current.labels) == "goal"
-        goal_binds = np.any(goal & (current.residual(res.u) > -1e-9))
-        if goal_binds and _weighted_slack(current, res.u) > 0.0:
+        if np.any(current.soft) and _weighted_slack(current, res.u) > 0.0:
+            goal = np.asarray(current.labels) == "goal"
+            goal_binds = bool(np.any(goal & (current.residual(res.u) > -1e-9)))
+        else:
+            goal_binds = False
+        if goal_binds:
             # behaviours outrank the goal row: drop it when that lets them give way less
             without = current.select(~goal)
             res2, used2, fb2 = self._solve_soft(without, problem.u_ref)
