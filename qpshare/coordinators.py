@@ -342,18 +342,13 @@ class QPCoordinator:
             else:
                 info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
                 return _stop(tick, self.chair, info, len(rows))
-        if np.any(current.soft) and _weighted_slack(current, res.u) > 0.0:
-            goal = np.asarray(current.labels) == "goal"
-            goal_binds = bool(np.any(goal & (current.residual(res.u) > -1e-9)))
-        else:
-            goal_binds = False
-        if goal_binds:
+        gave_way = _weighted_slack(current, res.u) if np.any(current.soft) else 0.0
+        goal = np.asarray(current.labels) == "goal" if gave_way > 0.0 else None
+        if goal is not None and np.any(goal & (current.residual(res.u) > -1e-9)):
             # behaviours outrank the goal row: drop it when that lets them give way less
             without = current.select(~goal)
             res2, used2, fb2 = self._solve_soft(without, problem.u_ref)
-            if res2.status == "optimal" and _weighted_slack(without, res2.u) < _weighted_slack(
-                current, res.u
-            ):
+            if res2.status == "optimal" and _weighted_slack(without, res2.u) < gave_way:
                 res, used, current = res2, used2, without
                 fallback = fallback or fb2
                 relaxed = (*relaxed, "goal")
