@@ -24,7 +24,7 @@ from _common import ROOT, maps_dir, parser, report
 
 from qpshare.fleet import FleetEpisode
 from qpshare.groups import GROUP_SCENARIOS, band_summary
-from qpshare.plotting import behaviour_figure, save_figure
+from qpshare.plotting import group_scenario_figure, save_figure
 
 CONFIGS = (
     ("follow_paper_room", "follow paper_room, band"),
@@ -89,16 +89,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
             runs.append(run)
             values.append(scene.measure(run))
             if seed == seeds[0]:
-                goals = {s.name: s.nav.goal for s in fleet.chairs if s.nav is not None}
-                fig = behaviour_figure(
-                    fleet.world,
-                    run,
-                    {scene.label.split(" [")[0]: (scene.chair, values[-1])},
-                    scene.band,
-                    ylabel=scene.label,
-                    goals=goals,
-                    title=f"{name} (seed {seed})",
-                )
+                fig = group_scenario_figure(scene, fleet, run, values[-1], f"{name} (seed {seed})")
                 written.append(save_figure(fig, args.out_dir / f"{stem}.png"))
         lines.append(_row(name, runs, values, scene.band))
     if not args.quick:

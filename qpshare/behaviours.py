@@ -135,11 +135,6 @@ class DistanceBand(BarrierBehaviour):
             np.array([-closing, closing]),
         )
 
-    def distance(self, tick: Tick) -> float:
-        """Distance from q to the companion [m]; NaN when it is not tracked."""
-        a = tick.agent(self.companion)
-        return math.nan if a is None else float(np.hypot(*(tick.q - a.position)))
-
     def symbolic(self) -> SymbolicConstraint:
         """The same band in CasADi."""
         import casadi as ca
@@ -157,11 +152,6 @@ class DistanceBand(BarrierBehaviour):
             self.gain,
             self.weight,
         )
-
-
-def _rotate(theta: float, v: NDArray[np.float64]) -> NDArray[np.float64]:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1]])
 
 
 @dataclass(frozen=True)
@@ -211,11 +201,13 @@ class Formation(BarrierBehaviour):
         )
 
     def target(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The desired point q* for the leader's (x, y, θ) [m]."""
+        """The desired point q* (2,) or (n, 2) for the leader's (x, y, θ) (3,) or (n, 3) [m]."""
         o = np.asarray(self.offset, dtype=float)
-        out: NDArray[np.float64] = p[:2] + (
-            _rotate(float(p[2]), o) if self.frame == "leader" else o
-        )
+        if self.frame == "world":
+            out: NDArray[np.float64] = p[..., :2] + o
+            return out
+        c, s = np.cos(p[..., 2]), np.sin(p[..., 2])
+        out = p[..., :2] + np.stack([c * o[0] - s * o[1], s * o[0] + c * o[1]], axis=-1)
         return out
 
     def evaluate(
@@ -223,10 +215,11 @@ class Formation(BarrierBehaviour):
     ) -> Evaluation:
         """Values g, gradients ∇_q g and rates ∂g/∂p ṗ (see the class)."""
         tol = self.tolerance
-        e = q - self.target(p)
+        target = self.target(p)
+        e = q - target
         target_rate = p_dot[:2].copy()
         if self.frame == "leader":
-            turned = _rotate(float(p[2]), np.asarray(self.offset, dtype=float))
+            turned = target - p[:2]  # the offset as the leader's heading turns it
             target_rate += p_dot[2] * np.array([-turned[1], turned[0]])
         grad = e / tol
         return (
@@ -234,11 +227,6 @@ class Formation(BarrierBehaviour):
             grad.reshape(1, 2),
             np.array([-float(grad @ target_rate)]),
         )
-
-    def error(self, tick: Tick) -> float:
-        """Distance from q to the desired point [m]; NaN when the leader is not tracked."""
-        params = self.parameters(tick)
-        return math.nan if params is None else float(np.hypot(*(tick.q - self.target(params[0]))))
 
     def symbolic(self) -> SymbolicConstraint:
         """The same formation in CasADi."""

@@ -116,7 +116,7 @@ def _cmd_group(args: argparse.Namespace) -> int:
     import json
 
     from qpshare.groups import GROUP_SCENARIOS, band_summary
-    from qpshare.plotting import behaviour_figure, save_figure
+    from qpshare.plotting import group_scenario_figure, save_figure
 
     scene = GROUP_SCENARIOS[args.scenario]
     on = not args.no_behaviours
@@ -137,16 +137,8 @@ def _cmd_group(args: argparse.Namespace) -> int:
         "chairs": {name: episode.metrics for name, episode in run.episodes.items()},
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
-    goals = {s.name: s.nav.goal for s in fleet.chairs if s.nav is not None}
-    fig = behaviour_figure(
-        fleet.world,
-        run,
-        {scene.label.split(" [")[0]: (scene.chair, values)},
-        scene.band,
-        ylabel=scene.label,
-        goals=goals,
-        title=f"{args.scenario}, behaviours {'on' if on else 'off'} (seed {args.seed})",
-    )
+    title = f"{args.scenario}, behaviours {'on' if on else 'off'} (seed {args.seed})"
+    fig = group_scenario_figure(scene, fleet, run, values, title)
     save_figure(fig, out / "figure.png")
     for name, episode in run.episodes.items():
         m = episode.metrics

@@ -15,7 +15,7 @@ where it is, an obstacle to the others, until all have ended.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -93,15 +93,17 @@ class FleetEpisode:
     metrics: dict[str, Any]
     seed: int | None = None
 
+    def column(self, name: str, column: str) -> NDArray[np.float64]:
+        """A column of a chair's log at every tick time (n,), held once its episode ended."""
+        values = self.episodes[name].log[column]
+        out = np.full(len(self.times), values[-1] if len(values) else np.nan)
+        k = min(len(values), len(out))
+        out[:k] = values[:k]
+        return out
+
     def q(self, name: str) -> NDArray[np.float64]:
         """Path of a chair's q at every tick time (n, 2), held at its last point once it ended."""
-        log = self.episodes[name].log
-        path = np.stack([log["qx"], log["qy"]], axis=1)
-        out = np.empty((len(self.times), 2))
-        k = min(len(path), len(out))
-        out[:k] = path[:k]
-        out[k:] = path[-1] if len(path) else np.nan
-        return out
+        return np.stack([self.column(name, "qx"), self.column(name, "qy")], axis=1)
 
 
 class Fleet:
@@ -149,7 +151,7 @@ class Fleet:
         self._tracks: list[Tracked] = []
         bodies: list[Circle] = []
         for spec in self.chairs:
-            start = _q_of(spec.start, spec.chair)
+            start = ChairState(*spec.start).q(spec.chair.d)
             track = Tracked(start)
             self._tracks.append(track)
             bodies.append(Circle((float(start[0]), float(start[1])), spec.chair.radius, track))
@@ -179,7 +181,12 @@ class Fleet:
         self.seed: int | None = None
         self.time = 0.0
 
-    def _tracker(self, i: int) -> Any:
+    @property
+    def goals(self) -> dict[str, tuple[float, float]]:
+        """The goal of every chair that has one, by name."""
+        return {spec.name: spec.nav.goal for spec in self.chairs if spec.nav is not None}
+
+    def _tracker(self, i: int) -> Callable[[float], list[Agent]]:
         def agents(t: float) -> list[Agent]:
             out = [c.agent(t) for c in self.companions]
             for j, sim in enumerate(self.sims):
@@ -207,13 +214,11 @@ class Fleet:
         """
         self.seed = seed
         children = np.random.SeedSequence(seed).spawn(len(self.sims))
-        for track in self._tracks:
-            track.clear()
         self.time = 0.0
-        for sim in self.sims:
-            sim.state = ChairState(*(float(v) for v in sim.start))
-            sim.done = False
-        self._record()
+        for track in self._tracks:
+            track.clear()  # back at its start: where each chair's disc stands at t = 0
+        for view in self._worlds:
+            view.invalidate()
         for sim, child in zip(self.sims, children, strict=True):
             sim.reset(int(child.generate_state(1)[0]))
         self._separations: list[float] = []
@@ -277,8 +282,3 @@ class Fleet:
             spec.name: sim.episode() for spec, sim in zip(self.chairs, self.sims, strict=True)
         }
         return FleetEpisode(episodes, companions, times, metrics, self.seed)
-
-
-def _q_of(pose: tuple[float, float, float], chair: ChairParams) -> NDArray[np.float64]:
-    x, y, th = pose
-    return np.array([x + chair.d * np.cos(th), y + chair.d * np.sin(th)])

@@ -30,7 +30,7 @@ from qpshare.coordinators import QPCoordinator
 from qpshare.fleet import ChairSpec, Companion, Fleet, FleetEpisode
 from qpshare.grid import OccupancyGrid
 from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams
+from qpshare.robot import ChairParams, ChairState
 from qpshare.scenarios import COORDINATORS, load_scenario, make_coordinator
 from qpshare.users import Consistent, Noisy
 from qpshare.world import Circle, ConstantVelocity, Static, Waypoints, World
@@ -250,10 +250,7 @@ def doorway_formation(
     follower_goal = (goal[0] + offset[0], goal[1] + offset[1])
     navs = []
     for start, g in ((leader_start, goal), (follower_start, follower_goal)):
-        q0 = (
-            start[0] + sc.chair.d * math.cos(start[2]),
-            start[1] + sc.chair.d * math.sin(start[2]),
-        )
+        q0 = ChairState(*start).q(sc.chair.d)
         navs.append(
             NavigationFunction(
                 sc.grid,
@@ -296,17 +293,8 @@ def slot_error(
     run: FleetEpisode, formation: Formation, follower: str = "follower"
 ) -> NDArray[np.float64]:
     """Distance from the follower's q to its slot behind the leader at every tick time [m]."""
-    leader = run.episodes[formation.leader].log
-    lq, fq = run.q(formation.leader), run.q(follower)
-    theta = np.concatenate(
-        [leader["theta"], np.full(len(lq) - len(leader["theta"]), leader["theta"][-1])]
-    )
-    if formation.frame == "world":
-        theta = np.zeros_like(theta)
-    o = np.asarray(formation.offset, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    slot = lq + np.stack([c * o[0] - s * o[1], s * o[0] + c * o[1]], axis=1)
-    out: NDArray[np.float64] = np.hypot(*(fq - slot).T)
+    leader = np.column_stack([run.q(formation.leader), run.column(formation.leader, "theta")])
+    out: NDArray[np.float64] = np.hypot(*(run.q(follower) - formation.target(leader)).T)
     return out
 
 
@@ -346,15 +334,20 @@ class GroupScenario:
         build: Makes the fleet, with its behaviours on (True) or off (False).
         measure: The banded quantity of a run at every tick time.
         chair: The chair whose behaviour the band belongs to (its slack marks the figures).
-        band: (lo, hi) of the band.
-        label: What the quantity is, with its unit.
+        band: (lo, hi) of the band [m].
+        quantity: What the banded quantity is.
     """
 
     build: Callable[[bool], Fleet]
     measure: Callable[[FleetEpisode], NDArray[np.float64]]
     chair: str
     band: tuple[float, float]
-    label: str
+    quantity: str
+
+    @property
+    def label(self) -> str:
+        """The quantity with its unit, for an axis."""
+        return f"{self.quantity} [m]"
 
 
 _SLOT = Formation("leader", (-1.1, -0.45), 0.3)
@@ -365,21 +358,21 @@ GROUP_SCENARIOS: dict[str, GroupScenario] = {
         companion_distance,
         "chair",
         (0.9, 2.0),
-        "distance to the caregiver [m]",
+        "distance to the caregiver",
     ),
     "follow_willow": GroupScenario(
         lambda on: follow_companion("willow", band=on),
         companion_distance,
         "chair",
         (0.9, 2.0),
-        "distance to the caregiver [m]",
+        "distance to the caregiver",
     ),
     "doorway_formation": GroupScenario(
         lambda on: doorway_formation(formation=on),
         lambda run: slot_error(run, _SLOT),
         "follower",
         (0.0, _SLOT.tolerance),
-        "follower's distance to its slot [m]",
+        "follower's distance to its slot",
     ),
 }
 """The group scenarios of ``qpshare group`` and ``experiments/formation.py``, by name."""

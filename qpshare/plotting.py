@@ -22,8 +22,9 @@ from matplotlib.transforms import Affine2D, Transform
 from numpy.typing import NDArray
 
 from qpshare.constraints import ObstacleConstraint
-from qpshare.fleet import FleetEpisode
+from qpshare.fleet import Fleet, FleetEpisode
 from qpshare.grid import OccupancyGrid
+from qpshare.groups import GroupScenario
 from qpshare.navigation import NavigationFunction
 from qpshare.robot import ChairParams
 from qpshare.sensors import Scan
@@ -40,6 +41,7 @@ __all__ = [
     "draw_obstacles",
     "draw_path_by_mode",
     "draw_velocity_space",
+    "group_scenario_figure",
     "navigation_figure",
     "save_figure",
     "study_figures",
@@ -385,6 +387,36 @@ def behaviour_figure(
     bx.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def group_scenario_figure(
+    scene: GroupScenario,
+    fleet: Fleet,
+    run: FleetEpisode,
+    values: NDArray[np.float64],
+    title: str,
+) -> Figure:
+    """:func:`behaviour_figure` of a run of a built-in group scenario and its banded quantity.
+
+    Args:
+        scene: The scenario.
+        fleet: The fleet the run came from.
+        run: The run.
+        values: ``scene.measure(run)``.
+        title: Title.
+
+    Returns:
+        The figure.
+    """
+    return behaviour_figure(
+        fleet.world,
+        run,
+        {scene.quantity: (scene.chair, values)},
+        scene.band,
+        ylabel=scene.label,
+        goals=fleet.goals,
+        title=title,
+    )
 
 
 def _moving(world: World) -> bool:

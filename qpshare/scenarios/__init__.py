@@ -24,7 +24,7 @@ from qpshare.coordinators import Coordinator, PaperCoordinator, QPCoordinator
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
 from qpshare.grid import OccupancyGrid, load_map
 from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams
+from qpshare.robot import ChairParams, ChairState
 from qpshare.sensors import IRSensors, Laser
 from qpshare.sim import Simulator
 from qpshare.users import (
@@ -380,10 +380,7 @@ class Scenario:
         if self.goal is None:
             return None
         if self._nav is None:
-            q0 = (
-                self.start[0] + self.chair.d * math.cos(self.start[2]),
-                self.start[1] + self.chair.d * math.sin(self.start[2]),
-            )
+            q0 = ChairState(*self.start).q(self.chair.d)
             self._nav = NavigationFunction(
                 self.grid,
                 self.goal,
