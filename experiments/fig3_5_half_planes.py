@@ -19,7 +19,7 @@ import numpy as np
 from _common import parser, report
 
 from qpshare import PaperCoordinator, QPCoordinator, Tick
-from qpshare.plotting import draw_velocity_space, save_figure
+from qpshare.apps.plotting import draw_velocity_space, save_figure
 
 CHAIR_RADIUS = 0.35
 

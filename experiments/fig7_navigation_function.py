@@ -11,8 +11,8 @@ from pathlib import Path
 from _common import maps_dir, parser, report
 
 from qpshare import NavigationFunction, load_map
-from qpshare.builtin_maps import builtin_map
-from qpshare.plotting import navigation_figure, save_figure
+from qpshare.apps.plotting import navigation_figure, save_figure
+from qpshare.planning.builtin_maps import builtin_map
 
 REAL_MAP = ("willow_full_navtut", "willow-full.yaml", (41.15, 20.95))
 

@@ -12,8 +12,8 @@ from pathlib import Path
 
 from _common import parser, report
 
-from qpshare.plotting import save_figure, trajectory_figure
-from qpshare.scenarios import COORDINATORS, load_scenario
+from qpshare.apps.plotting import save_figure, trajectory_figure
+from qpshare.sim.scenarios import COORDINATORS, load_scenario
 
 PANELS = (("paper_room", "fig8_left"), ("paper_room_user", "fig8_right"))
 

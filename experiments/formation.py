@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 from _common import ROOT, maps_dir, parser, report
 
-from qpshare.fleet import FleetEpisode
-from qpshare.groups import GROUP_SCENARIOS, band_summary
-from qpshare.plotting import group_scenario_figure, save_figure
+from qpshare.apps.plotting import group_scenario_figure, save_figure
+from qpshare.sim.fleet import FleetEpisode
+from qpshare.sim.groups import GROUP_SCENARIOS, band_summary
 
 CONFIGS = (
     ("follow_paper_room", "follow paper_room, band"),

@@ -15,9 +15,9 @@ from pathlib import Path
 
 from _common import ROOT, parser, report
 
-from qpshare.analysis import load_results, summarise, to_markdown
-from qpshare.plotting import study_figures
-from qpshare.study import run_study
+from qpshare.apps.analysis import load_results, summarise, to_markdown
+from qpshare.apps.plotting import study_figures
+from qpshare.apps.study import run_study
 
 RESULTS = ROOT / "experiments" / "results"
 

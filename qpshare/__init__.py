@@ -1,14 +1,47 @@
-"""qpshare: optimization-based shared control of a robotic wheelchair."""
+"""qpshare: optimization-based shared control of a robotic wheelchair.
 
-from qpshare.builtin_maps import builtin_map
-from qpshare.coordinators import PaperCoordinator, QPCoordinator
-from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
-from qpshare.grid import OccupancyGrid, load_map
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams
-from qpshare.sim import Episode, Simulator
-from qpshare.tick import Decision, Mode, Tick, build_tick
-from qpshare.world import World
+The package is grouped by layer (see the README's "What is inside"):
+
+- :mod:`qpshare.control`: what runs on the chair each tick (tick, rows, coordinators, solvers).
+- :mod:`qpshare.planning`: occupancy grids, map files and the navigation function.
+- :mod:`qpshare.sim`: the simulated world, sensors, users, simulator and scenarios.
+- :mod:`qpshare.apps`: the command line, the study, its analysis, figures and benchmarks.
+
+The names below are re-exported lazily, so ``import qpshare.control`` loads the control layer
+alone.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from qpshare._exports import lazy_exports
+
+__version__ = "0.1.0"
+
+_NAMES = {
+    "ChairParams": "qpshare.control.chair",
+    "Decision": "qpshare.control.tick",
+    "Episode": "qpshare.sim.simulator",
+    "GoalError": "qpshare.errors",
+    "MapError": "qpshare.errors",
+    "Mode": "qpshare.control.tick",
+    "NavigationFunction": "qpshare.planning.navigation",
+    "OccupancyGrid": "qpshare.planning.grid",
+    "PaperCoordinator": "qpshare.control.coordinators",
+    "QPCoordinator": "qpshare.control.coordinators",
+    "QPShareError": "qpshare.errors",
+    "Scan": "qpshare.control.scan",
+    "ScenarioError": "qpshare.errors",
+    "Simulator": "qpshare.sim.simulator",
+    "SolverError": "qpshare.errors",
+    "Tick": "qpshare.control.tick",
+    "World": "qpshare.sim.world",
+    "build_tick": "qpshare.control.tick",
+    "builtin_map": "qpshare.planning.builtin_maps",
+    "load_map": "qpshare.planning.grid",
+    "load_scenario": "qpshare.sim.scenarios",
+}
 
 __all__ = [
     "ChairParams",
@@ -22,6 +55,7 @@ __all__ = [
     "PaperCoordinator",
     "QPCoordinator",
     "QPShareError",
+    "Scan",
     "ScenarioError",
     "Simulator",
     "SolverError",
@@ -30,6 +64,20 @@ __all__ = [
     "build_tick",
     "builtin_map",
     "load_map",
+    "load_scenario",
 ]
 
-__version__ = "0.1.0"
+__getattr__, __dir__ = lazy_exports(__name__, _NAMES)
+
+if TYPE_CHECKING:
+    from qpshare.control.chair import ChairParams
+    from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
+    from qpshare.control.scan import Scan
+    from qpshare.control.tick import Decision, Mode, Tick, build_tick
+    from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
+    from qpshare.planning.builtin_maps import builtin_map
+    from qpshare.planning.grid import OccupancyGrid, load_map
+    from qpshare.planning.navigation import NavigationFunction
+    from qpshare.sim.scenarios import load_scenario
+    from qpshare.sim.simulator import Episode, Simulator
+    from qpshare.sim.world import World

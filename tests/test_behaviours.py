@@ -9,22 +9,22 @@ import numpy as np
 import pytest
 import qpsolvers
 
-from qpshare.behaviours import (
+from qpshare.control.behaviours import (
     BarrierBehaviour,
     CorridorCentering,
     DistanceBand,
     Formation,
     fit_walls,
 )
-from qpshare.builtin_maps import corridor_doorway
-from qpshare.constraints import HalfSpaces
-from qpshare.coordinators import QPCoordinator
-from qpshare.robot import ChairParams
-from qpshare.sensors import Laser
-from qpshare.solvers import SlackQP, make_backend
-from qpshare.symbolic import SymbolicConstraint
-from qpshare.tick import Agent, Mode, Tick, build_tick
-from qpshare.world import World
+from qpshare.control.chair import ChairParams
+from qpshare.control.constraints import HalfSpaces
+from qpshare.control.coordinators import QPCoordinator
+from qpshare.control.solvers import SlackQP, make_backend
+from qpshare.control.symbolic import SymbolicConstraint
+from qpshare.control.tick import Agent, Mode, Tick, build_tick
+from qpshare.planning.builtin_maps import corridor_doorway
+from qpshare.sim.sensors import Laser
+from qpshare.sim.world import World
 
 RNG_SEED = 20261213
 

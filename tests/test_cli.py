@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from qpshare.cli import main
+from qpshare.apps.cli import main
 
 
 def test_navfn_on_the_builtin_room(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -48,7 +48,10 @@ def test_errors_are_one_line_without_traceback(
     argv: list[str], message: str, tmp_path: Path
 ) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "qpshare.cli", *argv], capture_output=True, text=True, cwd=tmp_path
+        [sys.executable, "-m", "qpshare.apps.cli", *argv],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
     )
     assert proc.returncode == 2
     assert message in proc.stderr

@@ -9,13 +9,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from qpshare.bench import random_tick
-from qpshare.constraints import GoalConstraint, HalfSpaces, ObstacleConstraint
-from qpshare.coordinators import PaperCoordinator, QPCoordinator
+from qpshare.apps.bench import random_tick
+from qpshare.control.chair import ChairParams, J_inv
+from qpshare.control.constraints import GoalConstraint, HalfSpaces, ObstacleConstraint
+from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
+from qpshare.control.solvers import QPResult
+from qpshare.control.tick import Mode, Tick, build_tick
 from qpshare.reference import qp2_brute_force
-from qpshare.robot import ChairParams, J_inv
-from qpshare.solvers import QPResult
-from qpshare.tick import Mode, Tick, build_tick
 
 CHAIR = ChairParams()
 

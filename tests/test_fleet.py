@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 from conftest import map_yamls
 
-from qpshare.behaviours import CorridorCentering, Formation
-from qpshare.builtin_maps import corridor_doorway, paper_room
-from qpshare.coordinators import QPCoordinator
-from qpshare.fleet import ChairSpec, Companion, Fleet
-from qpshare.groups import (
+from qpshare.control.behaviours import CorridorCentering, Formation
+from qpshare.control.coordinators import QPCoordinator
+from qpshare.control.memory import ReturnMemory
+from qpshare.planning.builtin_maps import corridor_doorway, paper_room
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.fleet import ChairSpec, Companion, Fleet
+from qpshare.sim.groups import (
     COMPANION_MAPS,
     band_summary,
     companion_distance,
@@ -21,12 +23,10 @@ from qpshare.groups import (
     follow_companion,
     slot_error,
 )
-from qpshare.memory import ReturnMemory
-from qpshare.navigation import NavigationFunction
-from qpshare.scenarios import COORDINATORS, load_scenario, make_coordinator
-from qpshare.sim import TIMING_COLUMNS, Simulator
-from qpshare.users import Consistent
-from qpshare.world import Circle, ConstantVelocity, Static, Tracked, World
+from qpshare.sim.scenarios import COORDINATORS, load_scenario, make_coordinator
+from qpshare.sim.simulator import TIMING_COLUMNS, Simulator
+from qpshare.sim.users import Consistent
+from qpshare.sim.world import Circle, ConstantVelocity, Static, Tracked, World
 
 
 def _qp() -> QPCoordinator:

@@ -11,8 +11,8 @@ from PIL import Image
 from scipy import ndimage
 
 from qpshare import MapError, OccupancyGrid, load_map
-from qpshare._kernels import squared_edt
-from qpshare.builtin_maps import BUILTIN_MAPS, builtin_map
+from qpshare.planning._kernels import squared_edt
+from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 
 
 def _read_pgm(path: Path) -> np.ndarray:

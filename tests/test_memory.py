@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 
-from qpshare.memory import ReturnMemory
-from qpshare.scenarios import COORDINATORS, load_scenario, make_coordinator
-from qpshare.sensors import Scan
-from qpshare.sim import Simulator
-from qpshare.users import Consistent
-from qpshare.world import World
+from qpshare.control.memory import ReturnMemory
+from qpshare.control.scan import Scan
+from qpshare.sim.scenarios import COORDINATORS, load_scenario, make_coordinator
+from qpshare.sim.simulator import Simulator
+from qpshare.sim.users import Consistent
+from qpshare.sim.world import World
 
 
 def _fan(origin: tuple[float, float, float], ranges: float) -> Scan:

@@ -9,8 +9,8 @@ import pytest
 from scipy import ndimage
 
 from qpshare import GoalError, NavigationFunction, OccupancyGrid, load_map
-from qpshare.bench import random_rect_grid
-from qpshare.builtin_maps import builtin_map
+from qpshare.apps.bench import random_rect_grid
+from qpshare.planning.builtin_maps import builtin_map
 from qpshare.reference import csgraph_distances
 
 NEIGHBOURS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
@@ -197,7 +197,7 @@ def test_goal_errors() -> None:
 def test_multi_source_dijkstra_matches_csgraph_min_only() -> None:
     from scipy.sparse import csgraph
 
-    from qpshare._kernels import dijkstra
+    from qpshare.planning._kernels import dijkstra
     from qpshare.reference import grid_graph
 
     rng = np.random.default_rng(13)

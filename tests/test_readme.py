@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
-from qpshare.tick import Tick
+from qpshare.control.tick import Tick
 
 
 def _section_code(title: str) -> list[str]:

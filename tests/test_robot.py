@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from qpshare.robot import ChairParams, ChairState, J, J_inv, apply_limits, integrate
+from qpshare.control.chair import ChairParams, ChairState, J, J_inv, apply_limits, integrate
 
 
 def test_j_times_its_inverse_is_identity() -> None:

@@ -11,8 +11,8 @@ import yaml
 from conftest import map_yamls
 
 from qpshare import ScenarioError
-from qpshare.cli import main
-from qpshare.scenarios import BUILTIN_SCENARIOS, load_scenario
+from qpshare.apps.cli import main
+from qpshare.sim.scenarios import BUILTIN_SCENARIOS, load_scenario
 
 GOOD: dict[str, Any] = {
     "map": "paper_room",
@@ -116,7 +116,10 @@ def test_run_writes_log_summary_and_plot(tmp_path: Path) -> None:
 )
 def test_run_errors_are_one_line(argv: list[str], message: str, tmp_path: Path) -> None:
     proc = subprocess.run(
-        [sys.executable, "-m", "qpshare.cli", *argv], capture_output=True, text=True, cwd=tmp_path
+        [sys.executable, "-m", "qpshare.apps.cli", *argv],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
     )
     assert proc.returncode == 2
     assert message in proc.stderr
@@ -127,7 +130,7 @@ def test_run_errors_are_one_line(argv: list[str], message: str, tmp_path: Path) 
 def test_run_animates_the_chair(tmp_path: Path) -> None:
     from PIL import Image
 
-    from qpshare.plotting import animate_run
+    from qpshare.apps.plotting import animate_run
 
     scenario = load_scenario("paper_room")
     sim = scenario.simulator()

@@ -6,15 +6,16 @@ import numpy as np
 import pytest
 
 from qpshare import OccupancyGrid
-from qpshare._raycast import blocks, cast_fan, cast_grid, pad
+from qpshare.control.scan import Scan
 from qpshare.reference import (
     numpy_grid_traversal,
     rays_vs_boxes,
     rays_vs_circles,
     rays_vs_segments,
 )
-from qpshare.sensors import IRSensors, Laser, Scan
-from qpshare.world import Circle, Polygon, World
+from qpshare.sim._raycast import blocks, cast_fan, cast_grid, pad
+from qpshare.sim.sensors import IRSensors, Laser
+from qpshare.sim.world import Circle, Polygon, World
 
 
 def _agree(a: np.ndarray, b: np.ndarray, atol: float = 1e-9) -> bool:

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from qpshare.coordinators import PaperCoordinator, QPCoordinator
-from qpshare.scenarios import Scenario, load_scenario
-from qpshare.sim import LOG_COLUMNS, TIMING_COLUMNS, Simulator
-from qpshare.users import (
+from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
+from qpshare.sim.scenarios import Scenario, load_scenario
+from qpshare.sim.simulator import LOG_COLUMNS, TIMING_COLUMNS, Simulator
+from qpshare.sim.users import (
     Autonomous,
     Careless,
     Consistent,
@@ -22,7 +22,7 @@ from qpshare.users import (
     Scripted,
     Tremor,
 )
-from qpshare.world import World
+from qpshare.sim.world import World
 
 
 def _obs(
@@ -92,7 +92,7 @@ def test_the_same_seed_gives_the_same_log_bit_for_bit() -> None:
 
 @pytest.mark.parametrize("coordinator", ["paper", "qp"])
 def test_builtin_room_reaches_the_goal_without_collision(coordinator: str) -> None:
-    from qpshare.scenarios import COORDINATORS
+    from qpshare.sim.scenarios import COORDINATORS
 
     scenario = load_scenario("paper_room").with_coordinator(COORDINATORS[coordinator])
     ep = scenario.simulator().run(0)

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from qpshare import SolverError
-from qpshare.bench import random_tick
-from qpshare.coordinators import QPCoordinator
+from qpshare.apps.bench import random_tick
+from qpshare.control.coordinators import QPCoordinator
+from qpshare.control.solvers import available_backends, check_answer, make_backend
 from qpshare.reference import qp2_brute_force
-from qpshare.solvers import available_backends, check_answer, make_backend
 
 # Backends that claim an exact answer; the others (qpsolvers' OSQP and ProxQP at their default
 # tolerances) are only required to be made safe by the coordinator's check and fallback.

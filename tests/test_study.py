@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from qpshare import QPShareError
-from qpshare.study import COLUMNS, plan_episode, run_study
+from qpshare.apps.study import COLUMNS, plan_episode, run_study
 
 KW: dict[str, Any] = {
     "families": ["room", "corridor"],

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from qpshare import OccupancyGrid
-from qpshare.world import Circle, ConstantVelocity, Polygon, Waypoints, World
+from qpshare.sim.world import Circle, ConstantVelocity, Polygon, Waypoints, World
 
 
 def _brute_distance(

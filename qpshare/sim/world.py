@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare import _raycast
-from qpshare.grid import OccupancyGrid
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.sim import _raycast
 
 __all__ = [
     "Circle",

@@ -1,18 +1,18 @@
 """Built-in group scenarios: a chair following a walking companion, two chairs in formation.
 
-Each builder returns a ready :class:`~qpshare.fleet.Fleet`; ``fleet.run(seed)`` runs it.
+Each builder returns a ready :class:`~qpshare.sim.fleet.Fleet`; ``fleet.run(seed)`` runs it.
 
 * :func:`follow_companion` — a caregiver walks ahead to a spot beside the chair's goal, along
-  their own path around the obstacles they see; the user drives the chair toward the goal (a
-  little slower than the caregiver walks) and a :class:`~qpshare.behaviours.DistanceBand` keeps
-  the chair between ``d_min`` and ``d_max`` of them.  On the built-in room (``paper_room``) an
-  obstacle the map does not know stands on the chair's plan; on the real Willow Garage map
-  (``willow``) a bin stands in the corridor and a person walks the other way.
+  their own path around the obstacles they see; the user drives the chair toward the goal (a little
+  slower than the caregiver walks) and a :class:`~qpshare.control.behaviours.DistanceBand` keeps the
+  chair between ``d_min`` and ``d_max`` of them.  On the built-in room (``paper_room``) an obstacle
+  the map does not know stands on the chair's plan; on the real Willow Garage map (``willow``) a bin
+  stands in the corridor and a person walks the other way.
 * :func:`doorway_formation` — two chairs down the 1.8 m corridor of ``corridor_doorway``: the
   leader's user drives, the leader keeps to the middle of the corridor
-  (:class:`~qpshare.behaviours.CorridorCentering`), the follower holds a diagonal slot behind it
-  (:class:`~qpshare.behaviours.Formation`); at the 0.9 m doorway there is room for one chair at
-  a time, and the formation gives way to the obstacle rows until both are through.
+  (:class:`~qpshare.control.behaviours.CorridorCentering`), the follower holds a diagonal slot
+  behind it (:class:`~qpshare.control.behaviours.Formation`); at the 0.9 m doorway there is room for
+  one chair at a time, and the formation gives way to the obstacle rows until both are through.
 """
 
 from __future__ import annotations
@@ -25,15 +25,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.behaviours import BarrierBehaviour, CorridorCentering, DistanceBand, Formation
-from qpshare.coordinators import QPCoordinator
-from qpshare.fleet import ChairSpec, Companion, Fleet, FleetEpisode
-from qpshare.grid import OccupancyGrid
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams, ChairState
-from qpshare.scenarios import COORDINATORS, load_scenario, make_coordinator
-from qpshare.users import Consistent, Noisy
-from qpshare.world import Circle, ConstantVelocity, Static, Waypoints, World
+from qpshare.control.behaviours import BarrierBehaviour, CorridorCentering, DistanceBand, Formation
+from qpshare.control.chair import ChairParams, ChairState
+from qpshare.control.coordinators import QPCoordinator
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.fleet import ChairSpec, Companion, Fleet, FleetEpisode
+from qpshare.sim.scenarios import COORDINATORS, load_scenario, make_coordinator
+from qpshare.sim.users import Consistent, Noisy
+from qpshare.sim.world import Circle, ConstantVelocity, Static, Waypoints, World
 
 __all__ = [
     "COMPANION_MAPS",
@@ -68,7 +68,7 @@ def walking_path(
     clearance: float = 0.4,
     spacing: float = 0.2,
 ) -> tuple[tuple[float, float], ...]:
-    """A person's walk from start to goal, as :class:`~qpshare.world.Waypoints` displacements.
+    """A person's walk from start to goal, as :class:`~qpshare.sim.world.Waypoints` displacements.
 
     The walk follows the navigation function of the grid (cells closer than ``clearance`` to an
     obstacle are avoided), thinned to about one point per ``spacing``.
@@ -176,7 +176,7 @@ def follow_companion(
         d_min: Nearest the chair's q may come to the caregiver's centre [m].
         d_max: Farthest it may fall behind [m].
         gain: Barrier gain of the band [1/s].
-        coordinator: A preset of :data:`~qpshare.scenarios.COORDINATORS` (a QP) or a spec.
+        coordinator: A preset of :data:`~qpshare.sim.scenarios.COORDINATORS` (a QP) or a spec.
         band: Whether the chair has the distance band at all (off: the same run without it).
         walking_speed: The caregiver's speed [m/s].
         user_speed: The user's stick deflection (times v_max for the speed asked).

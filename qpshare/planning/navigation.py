@@ -30,9 +30,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare import _kernels
 from qpshare.errors import GoalError
-from qpshare.grid import OccupancyGrid
+from qpshare.planning import _kernels
+from qpshare.planning.grid import OccupancyGrid
 
 __all__ = ["NavigationFunction"]
 

@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.robot import ChairParams
+from qpshare.control.chair import ChairParams
 
 __all__ = [
     "Agent",

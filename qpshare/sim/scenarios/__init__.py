@@ -18,16 +18,16 @@ from typing import Any
 
 import yaml
 
-from qpshare.builtin_maps import BUILTIN_MAPS, builtin_map
-from qpshare.constraints import DEFAULT_C_MIN
-from qpshare.coordinators import Coordinator, PaperCoordinator, QPCoordinator
+from qpshare.control.chair import ChairParams, ChairState
+from qpshare.control.constraints import DEFAULT_C_MIN
+from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
-from qpshare.grid import OccupancyGrid, load_map
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams, ChairState
-from qpshare.sensors import IRSensors, Laser
-from qpshare.sim import Simulator
-from qpshare.users import (
+from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
+from qpshare.planning.grid import OccupancyGrid, load_map
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.sensors import IRSensors, Laser
+from qpshare.sim.simulator import Simulator
+from qpshare.sim.users import (
     Autonomous,
     Careless,
     Consistent,
@@ -37,7 +37,7 @@ from qpshare.users import (
     Tremor,
     User,
 )
-from qpshare.world import Circle, ConstantVelocity, Motion, Polygon, Static, Waypoints, World
+from qpshare.sim.world import Circle, ConstantVelocity, Motion, Polygon, Static, Waypoints, World
 
 __all__ = [
     "BUILTIN_SCENARIOS",

@@ -1,11 +1,11 @@
 """Several chairs and walking companions in one world, stepped in lockstep.
 
-Each chair is a :class:`~qpshare.sim.Simulator` with its own user, coordinator and goal.  Its
-world is the shared one plus the discs of the other chairs, so its laser and IR sensors see
-them as they see any obstacle.  Its tracker (``Simulator.agents``) knows every companion and
-every other chair by name, with position, velocity and heading, as a real fleet would know them
-from a people tracker and from the other chairs' odometry over a radio link; the behaviours
-(:mod:`qpshare.behaviours`) read them from there.
+Each chair is a :class:`~qpshare.sim.simulator.Simulator` with its own user, coordinator and goal.
+Its world is the shared one plus the discs of the other chairs, so its laser and IR sensors see them
+as they see any obstacle.  Its tracker (``Simulator.agents``) knows every companion and every other
+chair by name, with position, velocity and heading, as a real fleet would know them from a people
+tracker and from the other chairs' odometry over a radio link; the behaviours
+(:mod:`qpshare.control.behaviours`) read them from there.
 
 A tick runs in three phases, each for all chairs before the next: every chair senses and
 decides where all of them are at time t, every chair moves, then the new positions are recorded
@@ -22,14 +22,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.coordinators import Coordinator
-from qpshare.memory import ReturnMemory
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams, ChairState
-from qpshare.sim import Episode, Simulator
-from qpshare.tick import Agent
-from qpshare.users import Autonomous, User
-from qpshare.world import Circle, Tracked, World
+from qpshare.control.chair import ChairParams, ChairState
+from qpshare.control.coordinators import Coordinator
+from qpshare.control.memory import ReturnMemory
+from qpshare.control.tick import Agent
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.simulator import Episode, Simulator
+from qpshare.sim.users import Autonomous, User
+from qpshare.sim.world import Circle, Tracked, World
 
 __all__ = ["ChairSpec", "Companion", "Fleet", "FleetEpisode"]
 
@@ -40,7 +40,7 @@ class Companion:
 
     Attributes:
         name: The name behaviours refer to it by.
-        body: Its shape and motion (a :class:`~qpshare.world.Circle` with a motion).
+        body: Its shape and motion (a :class:`~qpshare.sim.world.Circle` with a motion).
     """
 
     name: str
@@ -62,7 +62,7 @@ class ChairSpec:
         user: Its joystick user.
         nav: Navigation function to its goal, or None.
         chair: Its parameters.
-        memory: Its memory of returns (see :class:`~qpshare.sim.Simulator`).
+        memory: Its memory of returns (see :class:`~qpshare.sim.simulator.Simulator`).
     """
 
     name: str
@@ -116,8 +116,8 @@ class Fleet:
         companions: The companions (unique names, distinct from the chairs').
         dt: Tick [s].
         duration: Time limit [s].
-        stall_time: Per chair, see :class:`~qpshare.sim.Simulator`.
-        stop_on_collision: Per chair, see :class:`~qpshare.sim.Simulator`.
+        stall_time: Per chair, see :class:`~qpshare.sim.simulator.Simulator`.
+        stop_on_collision: Per chair, see :class:`~qpshare.sim.simulator.Simulator`.
         simulator_options: Further keyword arguments for every chair's simulator (laser, ir,
             goal_tolerance, goal_speed, ...).
 

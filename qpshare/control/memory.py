@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.sensors import Scan
+from qpshare.control.scan import Scan
 
 __all__ = ["ReturnMemory"]
 

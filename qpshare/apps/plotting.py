@@ -21,16 +21,16 @@ from matplotlib.patches import Polygon as MplPolygon
 from matplotlib.transforms import Affine2D, Transform
 from numpy.typing import NDArray
 
-from qpshare.constraints import ObstacleConstraint
-from qpshare.fleet import Fleet, FleetEpisode
-from qpshare.grid import OccupancyGrid
-from qpshare.groups import GroupScenario
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams
-from qpshare.sensors import Scan
-from qpshare.sim import Episode, Simulator
-from qpshare.tick import Decision, Tick
-from qpshare.world import Static, World
+from qpshare.control.chair import ChairParams
+from qpshare.control.constraints import ObstacleConstraint
+from qpshare.control.scan import Scan
+from qpshare.control.tick import Decision, Tick
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.fleet import Fleet, FleetEpisode
+from qpshare.sim.groups import GroupScenario
+from qpshare.sim.simulator import Episode, Simulator
+from qpshare.sim.world import Static, World
 
 __all__ = [
     "MODE_COLOURS",
@@ -676,16 +676,16 @@ def animate_run(
 
 
 def study_figures(df: Any, out_dir: str | Path) -> list[Path]:
-    """Figures of the comparison study from its rows (see :mod:`qpshare.analysis`).
+    """Figures of the comparison study from its rows (see :mod:`qpshare.apps.analysis`).
 
     Args:
-        df: Rows from :func:`qpshare.analysis.load_results` (a pandas DataFrame).
+        df: Rows from :func:`qpshare.apps.analysis.load_results` (a pandas DataFrame).
         out_dir: Folder for ``study_outcomes.png`` and ``study_clearance.png``.
 
     Returns:
         The files written.
     """
-    from qpshare.analysis import summarise
+    from qpshare.apps.analysis import summarise
 
     out = Path(out_dir)
     summary = summarise(df, by=("user", "coordinator"))

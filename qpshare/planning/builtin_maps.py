@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from qpshare.errors import MapError
-from qpshare.grid import OccupancyGrid
+from qpshare.planning.grid import OccupancyGrid
 
 __all__ = ["BUILTIN_MAPS", "builtin_map", "rectangles_grid"]
 

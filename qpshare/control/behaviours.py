@@ -1,14 +1,14 @@
 """Reactive behaviours as barrier constraints: ``g(q, p) <= 0`` gives ``∇g·u <= −α g − ∂g/∂p ṗ``.
 
 A behaviour names what it wants as inequalities ``g(q, p) <= 0`` of the controlled point q and
-parameters p that it reads off the tick (a companion's position, a leader's pose, the corridor
-walls seen by the laser), together with their rates ṗ.  :func:`~qpshare.constraints.barrier_rows`
-turns them into rows; the rows carry a finite slack weight, so when they conflict with the
-obstacle rows the behaviour gives way and the coordinator reports by how much.
+parameters p that it reads off the tick (a companion's position, a leader's pose, the corridor walls
+seen by the laser), together with their rates ṗ.  :func:`~qpshare.control.constraints.barrier_rows`
+turns them into rows; the rows carry a finite slack weight, so when they conflict with the obstacle
+rows the behaviour gives way and the coordinator reports by how much.
 
 Every behaviour here is written twice: by hand (:meth:`BarrierBehaviour.evaluate` in numpy) and
-symbolically (:meth:`BarrierBehaviour.symbolic`, the same g as a CasADi expression, its gradient
-by automatic differentiation; see :mod:`qpshare.symbolic`).  The tests check that both give the
+symbolically (:meth:`BarrierBehaviour.symbolic`, the same g as a CasADi expression, its gradient by
+automatic differentiation; see :mod:`qpshare.control.symbolic`).  The tests check that both give the
 same rows.
 """
 
@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.constraints import DEFAULT_SLACK_WEIGHT, HalfSpaces, barrier_rows
-from qpshare.tick import Tick
+from qpshare.control.constraints import DEFAULT_SLACK_WEIGHT, HalfSpaces, barrier_rows
+from qpshare.control.tick import Tick
 
 if TYPE_CHECKING:
-    from qpshare.symbolic import SymbolicConstraint
+    from qpshare.control.symbolic import SymbolicConstraint
 
 __all__ = [
     "BarrierBehaviour",
@@ -139,7 +139,7 @@ class DistanceBand(BarrierBehaviour):
         """The same band in CasADi."""
         import casadi as ca
 
-        from qpshare.symbolic import SymbolicConstraint
+        from qpshare.control.symbolic import SymbolicConstraint
 
         q, p = ca.SX.sym("q", 2), ca.SX.sym("p", 2)
         d = ca.norm_2(q - p)
@@ -232,7 +232,7 @@ class Formation(BarrierBehaviour):
         """The same formation in CasADi."""
         import casadi as ca
 
-        from qpshare.symbolic import SymbolicConstraint
+        from qpshare.control.symbolic import SymbolicConstraint
 
         q, p = ca.SX.sym("q", 2), ca.SX.sym("p", 3)
         ox, oy = self.offset
@@ -415,7 +415,7 @@ class CorridorCentering(BarrierBehaviour):
         """The same band in CasADi."""
         import casadi as ca
 
-        from qpshare.symbolic import SymbolicConstraint
+        from qpshare.control.symbolic import SymbolicConstraint
 
         q, p = ca.SX.sym("q", 2), ca.SX.sym("p", 6)
         e = 0.5 * ((ca.dot(p[0:2], q) - p[2]) - (ca.dot(p[3:5], q) - p[5]))

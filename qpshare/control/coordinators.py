@@ -1,7 +1,7 @@
 """Input coordinators: the paper's heuristic (Fig. 6) and the solver-backed QP.
 
-Both take a :class:`~qpshare.tick.Tick` and answer a :class:`~qpshare.tick.Decision`; neither
-knows the simulator.
+Both take a :class:`~qpshare.control.tick.Tick` and answer a
+:class:`~qpshare.control.tick.Decision`; neither knows the simulator.
 
 The QP is ``min ½‖u − u_ref‖²`` subject to the goal row (unless the user's input is persistent),
 one row per active obstacle return, and the rows of any other behaviour; ``u_ref`` is the user's
@@ -24,7 +24,8 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.constraints import (
+from qpshare.control.chair import ChairParams, J_inv
+from qpshare.control.constraints import (
     DEFAULT_C_MIN,
     DEFAULT_SLACK_WEIGHT,
     AccelerationLimits,
@@ -35,8 +36,7 @@ from qpshare.constraints import (
     SpeedLimits,
     angle_between,
 )
-from qpshare.robot import ChairParams, J_inv
-from qpshare.solvers import (
+from qpshare.control.solvers import (
     DEFAULT_BACKEND,
     Backend,
     QPResult,
@@ -44,7 +44,7 @@ from qpshare.solvers import (
     check_answer,
     make_backend,
 )
-from qpshare.tick import Decision, Mode, SolverInfo, Tick
+from qpshare.control.tick import Decision, Mode, SolverInfo, Tick
 
 __all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem"]
 
@@ -113,7 +113,7 @@ class PaperCoordinator:
     """Fig. 6 of the paper, with its missing ``else`` restored (DESIGN §1).
 
     The closest active return is "the obstacle".  The command is not clipped to the chair's
-    limits here: that is the motor controller's job (:func:`~qpshare.robot.apply_limits`).
+    limits here: that is the motor controller's job (:func:`~qpshare.control.chair.apply_limits`).
 
     Attributes:
         delta: Activation distance δ [m].
@@ -200,11 +200,11 @@ class QPCoordinator:
         speed_limits: Add |v| <= v_max, |ω| <= ω_max and the acceleration limits as rows.
         barrier_gain: α of the obstacle rows' barrier relaxation [1/s]; 0 for the paper's rows.
         c_min: Clearance kept by the barrier [m].
-        backend: Backend name (see :mod:`qpshare.solvers`) or a backend object.
+        backend: Backend name (see :mod:`qpshare.control.solvers`) or a backend object.
         behaviours: Extra constraint behaviours (formation, corridor, ...); their rows are
             soft: they give way to the hard rows through a weighted slack (see
-            :class:`~qpshare.solvers.SlackQP`), and :attr:`~qpshare.tick.Decision.slack`
-            reports by how much.
+            :class:`~qpshare.control.solvers.SlackQP`), and
+            :attr:`~qpshare.control.tick.Decision.slack` reports by how much.
     """
 
     delta: float = DEFAULT_DELTA
@@ -286,7 +286,7 @@ class QPCoordinator:
         All rows are first tried as hard rows with the backend.  That answer is also the
         answer with slacks (every slack 0) when the multipliers of the rows binding there are
         each at most its row's slack weight (the optimality conditions of
-        :class:`~qpshare.solvers.SlackQP` at zero slack).  Otherwise the problem with slacks
+        :class:`~qpshare.control.solvers.SlackQP` at zero slack).  Otherwise the problem with slacks
         goes to SlackQP, whose answer is checked against the hard rows.
         """
         res, used, fallback = self._solve(rows, r)

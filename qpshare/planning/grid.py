@@ -19,8 +19,8 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 from PIL import Image, UnidentifiedImageError
 
-from qpshare import _kernels
 from qpshare.errors import MapError
+from qpshare.planning import _kernels
 
 __all__ = ["OccupancyGrid", "classify_pixels", "load_map"]
 

@@ -17,8 +17,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.robot import ChairParams, J_inv
-from qpshare.tick import Tick
+from qpshare.control.chair import ChairParams, J_inv
+from qpshare.control.tick import Tick
 
 __all__ = [
     "DEFAULT_C_MIN",
@@ -92,7 +92,7 @@ class HalfSpaces:
         labels: One label per row.
         weight: Per row, the weight of its slack: ``inf`` (the default) for a hard row (goal,
             obstacle, limits), a finite weight for a behaviour's row, which gives way to the
-            hard rows when they conflict (see :class:`~qpshare.coordinators.QPCoordinator`).
+            hard rows when they conflict (see :class:`~qpshare.control.coordinators.QPCoordinator`).
     """
 
     G: NDArray[np.float64]

@@ -1,8 +1,9 @@
 """The simulator: a chair with laser and IR in the true world, a user, a planner, a coordinator.
 
-One tick (DESIGN §3): sense the true world, ask the user, build the :class:`~qpshare.tick.Tick`
-from the scans and ∇φ of the nominal map, let the coordinator decide, let the motor controller
-apply the chair's limits, integrate the unicycle exactly over the tick, and log.
+One tick (DESIGN §3): sense the true world, ask the user, build the
+:class:`~qpshare.control.tick.Tick` from the scans and ∇φ of the nominal map, let the coordinator
+decide, let the motor controller apply the chair's limits, integrate the unicycle exactly over the
+tick, and log.
 """
 
 from __future__ import annotations
@@ -19,15 +20,16 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.constraints import GoalConstraint, ObstacleConstraint
-from qpshare.coordinators import Coordinator
-from qpshare.memory import ReturnMemory
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams, ChairState, J, apply_limits, integrate
-from qpshare.sensors import IRSensors, Laser, Scan
-from qpshare.tick import Agent, Decision, Mode, Tick, build_tick
-from qpshare.users import Autonomous, Observation, User
-from qpshare.world import World
+from qpshare.control.chair import ChairParams, ChairState, J, apply_limits, integrate
+from qpshare.control.constraints import GoalConstraint, ObstacleConstraint
+from qpshare.control.coordinators import Coordinator
+from qpshare.control.memory import ReturnMemory
+from qpshare.control.scan import Scan
+from qpshare.control.tick import Agent, Decision, Mode, Tick, build_tick
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.sensors import IRSensors, Laser
+from qpshare.sim.users import Autonomous, Observation, User
+from qpshare.sim.world import World
 
 __all__ = ["LOG_COLUMNS", "Episode", "Simulator"]
 
@@ -249,7 +251,7 @@ class Simulator:
     def decide(self) -> Decision:
         """First phase of a tick: sense, ask the user and the coordinator, log.
 
-        :meth:`step` runs the three phases in turn; :class:`~qpshare.fleet.Fleet` runs each
+        :meth:`step` runs the three phases in turn; :class:`~qpshare.sim.fleet.Fleet` runs each
         phase for all its chairs before the next, so that every chair senses the others where
         they are at the same instant.
 

@@ -3,7 +3,7 @@
 =====================  ========================================================================
 name                   what it is
 =====================  ========================================================================
-``exact``              the compiled closed-form 2-D solver of :mod:`qpshare._qp2`
+``exact``              the compiled closed-form 2-D solver of :mod:`qpshare.control._qp2`
 ``daqp``               DAQP called directly (dual active set)
 ``osqp``               OSQP called directly, one persistent warm-started workspace, tight
                        tolerances (1e-11), rho = 1
@@ -32,7 +32,7 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy import sparse
 
-from qpshare import _qp2
+from qpshare.control import _qp2
 from qpshare.errors import SolverError
 
 __all__ = [

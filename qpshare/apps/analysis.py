@@ -1,4 +1,4 @@
-"""Reading and summarising the comparison study's CSV (see :mod:`qpshare.study`).
+"""Reading and summarising the comparison study's CSV (see :mod:`qpshare.apps.study`).
 
 Every rate comes with a Wilson 95% interval, and coordinators are compared *paired*: on the
 same episodes and user models, so the differences are not blurred by how hard the episodes were.
@@ -19,7 +19,7 @@ def load_results(path: str | Path) -> pd.DataFrame:
     """The study's rows with typed columns (``.csv`` or ``.csv.gz``).
 
     Args:
-        path: The CSV written by :func:`qpshare.study.run_study`.
+        path: The CSV written by :func:`qpshare.apps.study.run_study`.
 
     Returns:
         One row per (family, episode, user, coordinator).

@@ -1,9 +1,9 @@
 """Compiled grid kernels (numba): distance transform, Dijkstra, field interpolation.
 
-These are the hot loops behind :mod:`qpshare.grid` and :mod:`qpshare.navigation`.  They work in
-cell units on C-contiguous arrays and know nothing of the world frame.  scipy offers a distance
-transform and a graph Dijkstra, but on a 2000 x 2000 grid its ``distance_transform_edt`` alone
-takes about 0.6 s and ``csgraph.dijkstra`` several seconds (``qpshare bench navfn`` measures
+These are the hot loops behind :mod:`qpshare.planning.grid` and :mod:`qpshare.planning.navigation`.
+They work in cell units on C-contiguous arrays and know nothing of the world frame.  scipy offers a
+distance transform and a graph Dijkstra, but on a 2000 x 2000 grid its ``distance_transform_edt``
+alone takes about 0.6 s and ``csgraph.dijkstra`` several seconds (``qpshare bench navfn`` measures
 both), so the navigation function could not be built within its one-second budget with them.
 """
 

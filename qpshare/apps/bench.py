@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csgraph
 
-from qpshare.grid import OccupancyGrid
-from qpshare.navigation import NavigationFunction
+from qpshare.control.chair import ChairParams
+from qpshare.control.tick import Tick
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.navigation import NavigationFunction
 from qpshare.reference import grid_graph
-from qpshare.robot import ChairParams
-from qpshare.tick import Tick
 
 __all__ = [
     "BackendFigures",
@@ -257,7 +257,7 @@ def bench_solvers(
     Returns:
         One entry per backend and size.
     """
-    from qpshare.solvers import available_backends, check_answer, make_backend
+    from qpshare.control.solvers import available_backends, check_answer, make_backend
 
     exact = make_backend("exact")
     names = available_backends()
@@ -333,7 +333,7 @@ def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
     Returns:
         Median seconds per decision, by coordinator.
     """
-    from qpshare.coordinators import PaperCoordinator, QPCoordinator
+    from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
 
     rng = np.random.default_rng(seed)
     ticks = [random_tick(rng) for _ in range(n)]
@@ -354,12 +354,12 @@ def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
 def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
     """What behaviours cost per tick, on the same random ticks.
 
-    Rows of a :class:`~qpshare.behaviours.DistanceBand` written by hand and symbolically, the
-    generated CasADi function called the ordinary way (the baseline for the buffer interface
-    the symbolic form uses), and whole decisions of the QP with and without the three
-    behaviours (the band, a formation slot and corridor centering).  First, the user, tick and
-    decision part of a control tick (``t_decide`` of the log) in the built-in group scenarios,
-    with and without their behaviours.
+    Rows of a :class:`~qpshare.control.behaviours.DistanceBand` written by hand and symbolically,
+    the generated CasADi function called the ordinary way (the baseline for the buffer interface the
+    symbolic form uses), and whole decisions of the QP with and without the three behaviours (the
+    band, a formation slot and corridor centering).  First, the user, tick and decision part of a
+    control tick (``t_decide`` of the log) in the built-in group scenarios, with and without their
+    behaviours.
 
     Args:
         n: Number of ticks.
@@ -368,9 +368,9 @@ def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
     Returns:
         Median seconds per call, by what was timed.
     """
-    from qpshare.behaviours import CorridorCentering, DistanceBand, Formation
-    from qpshare.coordinators import QPCoordinator
-    from qpshare.tick import Agent
+    from qpshare.control.behaviours import CorridorCentering, DistanceBand, Formation
+    from qpshare.control.coordinators import QPCoordinator
+    from qpshare.control.tick import Agent
 
     rng = np.random.default_rng(seed)
     ticks = []
@@ -414,8 +414,8 @@ def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
         p, p_dot = band.parameters(tick)  # type: ignore[misc]
         return [np.asarray(v) for v in f(tick.q, p, p_dot)]
 
-    from qpshare.fleet import Fleet
-    from qpshare.groups import doorway_formation, follow_companion
+    from qpshare.sim.fleet import Fleet
+    from qpshare.sim.groups import doorway_formation, follow_companion
 
     out = {}
     scenes: list[tuple[str, Fleet]] = [
@@ -478,8 +478,8 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
 
 
 def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
-    from qpshare.coordinators import QPCoordinator
-    from qpshare.scenarios import load_scenario
+    from qpshare.control.coordinators import QPCoordinator
+    from qpshare.sim.scenarios import load_scenario
 
     sim = load_scenario(scenario).simulator()
     ticks: list[Tick] = []
@@ -503,7 +503,7 @@ def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
     qp = inner if isinstance(inner, QPCoordinator) else QPCoordinator()
     build = time_call_each(qp.build, ticks)
     decide = time_call_each(qp.decide, ticks)
-    from qpshare.tick import build_tick
+    from qpshare.control.tick import build_tick
 
     def rebuild(t: Tick) -> object:
         return build_tick(
@@ -542,8 +542,8 @@ def bench_scan(repeats: int = 1500, baseline_repeats: int = 20, seed: int = 0) -
         Median seconds per scan of ``qpshare`` and ``numpy``, and their ``ratio``.
     """
     from qpshare.reference import numpy_grid_traversal, rays_vs_circles, rays_vs_segments
-    from qpshare.sensors import Laser
-    from qpshare.world import Circle, ConstantVelocity, Polygon, World
+    from qpshare.sim.sensors import Laser
+    from qpshare.sim.world import Circle, ConstantVelocity, Polygon, World
 
     rng = np.random.default_rng(seed)
     grid = random_rect_grid(1000, rng)

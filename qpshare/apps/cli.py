@@ -11,9 +11,9 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from qpshare.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.errors import QPShareError
-from qpshare.grid import OccupancyGrid, load_map
+from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
+from qpshare.planning.grid import OccupancyGrid, load_map
 
 __all__ = ["main"]
 
@@ -34,8 +34,8 @@ def _load_grid(map_arg: str | None) -> tuple[OccupancyGrid, str]:
 
 
 def _cmd_navfn(args: argparse.Namespace) -> int:
-    from qpshare.navigation import NavigationFunction
-    from qpshare.plotting import navigation_figure, save_figure
+    from qpshare.apps.plotting import navigation_figure, save_figure
+    from qpshare.planning.navigation import NavigationFunction
 
     grid, name = _load_grid(args.map)
     if args.goal is None:
@@ -61,8 +61,8 @@ def _cmd_navfn(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from qpshare.plotting import save_figure, trajectory_figure
-    from qpshare.scenarios import COORDINATORS, load_scenario
+    from qpshare.apps.plotting import save_figure, trajectory_figure
+    from qpshare.sim.scenarios import COORDINATORS, load_scenario
 
     scenario = load_scenario(args.scenario)
     label = "scenario"
@@ -98,7 +98,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     save_figure(fig, out / "trajectory.png")
     if args.animate:
-        from qpshare.plotting import animate_run
+        from qpshare.apps.plotting import animate_run
 
         written = animate_run(scenario.simulator(), args.animate, seed=seed, goal=scenario.goal)
         print(f"wrote {written}")
@@ -115,8 +115,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_group(args: argparse.Namespace) -> int:
     import json
 
-    from qpshare.groups import GROUP_SCENARIOS, band_summary
-    from qpshare.plotting import group_scenario_figure, save_figure
+    from qpshare.apps.plotting import group_scenario_figure, save_figure
+    from qpshare.sim.groups import GROUP_SCENARIOS, band_summary
 
     scene = GROUP_SCENARIOS[args.scenario]
     on = not args.no_behaviours
@@ -158,7 +158,7 @@ def _cmd_group(args: argparse.Namespace) -> int:
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from qpshare.study import run_study
+    from qpshare.apps.study import run_study
 
     out = run_study(
         args.out,
@@ -175,7 +175,7 @@ def _cmd_study(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from qpshare import bench
+    from qpshare.apps import bench
 
     if args.what in ("navfn", "all"):
         print(bench.bench_navfn(size=args.size, repeats=args.repeats).report())
@@ -259,7 +259,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--animate", metavar="FILE", help="also write an animation (.gif or .mp4)")
     run.set_defaults(func=_cmd_run)
 
-    from qpshare.groups import GROUP_SCENARIOS
+    from qpshare.sim.groups import GROUP_SCENARIOS
 
     group = sub.add_parser(
         "group", help="run a group scenario: a chair following a caregiver, or two in formation"
@@ -272,7 +272,7 @@ def _parser() -> argparse.ArgumentParser:
     group.add_argument("--out", help="output folder (runs/<scenario>-<on|off>-seed<N>)")
     group.set_defaults(func=_cmd_group)
 
-    from qpshare.study import FAMILIES, STUDY_COORDINATORS, USERS
+    from qpshare.apps.study import FAMILIES, STUDY_COORDINATORS, USERS
 
     study = sub.add_parser("study", help="run or resume the QP-vs-paper comparison study")
     study.add_argument("--out", default="runs/study.csv", help="CSV of results (runs/study.csv)")

@@ -6,7 +6,7 @@ differentiates g once, at construction, into one :class:`casadi.Function` return
 and ∂g/∂p ṗ; each tick only evaluates it, through CasADi's buffer interface (about half a
 microsecond, against some 30 µs for an ordinary call from Python).  The rows are then those of
 every barrier behaviour, ``∇_q g·u <= −α g − ∂g/∂p ṗ``
-(see :class:`~qpshare.behaviours.BarrierBehaviour`).
+(see :class:`~qpshare.control.behaviours.BarrierBehaviour`).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.behaviours import BarrierBehaviour, Evaluation, Parameters
-from qpshare.constraints import DEFAULT_SLACK_WEIGHT
-from qpshare.tick import Tick
+from qpshare.control.behaviours import BarrierBehaviour, Evaluation, Parameters
+from qpshare.control.constraints import DEFAULT_SLACK_WEIGHT
+from qpshare.control.tick import Tick
 
 __all__ = ["SymbolicConstraint"]
 

@@ -24,12 +24,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.builtin_maps import builtin_map
+from qpshare.control.chair import ChairParams
 from qpshare.errors import GoalError, QPShareError
-from qpshare.grid import OccupancyGrid, load_map
-from qpshare.navigation import NavigationFunction
-from qpshare.robot import ChairParams
-from qpshare.scenarios import COORDINATORS, load_scenario, resolve_shared_map
+from qpshare.planning.builtin_maps import builtin_map
+from qpshare.planning.grid import OccupancyGrid, load_map
+from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.scenarios import COORDINATORS, load_scenario, resolve_shared_map
 
 __all__ = [
     "FAMILIES",
@@ -366,7 +366,7 @@ def run_study(
         families: Map families.
         episodes: Episodes per family (each is run by every user and coordinator).
         users: User models.
-        coordinators: Coordinator names of :data:`qpshare.scenarios.COORDINATORS`.
+        coordinators: Coordinator names of :data:`qpshare.sim.scenarios.COORDINATORS`.
         workers: Processes; all cores by default, 1 runs in this process.
         seed: Seed of the study.
         progress: Show a progress bar.

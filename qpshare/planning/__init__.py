@@ -1,0 +1,36 @@
+"""The deliberative layer: occupancy grids and map files, the navigation function, built-in maps.
+
+Nothing here imports the simulator, the applications or matplotlib.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from qpshare._exports import lazy_exports
+
+_NAMES = {
+    "builtin_map": ".builtin_maps",
+    "BUILTIN_MAPS": ".builtin_maps",
+    "classify_pixels": ".grid",
+    "load_map": ".grid",
+    "NavigationFunction": ".navigation",
+    "OccupancyGrid": ".grid",
+    "rectangles_grid": ".builtin_maps",
+}
+
+__all__ = [
+    "BUILTIN_MAPS",
+    "NavigationFunction",
+    "OccupancyGrid",
+    "builtin_map",
+    "classify_pixels",
+    "load_map",
+    "rectangles_grid",
+]
+__getattr__, __dir__ = lazy_exports(__name__, _NAMES)
+
+if TYPE_CHECKING:
+    from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map, rectangles_grid
+    from qpshare.planning.grid import OccupancyGrid, classify_pixels, load_map
+    from qpshare.planning.navigation import NavigationFunction
