@@ -11,7 +11,7 @@ from PIL import Image
 from scipy import ndimage
 
 from qpshare import MapError, OccupancyGrid, load_map
-from qpshare.planning._kernels import squared_edt
+from qpshare.planning._edt import squared_edt
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 
 

@@ -197,7 +197,7 @@ def test_goal_errors() -> None:
 def test_multi_source_dijkstra_matches_csgraph_min_only() -> None:
     from scipy.sparse import csgraph
 
-    from qpshare.planning._kernels import dijkstra
+    from qpshare.planning._wavefront import dijkstra
     from qpshare.reference import grid_graph
 
     rng = np.random.default_rng(13)

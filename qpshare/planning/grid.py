@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 from PIL import Image, UnidentifiedImageError
 
 from qpshare.errors import MapError
-from qpshare.planning import _kernels
+from qpshare.planning import _edt
 
 __all__ = ["OccupancyGrid", "classify_pixels", "load_map"]
 
@@ -228,7 +228,7 @@ class OccupancyGrid:
             Float array ``[row, col]``: 0 on obstacle cells, ``inf`` everywhere when the grid has
             no obstacle.
         """
-        sq = _kernels.squared_edt(self.blocked(unknown_as_obstacle))
+        sq = _edt.squared_edt(self.blocked(unknown_as_obstacle))
         return np.sqrt(sq) * self._resolution
 
     def inflate(self, radius: float, unknown_as_obstacle: bool = True) -> OccupancyGrid:

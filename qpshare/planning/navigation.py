@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.errors import GoalError
-from qpshare.planning import _kernels
+from qpshare.planning import _field, _wavefront
 from qpshare.planning.grid import OccupancyGrid
 
 __all__ = ["NavigationFunction"]
@@ -110,9 +110,9 @@ class NavigationFunction:
         phi[gr, gc] = 0.0
         source = np.array([gr * cols + gc], dtype=np.int64)
         if metric == "eikonal":
-            _kernels.eikonal(~blocked, cost, phi, source)
+            _wavefront.eikonal(~blocked, cost, phi, source)
         else:
-            _kernels.dijkstra(~blocked, cost, phi, source, False)
+            _wavefront.dijkstra(~blocked, cost, phi, source, False)
         self.metric = metric
         reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
@@ -123,7 +123,7 @@ class NavigationFunction:
         if outside.any():
             frontier = reach & _touches(outside)
             penalty = np.full(grid.shape, self._phi_max / res + 1.0)
-            _kernels.dijkstra(outside, penalty, phi, np.flatnonzero(frontier), True)
+            _wavefront.dijkstra(outside, penalty, phi, np.flatnonzero(frontier), True)
         self._phi = phi * res
         self._phi.setflags(write=False)
         if start is not None:
@@ -206,7 +206,7 @@ class NavigationFunction:
         if not np.all(np.isfinite(flat)):
             raise ValueError("points: every coordinate must be finite")
         g = np.ascontiguousarray(self._grid.world_to_grid(flat))
-        val, grad = _kernels.interpolate_field(self._phi, self._reachable, g, self._grid.resolution)
+        val, grad = _field.interpolate_field(self._phi, self._reachable, g, self._grid.resolution)
         yaw = self._grid.origin[2]
         c, s = math.cos(yaw), math.sin(yaw)
         world = np.empty_like(grad)
@@ -225,9 +225,7 @@ class NavigationFunction:
             (value, gradient (2,)).
         """
         gx, gy = self._grid.point_to_grid(x, y)
-        val, gcol, grow = _kernels.field_at(
-            self._phi, self._reachable, gx, gy, self._grid.resolution
-        )
+        val, gcol, grow = _field.field_at(self._phi, self._reachable, gx, gy, self._grid.resolution)
         yaw = self._grid.origin[2]
         res = self._grid.resolution
         if yaw == 0.0:
@@ -287,7 +285,7 @@ class NavigationFunction:
             raise ValueError(f"step: expected a finite positive length [m], got {step!r}")
         q = np.asarray(start, dtype=float).reshape(2)
         g0 = np.ascontiguousarray(self._grid.world_to_grid(q))
-        path = _kernels.descend(
+        path = _field.descend(
             self._phi,
             self._reachable,
             g0,

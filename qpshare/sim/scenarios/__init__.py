@@ -10,8 +10,6 @@ live beside this module (:data:`BUILTIN_SCENARIOS`).
 
 from __future__ import annotations
 
-import math
-import os
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -19,25 +17,22 @@ from typing import Any
 import yaml
 
 from qpshare.control.chair import ChairParams, ChairState
-from qpshare.control.constraints import DEFAULT_C_MIN
-from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator
-from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
+from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.scenarios.fields import Fields
+from qpshare.sim.scenarios.parts import (
+    COORDINATORS,
+    make_coordinator,
+    make_obstacle,
+    make_user,
+    resolve_shared_map,
+)
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import Simulator
-from qpshare.sim.users import (
-    Autonomous,
-    Careless,
-    Consistent,
-    GoalDirected,
-    Noisy,
-    Scripted,
-    Tremor,
-    User,
-)
-from qpshare.sim.world import Circle, ConstantVelocity, Motion, Polygon, Static, Waypoints, World
+from qpshare.sim.users import Autonomous
+from qpshare.sim.world import Circle, Polygon, World
 
 __all__ = [
     "BUILTIN_SCENARIOS",
@@ -50,17 +45,6 @@ __all__ = [
 
 HERE = Path(__file__).resolve().parent
 BUILTIN_SCENARIOS = tuple(sorted(p.stem for p in HERE.glob("*.yaml")))
-
-COORDINATORS: dict[str, dict[str, Any]] = {
-    "paper": {"type": "paper"},
-    "qp-paper": {"type": "qp", "stop_rule": "paper"},
-    "qp-limits": {"type": "qp", "stop_rule": "paper", "speed_limits": True},
-    "qp-barrier": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5},
-    "qp": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5, "speed_limits": True},
-}
-"""Named coordinator settings: the paper's heuristic; the QP with the paper's rows (its special
-case); the same with the chair's speed and acceleration limits as rows; the QP with barrier rows;
-and the default ``qp``, barrier rows and the chair's limits together."""
 
 _TOP = {
     "name",
@@ -80,252 +64,6 @@ _TOP = {
     "goal_tolerance",
     "goal_speed",
 }
-
-
-class _Fields:
-    """Reads fields of one mapping, naming them in errors."""
-
-    def __init__(self, data: Any, where: str, path: str) -> None:
-        if not isinstance(data, dict):
-            raise ScenarioError(f"{where}: field '{path}' must be a mapping, got {data!r}")
-        self.data = data
-        self.where = where
-        self.path = path
-
-    def name(self, key: str) -> str:
-        return f"{self.path}.{key}" if self.path else key
-
-    def fail(self, key: str, what: str) -> ScenarioError:
-        return ScenarioError(f"{self.where}: field '{self.name(key)}': {what}")
-
-    def known(self, allowed: set[str]) -> None:
-        for key in self.data:
-            if key not in allowed:
-                raise self.fail(str(key), f"unknown field (expected one of {sorted(allowed)})")
-
-    def number(
-        self,
-        key: str,
-        default: float | None = None,
-        *,
-        positive: bool = False,
-        minimum: float | None = None,
-    ) -> float:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(key, "missing")
-            return default
-        v = self.data[key]
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
-            raise self.fail(key, f"expected a finite number, got {v!r}")
-        if positive and v <= 0:
-            raise self.fail(key, f"expected a positive number, got {v!r}")
-        if minimum is not None and v < minimum:
-            raise self.fail(key, f"expected a number >= {minimum}, got {v!r}")
-        return float(v)
-
-    def vector(
-        self, key: str, n: int, default: tuple[float, ...] | None = None
-    ) -> tuple[float, ...]:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(key, "missing")
-            return default
-        v = self.data[key]
-        ok = isinstance(v, list | tuple) and len(v) == n
-        ok = ok and all(not isinstance(x, bool) and isinstance(x, int | float) for x in v)
-        if not ok or not all(math.isfinite(float(x)) for x in v):
-            raise self.fail(key, f"expected a list of {n} finite numbers, got {v!r}")
-        return tuple(float(x) for x in v)
-
-    def boolean(self, key: str, default: bool) -> bool:
-        v = self.data.get(key, default)
-        if not isinstance(v, bool):
-            raise self.fail(key, f"expected true or false, got {v!r}")
-        return v
-
-    def string(self, key: str, default: str | None = None, choices: tuple[str, ...] = ()) -> str:
-        if key not in self.data:
-            if default is None:
-                raise self.fail(key, "missing")
-            return default
-        v = self.data[key]
-        if not isinstance(v, str) or (choices and v not in choices):
-            raise self.fail(
-                key,
-                f"expected one of {list(choices)}, got {v!r}"
-                if choices
-                else f"expected a string, got {v!r}",
-            )
-        return v
-
-    def sub(self, key: str) -> _Fields:
-        return _Fields(self.data.get(key, {}), self.where, self.name(key))
-
-
-def resolve_shared_map(rel: str) -> Path:
-    """Find ``FOLDER/FILE.yaml`` among the shared real maps.
-
-    Looks in ``$QPSHARE_MAPS``, then ``../shared/maps`` and ``shared/maps`` from the current
-    folder, then ``../shared/maps`` beside a source checkout of qpshare.
-
-    Args:
-        rel: Path inside the shared maps folder.
-
-    Returns:
-        The path of the file.
-
-    Raises:
-        MapError: It is in none of those places.
-    """
-    roots = []
-    if os.environ.get("QPSHARE_MAPS"):
-        roots.append(Path(os.environ["QPSHARE_MAPS"]))
-    cwd = Path.cwd()
-    roots += [
-        cwd.parent / "shared" / "maps",
-        cwd / "shared" / "maps",
-        HERE.parents[2] / "shared" / "maps",
-    ]
-    for root in roots:
-        if (root / rel).is_file():
-            return root / rel
-    raise MapError(f"shared map '{rel}' not found in {[str(r) for r in roots]} (set QPSHARE_MAPS)")
-
-
-def _motion(f: _Fields) -> Motion:
-    if "velocity" in f.data and "waypoints" in f.data:
-        raise f.fail("velocity", "give either velocity or waypoints, not both")
-    if "velocity" in f.data:
-        vx, vy = f.vector("velocity", 2)
-        return ConstantVelocity(vx, vy)
-    if "waypoints" in f.data:
-        pts = f.data["waypoints"]
-        if not isinstance(pts, list) or not pts:
-            raise f.fail("waypoints", "expected a list of [dx, dy] displacements")
-        sub = _Fields({f"{i}": p for i, p in enumerate(pts)}, f.where, f.name("waypoints"))
-        points = tuple((v[0], v[1]) for v in (sub.vector(f"{i}", 2) for i in range(len(pts))))
-        return Waypoints(
-            points,
-            f.number("speed", positive=True),
-            f.number("start_time", 0.0),
-            f.boolean("loop", False),
-        )
-    return Static()
-
-
-def _obstacle(item: Any, where: str, path: str) -> Circle | Polygon:
-    if (
-        not isinstance(item, dict)
-        or len(item) != 1
-        or next(iter(item)) not in ("circle", "polygon")
-    ):
-        raise ScenarioError(
-            f"{where}: field '{path}': expected {{circle: ...}} or {{polygon: ...}}"
-        )
-    kind = next(iter(item))
-    f = _Fields(item[kind], where, f"{path}.{kind}")
-    motion_keys = {"velocity", "waypoints", "speed", "start_time", "loop"}
-    if kind == "circle":
-        f.known({"center", "radius"} | motion_keys)
-        cx, cy = f.vector("center", 2)
-        return Circle((cx, cy), f.number("radius", positive=True), _motion(f))
-    f.known({"vertices"} | motion_keys)
-    verts = f.data.get("vertices")
-    if not isinstance(verts, list) or len(verts) < 3:
-        raise f.fail("vertices", "expected a list of at least 3 [x, y] corners")
-    sub = _Fields({f"{i}": v for i, v in enumerate(verts)}, where, f.name("vertices"))
-    corners = tuple(tuple(sub.vector(f"{i}", 2)) for i in range(len(verts)))
-    return Polygon(corners, _motion(f))  # type: ignore[arg-type]
-
-
-def _user(f: _Fields) -> User:
-    kinds = ("autonomous", "scripted", "goal_directed", "consistent", "careless")
-    kind = f.string("type", "autonomous", kinds)
-    common = {"type", "noise", "tremor", "start", "stop"}
-    user: User
-    if kind == "autonomous":
-        f.known({"type", "noise", "tremor"})
-        user = Autonomous()
-    elif kind == "scripted":
-        f.known({"type", "noise", "tremor", "timeline"})
-        tl = f.data.get("timeline")
-        if not isinstance(tl, list) or not tl:
-            raise f.fail("timeline", "expected a list of [t_start, t_end, forward, left]")
-        sub = _Fields({f"{i}": e for i, e in enumerate(tl)}, f.where, f.name("timeline"))
-        entries = [sub.vector(f"{i}", 4) for i in range(len(tl))]
-        user = Scripted([(a, b, c, d) for a, b, c, d in entries])
-    elif kind == "goal_directed":
-        f.known(common | {"target", "let_go_radius", "gain"})
-        tx, ty = f.vector("target", 2)
-        user = GoalDirected(
-            (tx, ty),
-            f.number("start", 0.0),
-            f.number("stop", math.inf),
-            f.number("let_go_radius", 0.4, positive=True),
-            f.number("gain", 1.0),
-        )
-    elif kind == "consistent":
-        f.known(common | {"angle", "gain"})
-        user = Consistent(
-            f.number("start", 0.0),
-            f.number("stop", math.inf),
-            math.radians(f.number("angle", 25.0)),
-            f.number("gain", 0.8),
-        )
-    else:
-        f.known(common | {"target"})
-        target = tuple(f.vector("target", 2)) if "target" in f.data else None
-        user = Careless(target, f.number("start", 0.0), f.number("stop", math.inf))  # type: ignore[arg-type]
-    if "noise" in f.data:
-        user = Noisy(user, f.number("noise", minimum=0.0))
-    if "tremor" in f.data:
-        t = f.sub("tremor")
-        t.known({"amplitude", "frequency"})
-        user = Tremor(
-            user, t.number("amplitude", 0.3, minimum=0.0), t.number("frequency", 5.0, positive=True)
-        )
-    return user
-
-
-def make_coordinator(
-    spec: dict[str, Any], chair: ChairParams, where: str = "coordinator"
-) -> Coordinator:
-    """A coordinator from a mapping such as ``{type: qp, delta: 0.5, backend: exact}``.
-
-    Args:
-        spec: ``type`` ("paper" or "qp") and the coordinator's keyword arguments; the limits are
-            in degrees (``phi_limit_deg``, ``gamma_limit_deg``).
-        chair: The chair.
-        where: File name for error messages.
-
-    Returns:
-        The coordinator.
-
-    Raises:
-        ScenarioError: A field is unknown or invalid, or the backend cannot be made.
-    """
-    f = _Fields(spec, where, "coordinator")
-    kind = f.string("type", "qp", ("paper", "qp"))
-    paper_keys = {"type", "delta", "phi_limit_deg", "gamma_limit_deg"}
-    qp_keys = paper_keys | {"stop_rule", "speed_limits", "barrier_gain", "c_min", "backend"}
-    f.known(paper_keys if kind == "paper" else qp_keys)
-    kw: dict[str, Any] = {"delta": f.number("delta", 0.5, positive=True), "chair": chair}
-    if "phi_limit_deg" in f.data:
-        kw["phi_limit"] = math.radians(f.number("phi_limit_deg", positive=True))
-    if "gamma_limit_deg" in f.data:
-        kw["gamma_limit"] = math.radians(f.number("gamma_limit_deg", positive=True))
-    if kind == "paper":
-        return PaperCoordinator(**kw)
-    kw["stop_rule"] = f.string("stop_rule", "paper", ("paper", "none"))
-    kw["speed_limits"] = f.boolean("speed_limits", False)
-    kw["barrier_gain"] = f.number("barrier_gain", 0.0, minimum=0.0)
-    kw["c_min"] = f.number("c_min", DEFAULT_C_MIN, minimum=0.0)
-    kw["backend"] = f.string("backend", "exact")
-    try:
-        return QPCoordinator(**kw)
-    except SolverError as exc:
-        raise f.fail("backend", str(exc)) from exc
 
 
 @dataclass
@@ -408,7 +146,7 @@ class Scenario:
         """
         where = self.source or self.name
         world = World(self.grid, [] if plan_only else self.obstacles)
-        user = Autonomous() if plan_only else _user(_Fields(self.user_spec, where, "user"))
+        user = Autonomous() if plan_only else make_user(Fields(self.user_spec, where, "user"))
         coordinator = make_coordinator(self.coordinator_spec, self.chair, where)
         return Simulator(
             world,
@@ -426,7 +164,7 @@ class Scenario:
         )
 
 
-def _load_grid(f: _Fields, base: Path) -> OccupancyGrid:
+def _load_grid(f: Fields, base: Path) -> OccupancyGrid:
     value = f.data.get("map")
     if not isinstance(value, str) or not value:
         raise f.fail(
@@ -469,7 +207,7 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
             data = yaml.safe_load(path.read_text())
         except yaml.YAMLError as exc:
             raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
-    f = _Fields(data, where, "")
+    f = Fields(data, where, "")
     f.known(_TOP)
     grid = _load_grid(f, base)
     x, y, th = f.vector("start", 3)
@@ -492,13 +230,13 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
     obstacles = []
     for i, item in enumerate(obstacles_raw):
         try:
-            obstacles.append(_obstacle(item, where, f"obstacles[{i}]"))
+            obstacles.append(make_obstacle(item, where, f"obstacles[{i}]"))
         except ValueError as exc:
             if isinstance(exc, QPShareError):
                 raise
             raise ScenarioError(f"{where}: field 'obstacles[{i}]': {exc}") from exc
     user_spec = f.data.get("user", {}) or {}
-    _user(_Fields(user_spec, where, "user"))
+    make_user(Fields(user_spec, where, "user"))
     coord_spec = f.data.get("coordinator", {"type": "qp"}) or {"type": "qp"}
     laser_f = f.sub("sensors").sub("laser")
     ir_f = f.sub("sensors").sub("ir")
