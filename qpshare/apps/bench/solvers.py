@@ -1,0 +1,135 @@
+"""The QP backends and the coordinators' decisions."""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from qpshare.apps.bench.cases import random_problem, random_tick
+from qpshare.apps.bench.timing import time_call_each
+
+__all__ = ["BackendFigures", "bench_coordinators", "bench_solvers", "solvers_report"]
+
+
+@dataclass(frozen=True)
+class BackendFigures:
+    """Per-size figures of one backend; times in seconds."""
+
+    name: str
+    size: int
+    median: float
+    p99: float
+    max_error: float
+    failures: int
+    ratio_to_qpsolvers_osqp: float
+
+
+def bench_solvers(
+    sizes: tuple[int, ...] = (1, 5, 20, 100, 361), n: int = 300, seed: int = 0
+) -> list[BackendFigures]:
+    """Time every installed backend on the same problems; error against the exact solver.
+
+    Args:
+        sizes: Row counts.
+        n: Problems per size.
+        seed: Seed of the problems.
+
+    Returns:
+        One entry per backend and size.
+    """
+    from qpshare.control.solvers import available_backends, check_answer, make_backend
+
+    exact = make_backend("exact")
+    names = available_backends()
+    out: list[BackendFigures] = []
+    for m in sizes:
+        rng = np.random.default_rng(seed + m)
+        problems = [random_problem(rng, m) for _ in range(n)]
+        refs = [exact.solve(G, h, r) for G, h, r in problems]
+        medians: dict[str, tuple[float, float, float, int]] = {}
+        for name in names:
+            backend = make_backend(name)
+            backend.solve(*problems[0])  # warm-up: imports, compilation, workspaces
+            times, worst, failures = [], 0.0, 0
+            for (G, h, r), ref in zip(problems, refs, strict=True):
+                t0 = time.perf_counter()
+                try:
+                    res = backend.solve(G, h, r)
+                except Exception:
+                    times.append(time.perf_counter() - t0)
+                    failures += 1
+                    continue
+                times.append(time.perf_counter() - t0)
+                if ref.status != "optimal":
+                    failures += res.status == "optimal"
+                    continue
+                if res.status != "optimal" or check_answer(res.u, G, h):
+                    failures += 1
+                    continue
+                worst = max(worst, float(np.max(np.abs(res.u - ref.u))))
+            medians[name] = (
+                statistics.median(times),
+                float(np.percentile(times, 99)),
+                worst,
+                failures,
+            )
+        base = medians.get("qpsolvers-osqp", (math.nan,))[0]
+        for name, (med, p99, worst, failures) in medians.items():
+            out.append(BackendFigures(name, m, med, p99, worst, failures, med / base))
+    return out
+
+
+def solvers_report(figures: list[BackendFigures]) -> str:
+    """A table of :func:`bench_solvers` for the terminal."""
+    lines = [
+        "QP backends, min ½‖u − r‖² s.t. G u <= h (µs per solve, Python call included)",
+        f"{'backend':20s} {'rows':>5s} {'median':>9s} {'p99':>9s} {'vs qpsolvers-osqp':>18s} "
+        f"{'max |u − u*|':>13s} {'failures':>8s}",
+    ]
+    for f in figures:
+        lines.append(
+            f"{f.name:20s} {f.size:5d} {f.median * 1e6:9.1f} {f.p99 * 1e6:9.1f} "
+            f"{f.ratio_to_qpsolvers_osqp:17.3f}x {f.max_error:13.2e} {f.failures:8d}"
+        )
+    exact = [f for f in figures if f.max_error <= 1e-9 and f.failures == 0]
+    by_name: dict[str, float] = {}
+    for f in exact:
+        by_name[f.name] = by_name.get(f.name, 0.0) + f.median
+    sizes = {f.size for f in figures}
+    complete = {k: v for k, v in by_name.items() if sum(g.name == k for g in exact) == len(sizes)}
+    if complete:
+        best = min(complete, key=complete.__getitem__)
+        lines.append(f"fastest backend exact to 1e-9 at every size: {best}")
+    return "\n".join(lines)
+
+
+def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
+    """Median decision time of the paper's heuristic and of the QP on the same random ticks.
+
+    Args:
+        n: Number of ticks.
+        seed: Seed.
+
+    Returns:
+        Median seconds per decision, by coordinator.
+    """
+    from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
+
+    rng = np.random.default_rng(seed)
+    ticks = [random_tick(rng) for _ in range(n)]
+    out = {}
+    for name, c in (
+        ("paper", PaperCoordinator()),
+        ("qp (exact)", QPCoordinator()),
+        (
+            "qp barrier + limits",
+            QPCoordinator(stop_rule="none", barrier_gain=1.5, speed_limits=True),
+        ),
+    ):
+        c.decide(ticks[0])
+        out[name] = statistics.median(time_call_each(c.decide, ticks))
+    return out
