@@ -18,7 +18,7 @@ _NAMES = {
     "available_backends": ".solvers",
     "Backend": ".solvers",
     "barrier_rows": ".constraints",
-    "BarrierBehaviour": ".behaviours",
+    "BarrierBehaviour": ".barrier",
     "build_tick": ".tick",
     "ChairParams": ".chair",
     "ChairState": ".chair",
@@ -108,8 +108,8 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
+    from qpshare.control.barrier import BarrierBehaviour
     from qpshare.control.behaviours import (
-        BarrierBehaviour,
         CorridorCentering,
         DistanceBand,
         Formation,

@@ -15,18 +15,19 @@ same rows.
 from __future__ import annotations
 
 import math
-from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.control.constraints import DEFAULT_SLACK_WEIGHT, HalfSpaces, barrier_rows
+from qpshare.control.barrier import BarrierBehaviour, Evaluation, Parameters, check_gain_weight
+from qpshare.control.constraints import DEFAULT_SLACK_WEIGHT
 from qpshare.control.tick import Tick
 
 if TYPE_CHECKING:
     from qpshare.control.symbolic import SymbolicConstraint
+
 
 __all__ = [
     "BarrierBehaviour",
@@ -36,55 +37,6 @@ __all__ = [
     "Walls",
     "fit_walls",
 ]
-
-Parameters = tuple[NDArray[np.float64], NDArray[np.float64]]
-Evaluation = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
-
-
-class BarrierBehaviour(ABC):
-    """A behaviour ``g(q, p) <= 0`` with its rows built as a barrier.
-
-    Subclasses say where p comes from (:meth:`parameters`) and what g is (:meth:`evaluate`);
-    they are dataclasses with the fields ``name``, ``gain`` (α [1/s]) and ``weight`` (the slack
-    weight of their rows).
-    """
-
-    name: str
-    gain: float
-    weight: float
-
-    @abstractmethod
-    def parameters(self, tick: Tick) -> Parameters | None:
-        """Parameters p and their rates ṗ this tick; None when the behaviour does not apply."""
-
-    @abstractmethod
-    def evaluate(
-        self, q: NDArray[np.float64], p: NDArray[np.float64], p_dot: NDArray[np.float64]
-    ) -> Evaluation:
-        """Values g (k,), gradients ∇_q g (k, 2) and rates ∂g/∂p ṗ (k,) at q."""
-
-    def rows(self, tick: Tick) -> HalfSpaces | None:
-        """The barrier rows of this tick, or None when the behaviour does not apply."""
-        params = self.parameters(tick)
-        if params is None:
-            return None
-        g, grad, dg_dt = self.evaluate(tick.q, *params)
-        if not (
-            np.all(np.isfinite(grad)) and np.all(np.isfinite(g)) and np.all(np.isfinite(dg_dt))
-        ):
-            return None
-        return barrier_rows(g, grad, dg_dt, self.gain, self.name, self.weight)
-
-    def symbolic(self) -> SymbolicConstraint:
-        """The same behaviour with g written in CasADi and differentiated automatically."""
-        raise NotImplementedError(f"{type(self).__name__} has no symbolic form")
-
-
-def _check_gain_weight(gain: float, weight: float) -> None:
-    if not (math.isfinite(gain) and gain > 0.0):
-        raise ValueError(f"gain: expected a positive number [1/s], got {gain}")
-    if not (weight > 0.0):
-        raise ValueError(f"weight: expected a positive slack weight, got {weight}")
 
 
 @dataclass(frozen=True)
@@ -114,7 +66,7 @@ class DistanceBand(BarrierBehaviour):
             raise ValueError(
                 f"DistanceBand: need 0 <= d_min < d_max, got {self.d_min}, {self.d_max}"
             )
-        _check_gain_weight(self.gain, self.weight)
+        check_gain_weight(self.gain, self.weight)
 
     def parameters(self, tick: Tick) -> Parameters | None:
         """The companion's position and velocity, or None when it is not tracked."""
@@ -188,7 +140,7 @@ class Formation(BarrierBehaviour):
             )
         if self.frame not in ("leader", "world"):
             raise ValueError(f"Formation.frame: expected 'leader' or 'world', got {self.frame!r}")
-        _check_gain_weight(self.gain, self.weight)
+        check_gain_weight(self.gain, self.weight)
 
     def parameters(self, tick: Tick) -> Parameters | None:
         """The leader's (x, y, θ) and their rates, or None when it is not tracked."""
@@ -386,7 +338,7 @@ class CorridorCentering(BarrierBehaviour):
     def __post_init__(self) -> None:
         if not (math.isfinite(self.tolerance) and self.tolerance > 0.0):
             raise ValueError(f"CorridorCentering.tolerance: expected > 0, got {self.tolerance}")
-        _check_gain_weight(self.gain, self.weight)
+        check_gain_weight(self.gain, self.weight)
 
     def walls(self, tick: Tick) -> Walls | None:
         """The walls this tick, or None."""

@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.control.behaviours import BarrierBehaviour, Evaluation, Parameters
+from qpshare.control.barrier import BarrierBehaviour, Evaluation, Parameters
 from qpshare.control.constraints import DEFAULT_SLACK_WEIGHT
 from qpshare.control.tick import Tick
 
