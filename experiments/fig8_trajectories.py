@@ -28,13 +28,14 @@ def main(argv: list[str] | None = None) -> list[Path]:
                 scenario.duration = 5.0
             sim = scenario.simulator()
             episode = sim.run(scenario.seed)
-            plan = scenario.simulator(plan_only=True).run(scenario.seed)
             m = episode.metrics
             title = (
                 f"{scenario_name}, {coordinator}: {m['reason']} after {m['time']:.1f} s, "
                 f"min clearance {m['min_clearance']:.2f} m"
             )
-            fig = trajectory_figure(sim.world, episode, goal=scenario.goal, plan=plan, title=title)
+            fig = trajectory_figure(
+                sim.world, episode, goal=scenario.goal, plan=scenario.planned_path(), title=title
+            )
             written.append(save_figure(fig, args.out_dir / f"{stem}_{coordinator}.png"))
     return report(written)
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -34,3 +36,12 @@ def real_map(request: pytest.FixtureRequest) -> Path:
         pytest.skip(f"the shared maps are not in {maps_dir()}")
     path: Path = request.param
     return path
+
+
+def _refuse(constant: str) -> None:
+    raise ValueError(f"not strict JSON: {constant}")
+
+
+def strict_json(path: Path) -> Any:
+    """Parse a file as strict JSON: ``NaN``, ``Infinity`` and ``-Infinity`` are errors."""
+    return json.loads(path.read_text(), parse_constant=_refuse)

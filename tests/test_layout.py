@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import graphlib
+import importlib
 import json
 import subprocess
 import sys
@@ -59,11 +60,20 @@ def _type_checking_blocks(tree: ast.Module) -> set[int]:
     }
 
 
+def _lazy_name(package: str, name: str) -> str | None:
+    """The module a lazy package re-exports ``name`` from, or None."""
+    names: dict[str, str] = getattr(importlib.import_module(package), "_NAMES", {})
+    module = names.get(name)
+    if module is None:
+        return None
+    return package + module if module.startswith(".") else module
+
+
 def _imports(path: Path) -> set[str]:
     """The qpshare modules one file imports, anywhere in it (functions and TYPE_CHECKING too).
 
-    A lazy package's TYPE_CHECKING block only declares its re-exports, which are imported from
-    their modules when first used, so it is left out there.
+    A name imported from a lazy package counts as an import of the module it comes from; a lazy
+    package's own TYPE_CHECKING block only declares its re-exports and is left out.
     """
     out: set[str] = set()
     tree = ast.parse(path.read_text())
@@ -76,16 +86,24 @@ def _imports(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("qpshare"):
             for alias in node.names:
                 sub = f"{node.module}.{alias.name}"
-                out.add(sub if sub in MODULES else node.module)
+                lazy = _lazy_name(node.module, alias.name) if node.module in LAZY else None
+                out.add(sub if sub in MODULES else lazy or node.module)
     return out
 
 
+def _lazy_imports(path: Path) -> list[str]:
+    """Names this file imports through a lazy package's re-exports."""
+    return [
+        f"{node.module}.{alias.name}"
+        for node in ast.walk(ast.parse(path.read_text()))
+        if isinstance(node, ast.ImportFrom) and node.module in LAZY
+        for alias in node.names
+        if _lazy_name(node.module, alias.name) is not None
+    ]
+
+
 def test_modules_import_modules_not_the_lazy_re_exports_of_a_layer() -> None:
-    offenders = {
-        name: sorted(t for t in _imports(path) if t in LAZY)
-        for name, path in MODULES.items()
-        if name not in LAZY
-    }
+    offenders = {name: _lazy_imports(path) for name, path in MODULES.items() if name not in LAZY}
     assert {k: v for k, v in offenders.items() if v} == {}
 
 

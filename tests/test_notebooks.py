@@ -15,6 +15,7 @@ NOTEBOOKS = sorted((ROOT / "notebooks").glob("*.ipynb"))
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
 def test_notebook_executes(path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("QPSHARE_ROOT", str(ROOT))
+    monkeypatch.setenv("QPSHARE_NOTEBOOK_OUT", str(tmp_path))
     monkeypatch.setenv("QPSHARE_STUDY_CSV", str(tmp_path / "none.csv"))  # run the small batch
     nb = nbformat.read(path, as_version=4)  # type: ignore[no-untyped-call]
     NotebookClient(
@@ -24,6 +25,8 @@ def test_notebook_executes(path: Path, tmp_path: Path, monkeypatch: pytest.Monke
     assert not [o for o in outputs if o.get("output_type") == "error"]
     text = "".join(o.get("text", "") for o in outputs if o.get("output_type") == "stream")
     assert "reaches the goal" in text
+    if path.stem == "qp_vs_paper":  # its figures go where it was told, not into the checkout
+        assert (tmp_path / "study_outcomes.png").is_file()
 
 
 COMMITTED = ROOT / "experiments" / "results" / "study.csv.gz"
@@ -34,6 +37,7 @@ def test_notebook_reads_the_committed_study(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setenv("QPSHARE_ROOT", str(ROOT))
+    monkeypatch.setenv("QPSHARE_NOTEBOOK_OUT", str(tmp_path))
     monkeypatch.setenv("QPSHARE_STUDY_CSV", str(COMMITTED))
     path = ROOT / "notebooks" / "qp_vs_paper.ipynb"
     nb = nbformat.read(path, as_version=4)  # type: ignore[no-untyped-call]

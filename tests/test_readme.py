@@ -1,4 +1,4 @@
-"""The README's "Adding a behaviour" examples run as printed and do what they say."""
+"""The README's examples run as printed, print what the README says they print, and do it."""
 
 from __future__ import annotations
 
@@ -7,11 +7,13 @@ import io
 import re
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
 from conftest import ROOT
 
+from qpshare.control.barrier import BarrierBehaviour
 from qpshare.control.tick import Tick
 
 
@@ -21,17 +23,53 @@ def _section_code(title: str) -> list[str]:
     return re.findall(r"```python\n(.*?)```", section, flags=re.S)
 
 
-def test_adding_a_behaviour_runs_as_printed(monkeypatch: pytest.MonkeyPatch) -> None:
-    blocks = _section_code("Adding a behaviour")
-    assert len(blocks) == 3
+def _promised(blocks: list[str]) -> list[str | None]:
+    """What each ``print`` of the blocks is said to print (its trailing comment), in order."""
+    out: list[str | None] = []
+    for block in blocks:
+        for line in block.splitlines():
+            if line.startswith("print("):
+                comment = re.search(r"\)\s+#\s*(.+)$", line)
+                out.append(comment.group(1).strip() if comment else None)
+    return out
+
+
+def _run(blocks: list[str], monkeypatch: pytest.MonkeyPatch) -> tuple[dict[str, object], list[str]]:
     module = types.ModuleType("readme_example")  # a dataclass needs its module in sys.modules
     monkeypatch.setitem(sys.modules, module.__name__, module)
-    namespace = module.__dict__
     out = io.StringIO()
     with contextlib.redirect_stdout(out):
         for block in blocks:
-            exec(compile(block, "README.md", "exec"), namespace)
-    lines = out.getvalue().splitlines()
+            exec(compile(block, "README.md", "exec"), module.__dict__)
+    return module.__dict__, out.getvalue().splitlines()
+
+
+def test_the_promised_output_is_read_from_the_comments() -> None:
+    assert _promised(["x = 1\nprint(x)  # 1 m\nprint(2)\n"]) == ["1 m", None]
+
+
+def test_the_api_example_prints_what_qpshare_run_prints(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    blocks = _section_code("The Python API")
+    _, lines = _run(blocks, monkeypatch)
+    assert lines == ["goal 15.40 s 0.099 m"]
+    assert _promised(blocks) == lines
+    from qpshare.sim.scenarios import load_scenario
+
+    m = load_scenario("paper_room").simulator().run(0).metrics  # the same run as a scenario
+    assert f"{m['reason']} {m['time']:.2f} s {m['min_clearance']:.3f} m" == lines[0]
+    assert (tmp_path / "trajectory.csv").is_file()
+
+
+def test_adding_a_behaviour_runs_as_printed(monkeypatch: pytest.MonkeyPatch) -> None:
+    blocks = _section_code("Adding a behaviour")
+    assert len(blocks) == 3
+    namespace, lines = _run(blocks, monkeypatch)
+    for promised, printed in zip(_promised(blocks), lines, strict=True):
+        if promised is not None:
+            assert printed == promised
     reason, distance, _ = lines[0].split()
     assert reason == "goal" and float(distance) >= 0.8 - 1e-3
     reason, worst, gave_way = lines[1].split()
@@ -39,10 +77,12 @@ def test_adding_a_behaviour_runs_as_printed(monkeypatch: pytest.MonkeyPatch) -> 
     assert "'leader': 'goal'" in lines[2] and "'follower': 'goal'" in lines[2]
     # the symbolic form gives the hand-written rows
     wet, wet_too = namespace["wet"], namespace["wet_too"]
+    assert isinstance(wet, BarrierBehaviour) and isinstance(wet_too, BarrierBehaviour)
     rng = np.random.default_rng(5)
     for _ in range(50):
         tick = Tick(rng.uniform(0, 10, 2), 0.0)
         a, b = wet.rows(tick), wet_too.rows(tick)
+        assert a is not None and b is not None
         np.testing.assert_allclose(a.G, b.G, atol=1e-12)
         np.testing.assert_allclose(a.h, b.h, atol=1e-12)
 

@@ -109,7 +109,7 @@ def test_run_writes_log_summary_and_plot(tmp_path: Path) -> None:
     ("argv", "message"),
     [
         (["run", "atlantis"], "scenario not found"),
-        (["run", "--coordinator", "magic"], "unknown coordinator"),
+        (["run", "--coordinator", "magic"], "invalid choice"),
         (["run", "--coordinator", "paper", "--backend", "exact"], "QP coordinator only"),
         (["run", "--backend", "magic"], "unknown backend"),
     ],

@@ -7,17 +7,36 @@ message on standard error and exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
+from qpshare import __version__
 from qpshare.errors import QPShareError
+from qpshare.jsonio import write_json
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
 
+if TYPE_CHECKING:
+    from qpshare.sim.scenarios import Scenario
+
 __all__ = ["main"]
 
-DEFAULT_NAVFN_GOAL = (8.5, 3.2)
+BUILTIN_GOALS = {"paper_room": (8.5, 3.2), "corridor_doorway": (10.5, 3.0)}
+"""Default goal of ``qpshare navfn`` on each built-in map: that of its built-in scenario [m]."""
+
+
+def _seed(text: str) -> int:
+    """A seed: a non-negative integer (argparse names the option in its error)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,12 +57,12 @@ def _cmd_navfn(args: argparse.Namespace) -> int:
     from qpshare.planning.navigation import NavigationFunction
 
     grid, name = _load_grid(args.map)
-    if args.goal is None:
-        if args.map is not None:
-            raise QPShareError("--goal X Y is required with a map file")
-        goal = DEFAULT_NAVFN_GOAL
-    else:
+    if args.goal is not None:
         goal = (args.goal[0], args.goal[1])
+    elif name in BUILTIN_GOALS and (args.map is None or args.map in BUILTIN_MAPS):
+        goal = BUILTIN_GOALS[name]
+    else:
+        raise QPShareError("--goal X Y is required with a map file")
     nav = NavigationFunction(
         grid,
         goal,
@@ -60,17 +79,49 @@ def _cmd_navfn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_name(scenario: str) -> str:
+    """A run is named after the scenario's file (or built-in name), never its YAML ``name:``."""
+    from qpshare.sim.scenarios import BUILTIN_SCENARIOS
+
+    return scenario if scenario in BUILTIN_SCENARIOS else Path(scenario).stem
+
+
+def _source(scenario: Scenario) -> str:
+    return str(Path(scenario.source).resolve()) if scenario.source else scenario.name
+
+
+def _check_out_folder(out: Path, source: str, *, given: bool) -> None:
+    """Refuse an output that is a file, or a folder holding another scenario's results."""
+    if out.exists() and not out.is_dir():
+        raise QPShareError(f"--out: {out} is a file; expected a folder")
+    summary = out / "summary.json"
+    if not summary.is_file():
+        return
+    try:
+        previous = json.loads(summary.read_text()).get("source")
+    except (json.JSONDecodeError, AttributeError, UnicodeDecodeError):
+        previous = None
+    if previous is not None and previous != source:
+        option = "another --out" if given else "--out DIR"
+        raise QPShareError(
+            f"{out} holds the results of {previous}, not of {source}; choose {option}"
+        )
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    from qpshare.apps.plotting import save_figure, trajectory_figure
+    from qpshare.apps.plotting import (
+        animate_run,
+        animation_writer,
+        save_figure,
+        trajectory_figure,
+    )
     from qpshare.sim.scenarios import COORDINATORS, load_scenario
 
+    if args.animate:
+        animation_writer(args.animate, fps=10)  # refuse a format it cannot write before the run
     scenario = load_scenario(args.scenario)
     label = "scenario"
     if args.coordinator is not None:
-        if args.coordinator not in COORDINATORS:
-            raise QPShareError(
-                f"unknown coordinator '{args.coordinator}'; choose one of {sorted(COORDINATORS)}"
-            )
         spec = dict(COORDINATORS[args.coordinator])
         label = args.coordinator
     else:
@@ -82,25 +133,34 @@ def _cmd_run(args: argparse.Namespace) -> int:
         spec["backend"] = args.backend
     scenario = scenario.with_coordinator(spec)
     seed = scenario.seed if args.seed is None else args.seed
-    out = Path(args.out or f"runs/{scenario.name}-{label}-seed{seed}")
+    out = Path(args.out or f"runs/{_run_name(args.scenario)}-{label}-seed{seed}")
+    _check_out_folder(out, _source(scenario), given=args.out is not None)
     sim = scenario.simulator()
     episode = sim.run(seed)
-    plan = scenario.simulator(plan_only=True).run(seed)
     out.mkdir(parents=True, exist_ok=True)
     episode.to_csv(out / "trajectory.csv")
-    episode.to_json(out / "summary.json")
+    write_json(
+        out / "summary.json",
+        {
+            "scenario": scenario.name,
+            "source": _source(scenario),
+            "coordinator": label,
+            "seed": seed,
+            "metrics": episode.metrics,
+        },
+    )
     fig = trajectory_figure(
         sim.world,
         episode,
         goal=scenario.goal,
-        plan=plan,
+        plan=scenario.planned_path(),
         title=f"{scenario.name}, {label}: {episode.metrics['reason']}",
     )
     save_figure(fig, out / "trajectory.png")
     if args.animate:
-        from qpshare.apps.plotting import animate_run
-
-        written = animate_run(scenario.simulator(), args.animate, seed=seed, goal=scenario.goal)
+        written = animate_run(
+            scenario.simulator(), args.animate, seed=seed, goal=scenario.goal, progress=True
+        )
         print(f"wrote {written}")
     m = episode.metrics
     print(
@@ -113,8 +173,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_group(args: argparse.Namespace) -> int:
-    import json
-
     from qpshare.apps.plotting import group_scenario_figure, save_figure
     from qpshare.sim.groups import GROUP_SCENARIOS, band_summary
 
@@ -136,7 +194,7 @@ def _cmd_group(args: argparse.Namespace) -> int:
         "band": {"lo": scene.band[0], "hi": scene.band[1], "quantity": scene.label, **held},
         "chairs": {name: episode.metrics for name, episode in run.episodes.items()},
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
+    write_json(out / "summary.json", summary)
     title = f"{args.scenario}, behaviours {'on' if on else 'off'} (seed {args.seed})"
     fig = group_scenario_figure(scene, fleet, run, values, title)
     save_figure(fig, out / "figure.png")
@@ -174,12 +232,18 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _measuring(what: str) -> None:
+    print(f"measuring {what} ...", file=sys.stderr, flush=True)
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from qpshare.apps import bench
 
     if args.what in ("navfn", "all"):
+        _measuring("the navigation function")
         print(bench.bench_navfn(size=args.size, repeats=args.repeats).report())
     if args.what in ("scan", "all"):
+        _measuring("the laser scan")
         r = bench.bench_scan()
         print(
             "one 361-beam laser scan, 1000 x 1000 grid at 5 cm, 8 m, 10 moving circles and "
@@ -189,11 +253,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         print(f"  numpy exact traversal   {r['numpy'] * 1e6:9.1f}")
         print(f"  ratio numpy / qpshare   {r['ratio']:9.1f}x (target >= 10x)")
     if args.what in ("solvers", "all"):
-        print(bench.solvers_report(bench.bench_solvers(n=args.problems)))
+        _measuring("the QP backends")
+        print(bench.solvers_report(bench.bench_solvers(n=args.problems, progress=True)))
         print("coordinators, median µs per decision on the same random ticks:")
         for name, t in bench.bench_coordinators(n=args.problems).items():
             print(f"  {name:20s} {t * 1e6:8.1f}")
     if args.what in ("behaviours", "all"):
+        _measuring("the behaviours")
         print(
             "behaviours, median µs (closed loop: the user, tick and decision of a control tick; "
             "the rest: per call on the same random ticks):"
@@ -201,6 +267,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         for name, t in bench.bench_behaviours(n=args.problems).items():
             print(f"  {name:38s} {t * 1e6:8.1f}")
     if args.what in ("tick", "all"):
+        _measuring("the control tick")
         parts = bench.bench_tick(args.scenario)
         ticks = int(parts.pop("ticks"))
         print(
@@ -212,18 +279,36 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+BENCHMARKS = {
+    "navfn": "navigation function against scipy's distance transform and csgraph Dijkstra",
+    "scan": "one laser scan against an exact numpy grid traversal",
+    "solvers": "QP backends at several sizes, and the coordinators' decisions",
+    "behaviours": "behaviour rows, symbolic and by hand, and decisions with behaviours",
+    "tick": "the parts of one control tick of a scenario",
+}
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="qpshare",
         description="Optimization-based shared control of a robotic wheelchair.",
     )
+    parser.add_argument("--version", action="version", version=f"qpshare {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     nav = sub.add_parser("navfn", help="draw the navigation function of a map (the paper's Fig. 7)")
     nav.add_argument(
         "map", nargs="?", help="ROS map_server YAML file or built-in map name (default paper_room)"
     )
-    nav.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal [m]")
+    nav.add_argument(
+        "--goal",
+        nargs=2,
+        type=float,
+        metavar=("X", "Y"),
+        help="goal [m]; required with a map file (default on a built-in map: its scenario's "
+        + ", ".join(f"{k} {x:g} {y:g}" for k, (x, y) in BUILTIN_GOALS.items())
+        + ")",
+    )
     nav.add_argument(
         "--start",
         nargs=2,
@@ -241,22 +326,29 @@ def _parser() -> argparse.ArgumentParser:
     nav.add_argument("--out", help="output image (navfn_<map>.png)")
     nav.set_defaults(func=_cmd_navfn)
 
+    from qpshare.sim.scenarios import BUILTIN_SCENARIOS, COORDINATORS
+
     run = sub.add_parser("run", help="run a scenario and write its log, summary and plot")
     run.add_argument(
         "scenario",
         nargs="?",
         default="paper_room",
-        help="built-in scenario name or scenario YAML file (paper_room)",
+        help=f"built-in scenario ({', '.join(BUILTIN_SCENARIOS)}) or a scenario YAML file "
+        "(paper_room)",
     )
     run.add_argument(
         "--coordinator",
-        help="paper, qp, qp-paper, qp-limits or qp-barrier "
-        "(default: the scenario's own, qp for the built-ins)",
+        choices=sorted(COORDINATORS),
+        help="coordinator by name (default: the scenario's own, qp for the built-ins)",
     )
     run.add_argument("--backend", help="QP backend (see `qpshare bench solvers`)")
-    run.add_argument("--seed", type=int, help="seed (default: the scenario's)")
-    run.add_argument("--out", help="output folder (runs/<scenario>-<coordinator>-seed<N>)")
-    run.add_argument("--animate", metavar="FILE", help="also write an animation (.gif or .mp4)")
+    run.add_argument("--seed", type=_seed, help="seed, a non-negative integer (the scenario's)")
+    run.add_argument("--out", help="output folder (runs/<scenario file>-<coordinator>-seed<N>)")
+    run.add_argument(
+        "--animate",
+        metavar="FILE",
+        help="also write an animation: .gif (pillow) or .mp4 (needs ffmpeg on the PATH)",
+    )
     run.set_defaults(func=_cmd_run)
 
     from qpshare.sim.groups import GROUP_SCENARIOS
@@ -268,7 +360,7 @@ def _parser() -> argparse.ArgumentParser:
     group.add_argument(
         "--no-behaviours", action="store_true", help="the same run without the behaviours"
     )
-    group.add_argument("--seed", type=int, default=0, help="seed (0)")
+    group.add_argument("--seed", type=_seed, default=0, help="seed (0)")
     group.add_argument("--out", help="output folder (runs/<scenario>-<on|off>-seed<N>)")
     group.set_defaults(func=_cmd_group)
 
@@ -281,16 +373,21 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--users", nargs="+", default=list(USERS), choices=list(USERS))
     study.add_argument("--coordinators", nargs="+", default=list(STUDY_COORDINATORS))
     study.add_argument("--workers", type=int, help="processes (all cores)")
-    study.add_argument("--seed", type=int, default=0, help="seed of the study (0)")
+    study.add_argument("--seed", type=_seed, default=0, help="seed of the study (0)")
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=_cmd_study)
 
-    bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
+    bench = sub.add_parser(
+        "bench",
+        help="measure speed against baselines run alongside",
+        description="Each figure is a median, reported beside a baseline timed in the same run.",
+    )
     bench.add_argument(
         "what",
         nargs="?",
         default="all",
-        choices=("navfn", "scan", "solvers", "behaviours", "tick", "all"),
+        choices=(*BENCHMARKS, "all"),
+        help="; ".join(f"{k}: {v}" for k, v in BENCHMARKS.items()) + "; all: every one (all)",
     )
     bench.add_argument("--problems", type=int, default=300, help="QPs per size (300)")
     bench.add_argument("--scenario", default="paper_room", help="scenario of the tick (paper_room)")

@@ -10,6 +10,7 @@ grid frame [rad].
 
 from __future__ import annotations
 
+import difflib
 import math
 from pathlib import Path
 from typing import Any
@@ -351,8 +352,23 @@ def _field(meta: dict[str, Any], name: str, where: Path, default: Any = None) ->
     if name in meta:
         return meta[name]
     if default is None:
-        raise MapError(f"{where}: missing field '{name}'")
+        unknown = [str(k) for k in meta if str(k) not in MAP_FIELDS]
+        close = difflib.get_close_matches(name, unknown, n=1)
+        hint = f" (the file has '{close[0]}': a typo?)" if close else ""
+        raise MapError(f"{where}: missing field '{name}'{hint}")
     return default
+
+
+MAP_FIELDS = (
+    "image",
+    "resolution",
+    "origin",
+    "occupied_thresh",
+    "free_thresh",
+    "negate",
+    "mode",
+)
+"""The fields of a ROS ``map_server`` YAML file."""
 
 
 def _number(value: Any, name: str, where: Path) -> float:

@@ -45,6 +45,7 @@ _NAMES = {
     "Scenario": ".scenarios",
     "Scripted": ".users",
     "Simulator": ".simulator",
+    "DEFAULT_STALL_TIME": ".simulator",
     "slot_error": ".groups",
     "Snapshot": ".world",
     "Static": ".world",
@@ -60,6 +61,7 @@ __all__ = [
     "BUILTIN_SCENARIOS",
     "COMPANION_MAPS",
     "COORDINATORS",
+    "DEFAULT_STALL_TIME",
     "GROUP_SCENARIOS",
     "LOG_COLUMNS",
     "Autonomous",
@@ -127,7 +129,7 @@ if TYPE_CHECKING:
         resolve_shared_map,
     )
     from qpshare.sim.sensors import IRSensors, Laser, cast
-    from qpshare.sim.simulator import LOG_COLUMNS, Episode, Simulator
+    from qpshare.sim.simulator import DEFAULT_STALL_TIME, LOG_COLUMNS, Episode, Simulator
     from qpshare.sim.users import (
         Autonomous,
         Careless,

@@ -9,7 +9,6 @@ tick, and log.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -26,12 +25,13 @@ from qpshare.control.coordinators import Coordinator
 from qpshare.control.memory import ReturnMemory
 from qpshare.control.scan import Scan
 from qpshare.control.tick import Agent, Decision, Mode, Tick, build_tick
+from qpshare.jsonio import write_json
 from qpshare.planning.navigation import NavigationFunction
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.users import Autonomous, Observation, User
 from qpshare.sim.world import World
 
-__all__ = ["LOG_COLUMNS", "Episode", "Simulator"]
+__all__ = ["DEFAULT_STALL_TIME", "LOG_COLUMNS", "Episode", "Simulator"]
 
 LOG_COLUMNS = (
     "time",
@@ -61,6 +61,8 @@ LOG_COLUMNS = (
     "t_decide",
 )
 TIMING_COLUMNS = ("t_sense", "t_gradient", "t_decide")
+DEFAULT_STALL_TIME = 10.0
+"""The stall rule of the scenarios and the study: no 5 cm of progress in this long [s]."""
 MODES = tuple(m.value for m in Mode)
 
 
@@ -100,17 +102,11 @@ class Episode:
         return out
 
     def to_json(self, path: str | Path, include_log: bool = False) -> Path:
-        """Write the metrics (and optionally the log) as JSON."""
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
+        """Write the metrics (and optionally the log) as strict JSON (undefined values are null)."""
         data: dict[str, Any] = {"seed": self.seed, "metrics": self.metrics}
         if include_log:
-            data["log"] = {
-                c: [None if not math.isfinite(v) else v for v in self.log[c].tolist()]
-                for c in LOG_COLUMNS
-            }
-        out.write_text(json.dumps(data, indent=2, default=_json_default))
-        return out
+            data["log"] = {c: self.log[c] for c in LOG_COLUMNS}
+        return write_json(path, data)
 
 
 def _descent_direction(gradient: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
@@ -122,12 +118,6 @@ def _descent_direction(gradient: NDArray[np.float64] | None) -> NDArray[np.float
         return None
     out: NDArray[np.float64] = -gradient / n
     return out
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"cannot serialise {type(value).__name__}")
 
 
 @dataclass

@@ -12,6 +12,7 @@ from qpshare.apps.bench.solvers import (
     BackendFigures,
     bench_coordinators,
     bench_solvers,
+    fastest_exact,
     solvers_report,
 )
 from qpshare.apps.bench.timing import time_call, time_call_each
@@ -25,6 +26,7 @@ __all__ = [
     "bench_scan",
     "bench_solvers",
     "bench_tick",
+    "fastest_exact",
     "random_problem",
     "random_rect_grid",
     "random_tick",

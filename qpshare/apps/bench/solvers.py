@@ -12,7 +12,13 @@ import numpy as np
 from qpshare.apps.bench.cases import random_problem, random_tick
 from qpshare.apps.bench.timing import time_call_each
 
-__all__ = ["BackendFigures", "bench_coordinators", "bench_solvers", "solvers_report"]
+__all__ = [
+    "BackendFigures",
+    "bench_coordinators",
+    "bench_solvers",
+    "fastest_exact",
+    "solvers_report",
+]
 
 
 @dataclass(frozen=True)
@@ -29,7 +35,10 @@ class BackendFigures:
 
 
 def bench_solvers(
-    sizes: tuple[int, ...] = (1, 5, 20, 100, 361), n: int = 300, seed: int = 0
+    sizes: tuple[int, ...] = (1, 5, 20, 100, 361),
+    n: int = 300,
+    seed: int = 0,
+    progress: bool = False,
 ) -> list[BackendFigures]:
     """Time every installed backend on the same problems; error against the exact solver.
 
@@ -37,21 +46,27 @@ def bench_solvers(
         sizes: Row counts.
         n: Problems per size.
         seed: Seed of the problems.
+        progress: Show a progress bar (tqdm) over sizes and backends.
 
     Returns:
         One entry per backend and size.
     """
+    from tqdm import tqdm
+
     from qpshare.control.solvers import available_backends, check_answer, make_backend
 
     exact = make_backend("exact")
     names = available_backends()
     out: list[BackendFigures] = []
+    bar = tqdm(total=len(sizes) * len(names), desc="backends", disable=not progress)
     for m in sizes:
         rng = np.random.default_rng(seed + m)
         problems = [random_problem(rng, m) for _ in range(n)]
         refs = [exact.solve(G, h, r) for G, h, r in problems]
         medians: dict[str, tuple[float, float, float, int]] = {}
         for name in names:
+            bar.set_postfix_str(f"{name}, {m} rows")
+            bar.update()
             backend = make_backend(name)
             backend.solve(*problems[0])  # warm-up: imports, compilation, workspaces
             times, worst, failures = [], 0.0, 0
@@ -80,6 +95,7 @@ def bench_solvers(
         base = medians.get("qpsolvers-osqp", (math.nan,))[0]
         for name, (med, p99, worst, failures) in medians.items():
             out.append(BackendFigures(name, m, med, p99, worst, failures, med / base))
+    bar.close()
     return out
 
 
@@ -95,16 +111,31 @@ def solvers_report(figures: list[BackendFigures]) -> str:
             f"{f.name:20s} {f.size:5d} {f.median * 1e6:9.1f} {f.p99 * 1e6:9.1f} "
             f"{f.ratio_to_qpsolvers_osqp:17.3f}x {f.max_error:13.2e} {f.failures:8d}"
         )
-    exact = [f for f in figures if f.max_error <= 1e-9 and f.failures == 0]
-    by_name: dict[str, float] = {}
-    for f in exact:
-        by_name[f.name] = by_name.get(f.name, 0.0) + f.median
-    sizes = {f.size for f in figures}
-    complete = {k: v for k, v in by_name.items() if sum(g.name == k for g in exact) == len(sizes)}
-    if complete:
-        best = min(complete, key=complete.__getitem__)
-        lines.append(f"fastest backend exact to 1e-9 at every size: {best}")
+    lines.append("fastest backend exact to 1e-9 with no failure, by size (median µs):")
+    for size, best in fastest_exact(figures).items():
+        lines.append(f"  {size:5d} rows: {best.name} ({best.median * 1e6:.1f})")
     return "\n".join(lines)
+
+
+def fastest_exact(figures: list[BackendFigures], tol: float = 1e-9) -> dict[int, BackendFigures]:
+    """At each size, the fastest backend (by median) whose answers were exact and never failed.
+
+    Args:
+        figures: What :func:`bench_solvers` measured.
+        tol: Largest error against the exact solver that counts as exact [m/s].
+
+    Returns:
+        The winner at each size measured (a size where no backend qualified is left out).
+    """
+    out: dict[int, BackendFigures] = {}
+    for f in figures:
+        if (
+            f.max_error <= tol
+            and f.failures == 0
+            and (f.size not in out or f.median < out[f.size].median)
+        ):
+            out[f.size] = f
+    return dict(sorted(out.items()))
 
 
 def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:

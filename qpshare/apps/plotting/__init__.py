@@ -8,7 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-from qpshare.apps.plotting.animation import animate_run
+from qpshare.apps.plotting.animation import WRITERS, animate_run, animation_writer
 from qpshare.apps.plotting.maps import (
     draw_map,
     draw_navigation_function,
@@ -29,7 +29,9 @@ from qpshare.apps.plotting.velocity import draw_velocity_space
 
 __all__ = [
     "MODE_COLOURS",
+    "WRITERS",
     "animate_run",
+    "animation_writer",
     "behaviour_figure",
     "draw_map",
     "draw_navigation_function",

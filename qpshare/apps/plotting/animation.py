@@ -8,6 +8,7 @@ from typing import Any
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.animation import AbstractMovieWriter
 from matplotlib.patches import Circle as MplCircle
 from numpy.typing import NDArray
 
@@ -16,9 +17,45 @@ from qpshare.apps.plotting.velocity import draw_velocity_space
 from qpshare.control.constraints import ObstacleConstraint
 from qpshare.control.scan import Scan
 from qpshare.control.tick import Decision, Tick
+from qpshare.errors import QPShareError
 from qpshare.sim.simulator import Simulator
 
-__all__ = ["animate_run"]
+__all__ = ["WRITERS", "animate_run", "animation_writer"]
+
+
+WRITERS = {".gif": "pillow", ".mp4": "ffmpeg"}
+"""Animation formats by file extension, and the matplotlib writer each needs."""
+
+
+def animation_writer(path: str | Path, fps: int) -> AbstractMovieWriter:
+    """The writer for an animation file, checked before anything is rendered.
+
+    Args:
+        path: Output file; ``.gif`` or ``.mp4``.
+        fps: Frames per second.
+
+    Returns:
+        A matplotlib movie writer.
+
+    Raises:
+        QPShareError: The extension is not one of :data:`WRITERS`, or ``.mp4`` without ffmpeg
+            on the PATH.
+    """
+    from matplotlib.animation import FFMpegWriter, PillowWriter
+
+    suffix = Path(path).suffix.lower()
+    if suffix not in WRITERS:
+        raise QPShareError(
+            f"{path}: unknown animation format '{suffix}'; use .gif, or .mp4 with ffmpeg installed"
+        )
+    if suffix == ".mp4":
+        if not FFMpegWriter.isAvailable():
+            raise QPShareError(
+                f"{path}: writing .mp4 needs ffmpeg on the PATH (apt-get install ffmpeg, or "
+                "conda install ffmpeg); or write a .gif, which needs nothing more"
+            )
+        return FFMpegWriter(fps=fps)
+    return PillowWriter(fps=fps)
 
 
 def animate_run(
@@ -29,6 +66,7 @@ def animate_run(
     every: int = 4,
     fps: int = 10,
     goal: tuple[float, float] | None = None,
+    progress: bool = False,
 ) -> Path:
     """Run a simulator and write an animation of the run (GIF, or MP4 when ffmpeg is there).
 
@@ -43,19 +81,28 @@ def animate_run(
         every: Ticks per frame.
         fps: Frames per second of the animation.
         goal: Goal to mark.
+        progress: Show progress bars (tqdm) while simulating and while rendering frames.
 
     Returns:
         The path written.
+
+    Raises:
+        QPShareError: The format cannot be written (see :func:`animation_writer`).
     """
-    from matplotlib.animation import FFMpegWriter, PillowWriter
+    from tqdm import tqdm
 
     out = Path(path)
+    writer = animation_writer(out, fps)
     out.parent.mkdir(parents=True, exist_ok=True)
     sim.reset(seed)
     frames: list[tuple[float, NDArray[np.float64], Scan, Tick, Decision]] = []
     k = 0
+    bar = tqdm(
+        total=round(sim.duration / sim.dt), desc="simulating", unit="tick", disable=not progress
+    )
     while not sim.done:
         sim.step()
+        bar.update()
         if k % every == 0 and sim.last_scan is not None:
             assert sim.last_tick is not None
             assert sim.last_decision is not None
@@ -63,6 +110,7 @@ def animate_run(
                 (sim.time, sim.state.pose, sim.last_scan, sim.last_tick, sim.last_decision)
             )
         k += 1
+    bar.close()
     log = sim.log()
     q_all = np.stack([log["qx"], log["qy"]], axis=1)
     fig = plt.figure(figsize=(9.0, 6.0))
@@ -72,9 +120,15 @@ def animate_run(
     lo, hi = q_all.min(axis=0) - 2.0, q_all.max(axis=0) + 2.0
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
-    ax.plot(q_all[:, 0], q_all[:, 1], color="0.7", lw=1.0)
+    (trail,) = ax.plot([], [], color="0.45", lw=1.2, label="path so far")
     if goal is not None:
-        ax.plot(*goal, "*", color="tab:red", ms=14)
+        ax.plot(*goal, "*", color="tab:red", ms=14, ls="none", label="goal")
+    ax.scatter([], [], s=6, color="tab:orange", label="laser returns")
+    ax.scatter([], [], s=12, color="tab:red", label="returns with active rows")
+    ax.plot([], [], color="black", label="u_h (user)")
+    ax.plot([], [], color="tab:green", label="u (commanded)")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.85)
+    times = log["time"]
     dyn: list[Any] = []
     radius = sim.chair.radius
     delta = float(getattr(sim.coordinator, "delta", 0.5))
@@ -84,6 +138,7 @@ def animate_run(
             artist.remove()
         dyn.clear()
         t, pose, scan, tick, decision = frames[i]
+        trail.set_data(*q_all[: int(np.searchsorted(times, t, side="right"))].T)
         q = tick.q
         pts = scan.points()
         dyn.append(ax.scatter(pts[:, 0], pts[:, 1], s=2, color="tab:orange", zorder=3))
@@ -130,12 +185,16 @@ def animate_run(
         inset.legend().set_visible(False)
         inset.set_title("velocity of q", fontsize=8)
         inset.tick_params(labelsize=6)
+        inset.set_xlabel("u_x [m/s]", fontsize=7, labelpad=1)
+        inset.set_ylabel("u_y [m/s]", fontsize=7, labelpad=1)
+        render.update()
         return dyn
 
     from matplotlib.animation import FuncAnimation
 
+    render = tqdm(total=len(frames), desc="rendering", unit="frame", disable=not progress)
     anim = FuncAnimation(fig, draw, frames=len(frames), blit=False)
-    writer = FFMpegWriter(fps=fps) if out.suffix == ".mp4" else PillowWriter(fps=fps)
     anim.save(out, writer=writer)
+    render.close()
     plt.close(fig)
     return out

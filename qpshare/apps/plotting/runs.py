@@ -17,7 +17,7 @@ from qpshare.apps.plotting.maps import draw_map
 from qpshare.sim.fleet import Fleet, FleetEpisode
 from qpshare.sim.groups import GroupScenario
 from qpshare.sim.simulator import Episode
-from qpshare.sim.world import Static, World
+from qpshare.sim.world import Circle, Polygon, Static, World
 
 __all__ = [
     "MODE_COLOURS",
@@ -42,20 +42,45 @@ MODE_COLOURS = {
 
 
 def draw_obstacles(ax: Axes, world: World, times: Sequence[float] = (0.0,)) -> None:
-    """Draw the unmodelled obstacles at some instants (later ones darker).
+    """Draw the unmodelled obstacles: static ones once, moving ones at a few instants.
+
+    A moving obstacle (a person) is drawn at each instant of ``times``, later ones darker, with
+    its track over that span dotted; the legend names both kinds.
 
     Args:
         ax: Target axes.
         world: The true world.
-        times: Instants to draw [s].
+        times: Instants at which to draw moving obstacles [s].
     """
-    for k, t in enumerate(times):
-        shade = 0.35 + 0.5 * (k + 1) / len(times)
-        snap = world.snapshot(t)
-        for x, y, r in snap.circles:
-            ax.add_patch(MplCircle((x, y), r, color=(0.85, 0.2, 0.1, shade), zorder=4, lw=0))
-        for poly in snap.polygons:
-            ax.add_patch(MplPolygon(poly, closed=True, color=(0.85, 0.2, 0.1, shade), zorder=4))
+    static_colour = (0.85, 0.2, 0.1, 0.85)
+    labels = {"static": "unmodelled obstacle", "moving": "person (darker: later)"}
+    track_t = np.linspace(min(times), max(times), 60) if len(times) > 1 else np.array(times)
+    for o in world.obstacles:
+        moving = not isinstance(o.motion, Static)
+        instants = times if moving else [0.0]
+        for k, t in enumerate(instants):
+            shade = 0.3 + 0.6 * (k + 1) / len(instants)
+            colour = (0.55, 0.1, 0.6, shade) if moving else static_colour
+            label = labels.pop("moving" if moving else "static", None) if k == 0 else None
+            if isinstance(o, Circle):
+                patch: MplCircle | MplPolygon = MplCircle(
+                    tuple(o.center_at(t)), o.radius, color=colour, zorder=4, lw=0, label=label
+                )
+            else:
+                patch = MplPolygon(
+                    o.vertices_at(t), closed=True, color=colour, zorder=4, label=label
+                )
+            ax.add_patch(patch)
+        if moving and len(track_t) > 1:
+            centre = np.array([_centre(o, float(t)) for t in track_t])
+            ax.plot(*centre.T, ":", color=(0.55, 0.1, 0.6), lw=1.0, zorder=4)
+
+
+def _centre(o: Circle | Polygon, t: float) -> NDArray[np.float64]:
+    if isinstance(o, Circle):
+        return o.center_at(t)
+    out: NDArray[np.float64] = o.vertices_at(t).mean(axis=0)
+    return out
 
 
 def draw_path_by_mode(
@@ -83,20 +108,21 @@ def trajectory_figure(
     episode: Episode,
     *,
     goal: tuple[float, float] | None,
-    plan: Episode | None = None,
+    plan: NDArray[np.float64] | None = None,
     title: str = "",
     zoom: float | None = 1.5,
 ) -> Figure:
     """Fig. 8 of the paper: the run over the map, coloured by the coordinator's mode.
 
-    Drawn: the map, the path the plan alone would take (dashed), the actual path coloured by
-    mode, the unmodelled obstacles, the start and the goal.
+    Drawn: the map, the plan (dashed: the descent of −∇φ from the start, which knows nothing of
+    the unmodelled obstacles), the actual path coloured by mode, the unmodelled obstacles and
+    people, a cross where the chair collided, the start and the goal.
 
     Args:
         world: The true world.
         episode: The run.
         goal: Goal (x, y), or None.
-        plan: A run of the plan alone (no unmodelled obstacle, no user), dashed.
+        plan: The planned path (k, 2) [m], e.g. ``NavigationFunction.descend(q0)``, or None.
         title: Title.
         zoom: Margin around the paths [m]; None shows the whole map.
 
@@ -110,23 +136,20 @@ def trajectory_figure(
     duration = float(log["time"][-1]) if len(q) else 0.0
     times = np.linspace(0.0, duration, 4).tolist() if _moving(world) else [0.0]
     draw_obstacles(ax, world, times)
-    if plan is not None and len(plan.log["qx"]):
-        ax.plot(
-            plan.log["qx"],
-            plan.log["qy"],
-            "--",
-            color="tab:blue",
-            lw=1.5,
-            zorder=4.5,
-            label="plan alone (no obstacle)",
-        )
+    if plan is not None and len(plan):
+        ax.plot(*plan.T, "--", color="tab:blue", lw=1.5, zorder=4.5, label="plan (−∇φ)")
     draw_path_by_mode(ax, q, episode.modes())
     if len(q):
         ax.plot(*q[0], "o", color="tab:blue", ms=8, zorder=6, label="start")
+    hit = np.flatnonzero(log["clearance"] <= 0.0) if len(q) else np.array([], dtype=int)
+    if len(hit):
+        ax.plot(
+            *q[hit].T, "X", color="red", mec="black", ms=11, zorder=7, ls="none", label="collision"
+        )
     if goal is not None:
         ax.plot(*goal, "*", color="tab:red", ms=15, zorder=6, linestyle="none", label="goal")
     if zoom is not None and len(q):
-        pts = q if plan is None else np.vstack([q, np.stack([plan.log["qx"], plan.log["qy"]], 1)])
+        pts = q if plan is None or not len(plan) else np.vstack([q, plan])
         if goal is not None:
             pts = np.vstack([pts, goal])
         lo, hi = pts.min(axis=0) - zoom, pts.max(axis=0) + zoom

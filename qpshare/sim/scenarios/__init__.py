@@ -14,14 +14,16 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
+from numpy.typing import NDArray
 
 from qpshare.control.chair import ChairParams, ChairState
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import NavigationFunction
-from qpshare.sim.scenarios.fields import Fields
+from qpshare.sim.scenarios.fields import Fields, yaml_problem
 from qpshare.sim.scenarios.parts import (
     COORDINATORS,
     make_coordinator,
@@ -30,8 +32,7 @@ from qpshare.sim.scenarios.parts import (
     resolve_shared_map,
 )
 from qpshare.sim.sensors import IRSensors, Laser
-from qpshare.sim.simulator import Simulator
-from qpshare.sim.users import Autonomous
+from qpshare.sim.simulator import DEFAULT_STALL_TIME, Simulator
 from qpshare.sim.world import Circle, Polygon, World
 
 __all__ = [
@@ -63,6 +64,7 @@ _TOP = {
     "seed",
     "goal_tolerance",
     "goal_speed",
+    "stall_time",
 }
 
 
@@ -89,6 +91,8 @@ class Scenario:
         goal_speed: Planner speed [m/s], or None for the chair's v_max.
         clearance_weight: Clearance cost of the navigation function.
         clearance_distance: Reach of the clearance cost [m].
+        stall_time: End a run as "stalled" when q has moved less than 5 cm in this long [s]
+            (the comparison study's rule); None lets a deadlock run to the time limit.
         source: File it came from.
     """
 
@@ -110,6 +114,7 @@ class Scenario:
     goal_speed: float | None = None
     clearance_weight: float = 0.0
     clearance_distance: float = 1.0
+    stall_time: float | None = DEFAULT_STALL_TIME
     source: str = ""
     _nav: NavigationFunction | None = field(default=None, init=False, repr=False)
 
@@ -135,18 +140,18 @@ class Scenario:
         out._nav = self._nav
         return out
 
-    def simulator(self, *, plan_only: bool = False) -> Simulator:
-        """A fresh simulator of the scenario.
+    def planned_path(self) -> NDArray[np.float64] | None:
+        """The plan: the descent of −∇φ from the start's control point (k, 2) [m], or None."""
+        nav = self.navigation()
+        if nav is None:
+            return None
+        return nav.descend(ChairState(*self.start).q(self.chair.d))
 
-        Args:
-            plan_only: No unmodelled obstacle and no user: the path the plan alone takes.
-
-        Returns:
-            The simulator (call ``run(seed)`` on it).
-        """
+    def simulator(self) -> Simulator:
+        """A fresh simulator of the scenario (call ``run(seed)`` on it)."""
         where = self.source or self.name
-        world = World(self.grid, [] if plan_only else self.obstacles)
-        user = Autonomous() if plan_only else make_user(Fields(self.user_spec, where, "user"))
+        world = World(self.grid, self.obstacles)
+        user = make_user(Fields(self.user_spec, where, "user"))
         coordinator = make_coordinator(self.coordinator_spec, self.chair, where)
         return Simulator(
             world,
@@ -161,6 +166,7 @@ class Scenario:
             self.duration,
             self.goal_tolerance,
             self.goal_speed,
+            stall_time=self.stall_time,
         )
 
 
@@ -204,9 +210,11 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
                 f"{path}: scenario not found (built-in: {', '.join(BUILTIN_SCENARIOS)})"
             )
         try:
-            data = yaml.safe_load(path.read_text())
+            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason})") from exc
         except yaml.YAMLError as exc:
-            raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
+            raise ScenarioError(f"{path}: not valid YAML: {yaml_problem(exc)}") from exc
     f = Fields(data, where, "")
     f.known(_TOP)
     grid = _load_grid(f, base)
@@ -254,6 +262,9 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
             raise
         raise f.fail("sensors", str(exc)) from exc
     goal_speed = f.number("goal_speed", positive=True) if "goal_speed" in f.data else None
+    stall_time: float | None = DEFAULT_STALL_TIME
+    if "stall_time" in f.data:
+        stall_time = None if f.data["stall_time"] is None else f.number("stall_time", positive=True)
     seed = f.data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise f.fail("seed", f"expected a non-negative integer, got {seed!r}")
@@ -276,6 +287,7 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
         goal_speed=goal_speed,
         clearance_weight=nav.number("clearance_weight", 0.0, minimum=0.0),
         clearance_distance=nav.number("clearance_distance", 1.0, positive=True),
+        stall_time=stall_time,
         source=where,
     )
     make_coordinator(scenario.coordinator_spec, chair, where)

@@ -5,9 +5,26 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import yaml
+
 from qpshare.errors import ScenarioError
 
-__all__ = ["Fields"]
+__all__ = ["Fields", "yaml_problem"]
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """PyYAML's several-line message as one line: what is wrong and where.
+
+    Args:
+        exc: The parser's error.
+
+    Returns:
+        For example ``"expected ',' or ']', but got '<stream end>' (line 3, column 9)"``.
+    """
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+    return f"{problem}{where}"
 
 
 class Fields:
