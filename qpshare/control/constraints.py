@@ -62,7 +62,7 @@ def _active(
 
 
 def angle_between(a: ArrayLike, b: ArrayLike) -> float:
-    """Angle between two vectors in [0, π] [rad]; 0 when either is zero."""
+    """Angle between two vectors [rad], from 0 to π; 0 when either is zero."""
     ax, ay = np.asarray(a, dtype=float).reshape(2)
     bx, by = np.asarray(b, dtype=float).reshape(2)
     return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
