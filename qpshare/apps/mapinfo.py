@@ -136,3 +136,42 @@ def map_info(grid: OccupancyGrid, robot_radius: float = 0.35, goals: int = 5) ->
         goals=pts[chosen[:goals]].reshape(-1, 2),
         clearance=distance[sel[:, 0], sel[:, 1]].astype(float),
     )
+
+
+def navfn_target(
+    name: str | None, goal: tuple[float, float] | None
+) -> tuple[OccupancyGrid, str, tuple[float, float]]:
+    """The map, its name and the goal for ``qpshare navfn``.
+
+    Args:
+        name: A built-in map or scenario name (the scenario's map and goal), or a ROS map YAML
+            file; None for ``paper_room``.
+        goal: The goal [m]; the built-in scenario's when None.
+
+    Returns:
+        (grid, name, goal).
+
+    Raises:
+        MapError: The map file is invalid.
+        GoalError: No goal was given with a map file (the message suggests some).
+    """
+    from pathlib import Path
+
+    from qpshare.errors import GoalError
+    from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
+    from qpshare.planning.grid import load_map
+    from qpshare.sim.scenarios import BUILTIN_SCENARIOS, load_scenario
+
+    key = name or "paper_room"
+    if key in BUILTIN_SCENARIOS:
+        scenario = load_scenario(key)
+        grid, default = scenario.grid, scenario.goal
+    elif key in BUILTIN_MAPS:
+        grid, default = builtin_map(key), None
+    else:
+        grid, default, key = load_map(key), None, Path(key).stem
+    chosen = goal or default
+    if chosen is None:
+        tips = ", ".join(f"{g[0]:.2f} {g[1]:.2f}" for g in map_info(grid, goals=3).goals)
+        raise GoalError(f"--goal X Y is required with a map file (reachable goals: {tips})")
+    return grid, key, (float(chosen[0]), float(chosen[1]))
