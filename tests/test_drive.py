@@ -75,7 +75,7 @@ def test_events_file_round_trip_and_errors(tmp_path: Path) -> None:
         "{t: 1.0}\n",
     ):
         (tmp_path / "bad.yaml").write_text(bad)
-        with pytest.raises(EventsError, match="bad.yaml"):
+        with pytest.raises(EventsError, match=r"bad\.yaml"):
             load_events(tmp_path / "bad.yaml")
     with pytest.raises(EventsError, match="not found"):
         load_events(tmp_path / "missing.yaml")
@@ -125,7 +125,7 @@ def test_refused_goal_is_not_recorded() -> None:
 def test_coordinator_switch_takes_effect() -> None:
     """Driving at the wall behind the start: without a coordinator the chair hits it; switched
     to the scenario's QP after 0.2 s, it stops short."""
-    events = [{"t": 0.0, "press": "up"}, {"t": 4.0, "quit": True}]
+    events: list[dict[str, object]] = [{"t": 0.0, "press": "up"}, {"t": 4.0, "quit": True}]
     plain = DriveSession(_room(math.pi), "none")
     run_replay(plain, _events(*events))
     assert plain.collisions >= 1
@@ -162,9 +162,9 @@ def test_recorded_session_replays_to_the_same_trajectory(tmp_path: Path) -> None
     )
     # live-like: the goal's φ is built in a background thread, so it takes effect later
     source = iter(events)
-    pending = next(source)
+    pending: Event | None = next(source)
     wait_at = math.inf
-    while not first.quit:
+    while True:
         while pending is not None and pending.t <= first.time + 1e-9:
             first.handle(pending)
             if pending.kind == "click":
@@ -193,13 +193,14 @@ def test_background_build_keeps_the_chair_obeying_the_stick() -> None:
     session = DriveSession(_room(), "qp", background=True)
     session.handle(Event(0.0, "press", key="up"))
     session.handle(Event(0.0, "click", point=(8.5, 3.2)))
-    assert session.nav is None and session.pending is not None
-    assert "building φ" in session.pending.progress()
+    build = session.pending
+    assert build is not None and "building φ" in build.progress()
     session.tick()
     assert session.sim.log()["uhx"][0] > 0.0  # the stick counts while φ is built
-    assert session.pending is None or session.pending.wait(60.0)
+    assert build.wait(60.0)
     session.poll()
-    assert session.nav is not None and session.nav.goal == (8.5, 3.2)
+    nav = session.nav
+    assert nav is not None and nav.goal == (8.5, 3.2)
     assert session.events[-1].kind == "click" and session.events[-1].t == pytest.approx(
         session.time
     )

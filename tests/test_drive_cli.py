@@ -23,7 +23,14 @@ SHARED = Path(__file__).resolve().parents[1] / ".." / "shared" / "maps"
 HOUSE = SHARED / "aws_small_house" / "map.yaml"
 
 
-def test_drive_replays_an_events_file_headless(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def _untimed(path: Path) -> list[str]:
+    """The CSV's rows without the three wall-clock columns at the end."""
+    return [row.rsplit(",", 3)[0] for row in path.read_text().splitlines()]
+
+
+def test_drive_replays_an_events_file_headless(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     events = tmp_path / "e.yaml"
     events.write_text(
         "- {t: 0.0, press: up}\n- {t: 1.0, release: up}\n- {t: 1.5, click: [8.5, 3.2]}\n"
@@ -42,9 +49,11 @@ def test_drive_replays_an_events_file_headless(tmp_path: Path, capsys: pytest.Ca
     assert frame.get_size() == (1200, 700) and len(np.unique(pixels.reshape(-1, 3), axis=0)) > 20
     # the recorded session replays to the same trajectory
     again = tmp_path / "again"
-    assert main(["drive", "paper_room", "--events", str(out / "events.yaml"), "--out", str(again)]) == 0
-    strip = lambda p: [r.rsplit(",", 3)[0] for r in p.read_text().splitlines()]  # noqa: E731
-    assert strip(again / "trajectory.csv") == strip(out / "trajectory.csv")
+    assert (
+        main(["drive", "paper_room", "--events", str(out / "events.yaml"), "--out", str(again)])
+        == 0
+    )
+    assert _untimed(again / "trajectory.csv") == _untimed(out / "trajectory.csv")
 
 
 def test_drive_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -48,7 +48,9 @@ def test_same_seed_same_trajectory() -> None:
         for key in x:
             assert np.array_equal(x[key], y[key])
     obs_c, _, _ = _episode(a, 8)
-    assert not all(np.array_equal(x["ranges"], y["ranges"]) for x, y in zip(obs_a, obs_c, strict=False))
+    assert not all(
+        np.array_equal(x["ranges"], y["ranges"]) for x, y in zip(obs_a, obs_c, strict=False)
+    )
 
 
 def test_vector_env() -> None:
@@ -56,7 +58,7 @@ def test_vector_env() -> None:
     obs, _ = envs.reset(seed=3)
     assert obs["ranges"].shape[0] == 2 and obs["goal"].shape == (2, 2)
     for _ in range(5):
-        obs, reward, terminated, truncated, info = envs.step(envs.action_space.sample())
+        obs, reward, _, _, _ = envs.step(envs.action_space.sample())
     assert reward.shape == (2,) and envs.observation_space.contains(obs)
     envs.close()
 

@@ -34,10 +34,9 @@ def _load_grid(map_arg: str | None) -> tuple[OccupancyGrid, str]:
 
 
 def _cmd_navfn(args: argparse.Namespace) -> int:
+    from qpshare.apps.mapinfo import navfn_target
     from qpshare.apps.plotting import navigation_figure, save_figure
     from qpshare.planning.navigation import NavigationFunction
-
-    from qpshare.apps.mapinfo import navfn_target
 
     grid, name, goal = navfn_target(args.map, None if args.goal is None else tuple(args.goal))
     nav = NavigationFunction(

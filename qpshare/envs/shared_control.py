@@ -73,7 +73,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         QPShareError: The scenario has no goal, or the coordinator or render mode is unknown.
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array", "human"], "render_fps": 20}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 20}  # noqa: RUF012
 
     def __init__(
         self,
@@ -97,7 +97,9 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
                 f"unknown coordinator '{coordinator}'; choose one of {sorted(COORDINATORS)}"
             )
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise QPShareError(f"render_mode: expected None, 'rgb_array' or 'human', got {render_mode!r}")
+            raise QPShareError(
+                f"render_mode: expected None, 'rgb_array' or 'human', got {render_mode!r}"
+            )
         self.render_mode = render_mode
         self.safety_filter = safety_filter
         self.coordinator_name = coordinator if safety_filter else "none"
@@ -119,16 +121,17 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
 
             filt = PassThrough(chair)
         self.sim.coordinator = filt
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.dt)}
+        self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.sim.dt)}
         n = len(self.sim.laser.angles)
         big = np.float32(1e6)
         limits = np.array([chair.v_max, chair.omega_max], dtype=np.float32)
-        self.observation_space = spaces.Dict(
+        self._velocity_space = spaces.Box(-limits, limits, (2,), np.float32)
+        self.observation_space: spaces.Dict = spaces.Dict(  # type: ignore[assignment]
             {
                 "ranges": spaces.Box(0.0, self.sim.laser.range_max, (n,), np.float32),
                 "valid": spaces.MultiBinary(n),
                 "goal": spaces.Box(-big, big, (2,), np.float32),
-                "velocity": spaces.Box(-limits, limits, (2,), np.float32),
+                "velocity": self._velocity_space,
             }
         )
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -231,8 +234,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         d = np.asarray(nav.goal) - sim.q
         c, s = math.cos(th), math.sin(th)
         goal = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-        space = self.observation_space["velocity"]
-        assert isinstance(space, spaces.Box)
+        space = self._velocity_space
         velocity = np.clip(sim.state.nu, space.low, space.high)
         return {
             "ranges": ranges.astype(np.float32),

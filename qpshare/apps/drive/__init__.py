@@ -29,7 +29,20 @@ _NAMES = {
     "write_session": ".recorder",
 }
 
-__all__ = sorted(_NAMES)
+__all__ = [
+    "DriveResult",
+    "DriveSession",
+    "Event",
+    "EventsError",
+    "Layers",
+    "Renderer",
+    "drive",
+    "load_events",
+    "open_target",
+    "run_replay",
+    "save_events",
+    "write_session",
+]
 
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 

@@ -117,8 +117,9 @@ def parse_event(item: Any, where: str) -> Event:
         raise EventsError(f"{where}: expected a mapping like {{t: 0.0, press: up}}, got {item!r}")
     unknown = set(item) - {"t", "clicked", *KIND_KEYS}
     if unknown:
-        raise EventsError(f"{where}: unknown field(s) {sorted(unknown)}; expected t and one of "
-                          f"{list(KIND_KEYS)}")
+        raise EventsError(
+            f"{where}: unknown field(s) {sorted(unknown)}; expected t and one of {list(KIND_KEYS)}"
+        )
     kinds = [k for k in KIND_KEYS if k in item]
     if "t" not in item or len(kinds) != 1:
         raise EventsError(f"{where}: expected t and exactly one of {list(KIND_KEYS)}, got {item!r}")

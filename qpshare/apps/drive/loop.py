@@ -93,8 +93,8 @@ def draw_session(
     renderer.draw(
         surface,
         session.sim,
-        coordinator=f"{session.coordinator_name}  ({session.names.index(session.coordinator_name) + 1}"
-        f"/{len(session.names)})",
+        coordinator=f"{session.coordinator_name}  "
+        f"({session.names.index(session.coordinator_name) + 1}/{len(session.names)})",
         lines=lines,
         pending_goal=None if session.pending is None else session.pending.goal,
         layers=layers,
@@ -119,7 +119,7 @@ def run_live(
     dt = session.sim.dt
     paused = False
     origin = time.perf_counter() - session.time
-    while not session.quit:
+    while True:
         events, actions = source.poll()
         for event in events:
             session.handle(event)

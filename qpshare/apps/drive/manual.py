@@ -23,7 +23,7 @@ class PassThrough:
     chair: ChairParams = field(default_factory=ChairParams)
 
     def decide(self, tick: Tick) -> Decision:
-        """u = u_h, ν = J(θ)⁻¹ u_h; at rest without input."""
+        """The command u = u_h, ν = J(θ)⁻¹ u_h; at rest without input."""
         if tick.u_h is None:
             return Decision(np.zeros(2), np.zeros(2), Mode.IDLE, (), 0, SolverInfo("none"))
         u = np.array(tick.u_h, dtype=float)

@@ -128,6 +128,4 @@ class NavBuild:
         """A line for the window: the stage and the wall time spent so far."""
         spent = time.perf_counter() - self.started
         spinner = "|/-\\"[int(spent * 8) % 4]
-        return (
-            f"{spinner} building φ to ({self.goal[0]:.2f}, {self.goal[1]:.2f}) m: {spent:4.1f} s"
-        )
+        return f"{spinner} building φ to ({self.goal[0]:.2f}, {self.goal[1]:.2f}) m: {spent:4.1f} s"

@@ -299,7 +299,9 @@ class Renderer:
                 for g in grad:
                     out |= g[0] * ux + g[1] * uy > 0
                 img[out] = 0.7 * img[out] + 0.3 * np.array(RED)
-        surf = pygame.surfarray.make_surface(np.ascontiguousarray(img.astype(np.uint8).transpose(1, 0, 2)))
+        surf = pygame.surfarray.make_surface(
+            np.ascontiguousarray(img.astype(np.uint8).transpose(1, 0, 2))
+        )
         surface.blit(surf, at)
         pygame.draw.rect(surface, BLACK, box, 1)
         c = (at[0] + n // 2, at[1] + n // 2)
@@ -318,8 +320,14 @@ class Renderer:
         if decision is not None:
             self._arrow(surface, c, end(decision.u), GREEN)
         x = at[0] + 4
-        for word, colour in (("velocity plane:", BLACK), ("u_φ", BLUE), ("u_h", BLACK),
-                             ("u", GREEN), ("U_φ", BLUE), ("U_g excluded", RED)):
+        for word, colour in (
+            ("velocity plane:", BLACK),
+            ("u_φ", BLUE),
+            ("u_h", BLACK),
+            ("u", GREEN),
+            ("U_φ", BLUE),
+            ("U_g excluded", RED),
+        ):
             label = self.small.render(word, True, colour)
             surface.blit(label, (x, at[1] + n - 16))
             x += label.get_width() + 6

@@ -159,8 +159,11 @@ class DriveSession:
     # ------------------------------------------------------------------ events
 
     def handle(self, event: Event) -> None:
-        """Apply one event now; every event but a click is recorded at once (a click when its
-        goal takes effect, see :meth:`poll`)."""
+        """Apply one event now.
+
+        Every event but a click is recorded at once; a click when its goal takes effect (see
+        :meth:`poll`).
+        """
         if event.kind != "click":
             self.events.append(Event(self.time, event.kind, event.key, stick=event.stick))
         if event.kind in ("press", "release", "stick"):
