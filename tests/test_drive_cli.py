@@ -120,3 +120,25 @@ def test_live_source_turns_pygame_input_into_events() -> None:
         assert np.allclose(events[2].point, (8.5, 3.2), atol=renderer.grid.resolution * 1.5)
     finally:
         pygame.display.quit()
+
+
+def test_live_loop_runs_in_real_time_and_stops_at_once(tmp_path: Path) -> None:
+    import threading
+    import time
+
+    from qpshare.apps.drive.loop import drive
+
+    def person() -> None:
+        time.sleep(0.8)
+        pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_UP))
+        time.sleep(0.5)
+        pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_ESCAPE))
+
+    threading.Thread(target=person, daemon=True).start()
+    start = time.perf_counter()
+    result = drive("paper_room", out=tmp_path)
+    wall = time.perf_counter() - start
+    kinds = [e.kind for e in result.session.events]
+    assert kinds == ["press", "quit"]
+    assert 0.3 <= result.session.time <= wall + 0.05  # paced by the clock, never ahead of it
+    assert (tmp_path / "events.yaml").is_file() and (tmp_path / "frame.png").is_file()

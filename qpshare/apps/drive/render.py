@@ -4,9 +4,9 @@ The picture: the map (free white, occupied black, unknown grey), φ's contours e
 :attr:`Renderer.contour_step` metres, the laser's beams and returns, the returns whose obstacle
 rows are active (orange), the chair's disc around q with its heading, the stick's u_h (black)
 and the commanded u (green) as arrows from q, the goal; a side panel with the velocity plane of
-Figs. 3–5 (the velocities U_φ and the active U_g exclude shaded, u_φ blue, u_h black, u green)
-and the state in words.  The same :class:`Renderer` draws the drive window and the Gymnasium
-environment's ``rgb_array`` frames.
+Figs. 3–5 (shaded: the velocities U_φ and the active U_g exclude, with the coordinator's
+barrier offsets; u_φ blue, u_h black, u green) and the state in words.  The same
+:class:`Renderer` draws the drive window and the Gymnasium environment's ``rgb_array`` frames.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np
 import pygame
 from numpy.typing import NDArray
 
-from qpshare.control.constraints import ObstacleConstraint
+from qpshare.control.constraints import DEFAULT_C_MIN, ObstacleConstraint
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.planning.navigation import NavigationFunction
 from qpshare.sim.simulator import Simulator
@@ -85,6 +85,17 @@ def _contour_image(nav: NavigationFunction, step: float) -> NDArray[np.uint8]:
     rgba[ok] = (*BLUE, 18)
     rgba[edge] = (*BLUE, 90)
     return rgba
+
+
+def _obstacle_rows(sim: Simulator) -> ObstacleConstraint:
+    """The obstacle rows of the simulator's coordinator (the paper's rows without one)."""
+    c = sim.coordinator
+    return ObstacleConstraint(
+        sim.chair,
+        float(getattr(c, "delta", 0.5)),
+        float(getattr(c, "barrier_gain", 0.0)),
+        float(getattr(c, "c_min", DEFAULT_C_MIN)),
+    )
 
 
 class Renderer:
@@ -208,8 +219,7 @@ class Renderer:
         if tick is not None and show.returns and len(tick.obstacles):
             for p in self.to_screen(tick.obstacles):
                 pygame.draw.circle(surface, RED, (round(p[0]), round(p[1])), 2)
-            delta = float(getattr(sim.coordinator, "delta", 0.5))
-            grad, clearance = ObstacleConstraint(sim.chair, delta).active(tick)
+            grad, clearance = _obstacle_rows(sim).active(tick)
             if len(grad):
                 active = tick.q + grad * (clearance + sim.chair.radius)[:, None]
                 for p in self.to_screen(active):
@@ -289,15 +299,14 @@ class Renderer:
         ux, uy = np.meshgrid(axis, -axis, indexing="xy")
         img = np.full((n, n, 3), 255, dtype=np.float64)
         if tick is not None:
-            delta = float(getattr(sim.coordinator, "delta", 0.5))
-            grad, _ = ObstacleConstraint(sim.chair, delta).active(tick)
             if tick.grad_phi is not None:
                 out = tick.grad_phi[0] * ux + tick.grad_phi[1] * uy > 0
                 img[out] = 0.75 * img[out] + 0.25 * np.array(BLUE)
-            if len(grad):
+            rows = _obstacle_rows(sim).rows(tick)
+            if rows is not None:
                 out = np.zeros(ux.shape, dtype=bool)
-                for g in grad:
-                    out |= g[0] * ux + g[1] * uy > 0
+                for g, h in zip(rows.G, rows.h, strict=True):
+                    out |= g[0] * ux + g[1] * uy > h
                 img[out] = 0.7 * img[out] + 0.3 * np.array(RED)
         surf = pygame.surfarray.make_surface(
             np.ascontiguousarray(img.astype(np.uint8).transpose(1, 0, 2))
