@@ -204,3 +204,39 @@ def test_background_build_keeps_the_chair_obeying_the_stick() -> None:
     assert session.events[-1].kind == "click" and session.events[-1].t == pytest.approx(
         session.time
     )
+
+
+def test_control_planning_sim_and_the_session_do_not_load_pygame_or_gymnasium() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, qpshare.control, qpshare.planning, qpshare.sim\n"
+        "import qpshare.control.coordinators, qpshare.sim.simulator\n"
+        "import qpshare.apps.drive.session, qpshare.apps.drive.events, qpshare.apps.cli\n"
+        "print(sorted(m for m in ('pygame', 'gymnasium') if m in sys.modules))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_velocity_plane_clip_matches_brute_force() -> None:
+    from matplotlib.path import Path as MplPath
+
+    from qpshare.apps.drive.render import _clip
+
+    rng = np.random.default_rng(5)
+    square = np.array([[-1.1, -1.1], [1.1, -1.1], [1.1, 1.1], [-1.1, 1.1]])
+    samples = rng.uniform(-1.1, 1.1, (4000, 2))
+    for _ in range(20):
+        k = int(rng.integers(1, 8))
+        angles = rng.uniform(0, 2 * np.pi, k)
+        G = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+        h = rng.uniform(-0.3, 0.8, k)
+        poly = _clip(square, G, h)
+        inside = np.all(samples @ G.T <= h, axis=1)
+        if len(poly) < 3:
+            assert inside.mean() < 0.01
+            continue
+        got = MplPath(poly).contains_points(samples)
+        assert np.mean(got != inside) < 0.005  # only samples on the boundary may differ

@@ -186,6 +186,8 @@ def drive(
     try:
         session = DriveSession(scenario, coordinator, background=events is None)
         renderer = Renderer(scenario.grid, size)
+        if renderer.map_px[1] < size[1] - 1:  # a wide map: no empty band below it
+            renderer = Renderer(scenario.grid, (size[0], max(560, renderer.map_px[1])))
         if events is None:
             run_live(session, renderer, dead_zone=dead_zone)
         else:

@@ -98,6 +98,36 @@ def _obstacle_rows(sim: Simulator) -> ObstacleConstraint:
     )
 
 
+def _tint(colour: tuple[int, int, int], weight: float) -> tuple[int, int, int]:
+    r, g, b = (round(255 * (1.0 - weight) + weight * v) for v in colour)
+    return r, g, b
+
+
+def _shift(p: tuple[int, int], by: tuple[int, int]) -> tuple[int, int]:
+    return p[0] - by[0], p[1] - by[1]
+
+
+def _clip(
+    polygon: NDArray[np.float64], G: NDArray[np.float64], h: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """The convex polygon (k, 2) cut to ``G u <= h``, row by row (Sutherland–Hodgman)."""
+    poly = polygon
+    for g, b in zip(G, h, strict=True):
+        if len(poly) == 0:
+            break
+        side = poly @ g - b
+        out = []
+        for i in range(len(poly)):
+            j = (i + 1) % len(poly)
+            if side[i] <= 0.0:
+                out.append(poly[i])
+            if (side[i] <= 0.0) != (side[j] <= 0.0):
+                t = side[i] / (side[i] - side[j])
+                out.append(poly[i] + t * (poly[j] - poly[i]))
+        poly = np.array(out).reshape(-1, 2)
+    return poly
+
+
 class Renderer:
     """Draws a :class:`~qpshare.sim.simulator.Simulator` onto a pygame surface.
 
@@ -295,32 +325,35 @@ class Renderer:
         n = INSET
         box = pygame.Rect(at[0], at[1], n, n)
         tick, decision = sim.last_tick, sim.last_decision
-        axis = np.linspace(-SPAN, SPAN, n)
-        ux, uy = np.meshgrid(axis, -axis, indexing="xy")
-        img = np.full((n, n, 3), 255, dtype=np.float64)
-        if tick is not None:
-            if tick.grad_phi is not None:
-                out = tick.grad_phi[0] * ux + tick.grad_phi[1] * uy > 0
-                img[out] = 0.75 * img[out] + 0.25 * np.array(BLUE)
-            rows = _obstacle_rows(sim).rows(tick)
-            if rows is not None:
-                out = np.zeros(ux.shape, dtype=bool)
-                for g, h in zip(rows.G, rows.h, strict=True):
-                    out |= g[0] * ux + g[1] * uy > h
-                img[out] = 0.7 * img[out] + 0.3 * np.array(RED)
-        surf = pygame.surfarray.make_surface(
-            np.ascontiguousarray(img.astype(np.uint8).transpose(1, 0, 2))
-        )
-        surface.blit(surf, at)
-        pygame.draw.rect(surface, BLACK, box, 1)
-        c = (at[0] + n // 2, at[1] + n // 2)
-        pygame.draw.line(surface, GREY, (at[0], c[1]), (at[0] + n, c[1]), 1)
-        pygame.draw.line(surface, GREY, (c[0], at[1]), (c[0], at[1] + n), 1)
         k = n / (2 * SPAN)
+        c = (at[0] + n // 2, at[1] + n // 2)
 
         def end(u: Any) -> tuple[int, int]:
             return round(c[0] + k * float(u[0])), round(c[1] - k * float(u[1]))
 
+        square = np.array([[-SPAN, -SPAN], [SPAN, -SPAN], [SPAN, SPAN], [-SPAN, SPAN]])
+        surf = pygame.Surface((n, n), pygame.SRCALPHA)
+        surf.fill((*WHITE, 255))
+        local = (at[0], at[1])
+        if tick is not None:
+            rows = _obstacle_rows(sim).rows(tick)
+            if rows is not None:
+                surf.fill((*_tint(RED, 0.3), 255))
+                feasible = _clip(square, rows.G, rows.h)
+                if len(feasible) >= 3:
+                    pygame.draw.polygon(surf, WHITE, [_shift(end(p), local) for p in feasible])
+            if tick.grad_phi is not None:
+                excluded = _clip(square, -tick.grad_phi.reshape(1, 2), np.zeros(1))
+                if len(excluded) >= 3:
+                    layer = pygame.Surface((n, n), pygame.SRCALPHA)
+                    pygame.draw.polygon(
+                        layer, (*BLUE, 64), [_shift(end(p), local) for p in excluded]
+                    )
+                    surf.blit(layer, (0, 0))
+        surface.blit(surf, at)
+        pygame.draw.rect(surface, BLACK, box, 1)
+        pygame.draw.line(surface, GREY, (at[0], c[1]), (at[0] + n, c[1]), 1)
+        pygame.draw.line(surface, GREY, (c[0], at[1]), (c[0], at[1] + n), 1)
         if tick is not None:
             if tick.u_phi is not None:
                 self._arrow(surface, c, end(tick.u_phi), BLUE)
