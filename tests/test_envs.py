@@ -34,7 +34,7 @@ def test_registered_and_passes_the_checker() -> None:
     assert ENV_ID in gym.registry
     env = gym.make(ENV_ID, scenario="paper_room", safety_filter=True, render_mode="rgb_array")
     check_env(env.unwrapped, skip_render_check=False)
-    check_env(SharedControlEnv("corridor_doorway"))
+    check_env(gym.make(ENV_ID, scenario="corridor_doorway").unwrapped)
     assert qpshare.envs.SharedControlEnv is SharedControlEnv
 
 
@@ -114,3 +114,18 @@ def test_the_filter_prevents_the_random_policy_s_collisions() -> None:
         collisions[on] = reasons.count("collision")
     assert collisions[True] == 0
     assert collisions[False] >= 3
+
+
+def test_human_mode_opens_the_drive_window() -> None:
+    import pygame
+
+    from qpshare.envs.rendering import FRAME_SIZE
+
+    env = gym.make(ENV_ID, scenario="paper_room", render_mode="human")
+    env.reset(seed=0)
+    env.step(np.array([0.5, 0.0], dtype=np.float32))
+    window = pygame.display.get_surface()
+    assert window is not None and window.get_size() == FRAME_SIZE
+    assert len(np.unique(pygame.surfarray.array3d(window).reshape(-1, 3), axis=0)) > 20
+    env.close()
+    assert not pygame.display.get_init()

@@ -23,9 +23,17 @@ def add_drive_parser(sub: Any) -> argparse.ArgumentParser:
         metavar="SCENARIO | MAP.yaml",
         help="built-in scenario or map name, scenario file or ROS map YAML (paper_room)",
     )
-    p.add_argument("--coordinator", help="coordinator to start with (the scenario's)")
+    p.add_argument(
+        "--coordinator",
+        help="coordinator to start with: paper, qp, qp-paper, qp-limits, qp-barrier or none "
+        "(the stick straight to the chair); the scenario's own by default",
+    )
     p.add_argument("--events", metavar="FILE", help="replay this events YAML headless")
-    p.add_argument("--out", help="output folder (runs/drive-<scenario>)")
+    p.add_argument(
+        "--out",
+        help="output folder of events.yaml, trajectory.csv, summary.json, frame.png "
+        "(runs/drive-<scenario>)",
+    )
     p.add_argument(
         "--dead-zone", type=float, default=0.15, help="controller stick dead zone (0.15)"
     )

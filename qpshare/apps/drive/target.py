@@ -8,7 +8,7 @@ import yaml
 
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import load_map
-from qpshare.sim.scenarios import BUILTIN_SCENARIOS, Scenario, load_scenario
+from qpshare.sim.scenarios import BUILTIN_SCENARIOS, COORDINATORS, Scenario, load_scenario
 
 from ..mapinfo import map_info
 
@@ -30,7 +30,8 @@ def open_target(target: str | None) -> Scenario:
     Args:
         target: A built-in scenario name or scenario file; a built-in map name or ROS map YAML
             file (the chair starts at rest in the roomiest cell of the largest free region,
-            facing +x, without a goal, in a 120 s scenario); None for ``paper_room``.
+            facing +x, without a goal, with the ``qp`` coordinator, in a 120 s scenario);
+            None for ``paper_room``.
 
     Returns:
         The scenario.
@@ -53,6 +54,7 @@ def open_target(target: str | None) -> Scenario:
                 "map": name if builtin else str(path.resolve()),
                 "start": [x, y, 0.0],
                 "duration": 120.0,
+                "coordinator": dict(COORDINATORS["qp"]),
             }
         )
     return load_scenario(name)
