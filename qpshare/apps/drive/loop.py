@@ -178,6 +178,8 @@ def drive(
     """
     from .target import open_target
 
+    if not 0.0 <= dead_zone < 1.0:
+        raise ValueError(f"dead zone: expected a value in [0, 1), got {dead_zone}")
     scenario = open_target(target)
     if events is not None:
         headless()
