@@ -142,3 +142,29 @@ def test_live_loop_runs_in_real_time_and_stops_at_once(tmp_path: Path) -> None:
     assert kinds == ["press", "quit"]
     assert 0.3 <= result.session.time <= wall + 0.05  # paced by the clock, never ahead of it
     assert (tmp_path / "events.yaml").is_file() and (tmp_path / "frame.png").is_file()
+
+
+def test_zoomed_view_follows_the_chair_and_clicks_land_where_they_point() -> None:
+    from qpshare.apps.drive.render import Renderer
+    from qpshare.apps.drive.session import DriveSession
+    from qpshare.apps.drive.target import open_target
+
+    session = DriveSession(open_target(str(HOUSE)))
+    session.tick()
+    renderer = Renderer(session.scenario.grid)
+    whole = renderer.to_screen(session.sim.q)
+    renderer.set_zoom(4.0, session.sim.q)
+    surface = pygame.Surface(renderer.size)
+    renderer.draw(surface, session.sim)
+    centre = renderer.to_screen(session.sim.q)
+    assert np.allclose(centre, np.array(renderer.map_px) / 2, atol=1.0)  # the chair in the middle
+    assert not np.allclose(centre, whole)
+    rng = np.random.default_rng(0)
+    for x, y in rng.uniform(0, renderer.map_px, (20, 2)):
+        point = renderer.to_world(x, y)
+        assert point is not None and np.allclose(renderer.to_screen(np.array(point)), (x, y))
+    below = int(centre[1] + 0.5 * session.scenario.chair.radius * renderer.px_per_m)
+    pixel = surface.get_at((int(centre[0]), below))  # the heading and arrows point elsewhere
+    assert tuple(pixel)[:3] == (120, 170, 230)  # the chair's disc is drawn there
+    renderer.set_zoom(0.5)
+    assert renderer.zoom == 1.0 and renderer.view == (0.0, 0.0)

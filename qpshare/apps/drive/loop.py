@@ -9,6 +9,7 @@ function is built at once, so the same events give the same trajectory.
 
 from __future__ import annotations
 
+import textwrap
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -25,11 +26,13 @@ from .source import FileSource, LiveSource
 __all__ = ["HELP", "DriveResult", "drive", "run_live", "run_replay"]
 
 MAX_CATCH_UP = 5
+ZOOM_STEP = 1.5
 HELP = (
     "arrows / WASD or a controller: stick",
     "left click: goal   right click: clear goal",
     "c or 1-9: coordinator   space: pause   n: step",
     "l laser  r returns  p φ  v inset  h help",
+    "+ / -: zoom in and out (the view follows the chair)",
     "Esc / q: stop at once",
 )
 
@@ -74,7 +77,7 @@ def _panel_lines(session: DriveSession, controllers: Sequence[str]) -> list[str]
     if controllers:
         lines.append(f"controller: {controllers[0][:28]}")
     if session.message:
-        lines.append(session.message[:40])
+        lines += textwrap.wrap(session.message, 40)[:3]
     return lines
 
 
@@ -132,6 +135,9 @@ def run_live(
                 step = paused
             elif action.startswith("layer:"):
                 layers.toggle(action.removeprefix("layer:"))
+            elif action.startswith("zoom:"):
+                factor = ZOOM_STEP if action == "zoom:in" else 1.0 / ZOOM_STEP
+                renderer.set_zoom(renderer.zoom * factor, session.sim.q)
         if session.quit:
             break
         session.poll()

@@ -148,15 +148,63 @@ class Renderer:
         self.size = size
         self.contour_step = contour_step
         rows, cols = grid.shape
-        self.scale = min((size[0] - PANEL) / cols, size[1] / rows)
-        """Pixels per cell."""
+        self.base_scale = min((size[0] - PANEL) / cols, size[1] / rows)
+        """Pixels per cell with the whole map in view."""
+        self.scale = self.base_scale
+        """Pixels per cell now."""
+        self.zoom = 1.0
+        self.view = (0.0, 0.0)
+        """Grid coordinates (col, row) [cells] of the view's lower-left corner."""
         self.map_px = (max(1, round(cols * self.scale)), max(1, round(rows * self.scale)))
         img = np.ascontiguousarray(np.flipud(_map_image(grid)).transpose(1, 0, 2))
-        self._map = pygame.transform.scale(pygame.surfarray.make_surface(img), self.map_px)
+        self._cells = pygame.surfarray.make_surface(img)
         self._contours: tuple[int, pygame.Surface] | None = None
+        self._scaled: dict[str, tuple[Any, pygame.Surface, tuple[int, int]]] = {}
         self.font = pygame.font.Font(None, 20)
         self.small = pygame.font.Font(None, 17)
-        self.px_per_m = self.scale / grid.resolution
+
+    @property
+    def px_per_m(self) -> float:
+        """Pixels per metre now."""
+        return self.scale / self.grid.resolution
+
+    # ------------------------------------------------------------------ view
+
+    def set_zoom(self, zoom: float, centre: Any = None) -> None:
+        """Zoom in (1 shows the whole map, at most 16) around a world point [m]."""
+        self.zoom = float(min(max(zoom, 1.0), 16.0))
+        self.scale = self.base_scale * self.zoom
+        self.follow(centre)
+
+    def follow(self, point: Any) -> None:
+        """Centre the view on a world point [m] as far as the map's edges allow."""
+        if self.zoom == 1.0 or point is None:
+            self.view = (0.0, 0.0)
+            return
+        rows, cols = self.grid.shape
+        g = self.grid.world_to_grid(np.asarray(point, dtype=float))
+        w, h = self.map_px[0] / self.scale, self.map_px[1] / self.scale
+        self.view = (
+            float(min(max(g[0] - w / 2, 0.0), cols - w)),
+            float(min(max(g[1] - h / 2, 0.0), rows - h)),
+        )
+
+    def _blit_cells(self, surface: pygame.Surface, cells: pygame.Surface, key: str) -> None:
+        """Blit the part in view of a one-pixel-per-cell picture of the map, scaled."""
+        rows, cols = self.grid.shape
+        vx, vy = self.view
+        c0, r0 = math.floor(vx), math.floor(vy)
+        c1 = min(cols, math.ceil(vx + self.map_px[0] / self.scale))
+        r1 = min(rows, math.ceil(vy + self.map_px[1] / self.scale))
+        state = (id(cells), c0, r0, c1, r1, self.scale)
+        cached = self._scaled.get(key)
+        if cached is None or cached[0] != state:
+            sub = cells.subsurface((c0, rows - r1, c1 - c0, r1 - r0))
+            size = (max(1, round((c1 - c0) * self.scale)), max(1, round((r1 - r0) * self.scale)))
+            where = (round((c0 - vx) * self.scale), self.map_px[1] - round((r1 - vy) * self.scale))
+            cached = (state, pygame.transform.scale(sub, size), where)
+            self._scaled[key] = cached
+        surface.blit(cached[1], cached[2])
 
     # ------------------------------------------------------------------ frames
 
@@ -164,15 +212,17 @@ class Renderer:
         """Screen pixels (..., 2) of world points (..., 2) [m]."""
         g = self.grid.world_to_grid(points)
         out = np.empty_like(g)
-        out[..., 0] = g[..., 0] * self.scale
-        out[..., 1] = self.map_px[1] - g[..., 1] * self.scale
+        out[..., 0] = (g[..., 0] - self.view[0]) * self.scale
+        out[..., 1] = self.map_px[1] - (g[..., 1] - self.view[1]) * self.scale
         return out
 
     def to_world(self, x: float, y: float) -> tuple[float, float] | None:
         """The world point [m] under a screen pixel, or None off the map."""
         if not (0 <= x < self.map_px[0] and 0 <= y < self.map_px[1]):
             return None
-        g = np.array([x / self.scale, (self.map_px[1] - y) / self.scale])
+        g = np.array(
+            [x / self.scale + self.view[0], (self.map_px[1] - y) / self.scale + self.view[1]]
+        )
         w = self.grid.grid_to_world(g)
         return float(w[0]), float(w[1])
 
@@ -188,7 +238,7 @@ class Renderer:
             alpha = pygame.surfarray.pixels_alpha(surf)
             alpha[...] = rgba[..., 3]
             del alpha
-            self._contours = (id(nav), pygame.transform.scale(surf, self.map_px))
+            self._contours = (id(nav), surf)
         return self._contours[1]
 
     def _arrow(
@@ -231,9 +281,12 @@ class Renderer:
         """
         show = layers or Layers()
         surface.fill(PANEL_BG)
-        surface.blit(self._map, (0, 0))
+        if self.zoom > 1.0:
+            self.follow(sim.q)
+        surface.set_clip(pygame.Rect(0, 0, *self.map_px))
+        self._blit_cells(surface, self._cells, "map")
         if sim.nav is not None and show.contours:
-            surface.blit(self._contour_surface(sim.nav), (0, 0))
+            self._blit_cells(surface, self._contour_surface(sim.nav), "contours")
         self._draw_objects(surface, sim)
         tick, scan = sim.last_tick, sim.last_scan
         if len(trail) > 1:
@@ -261,6 +314,7 @@ class Renderer:
                 pygame.draw.circle(surface, BLUE, c, 7, width)
                 pygame.draw.circle(surface, WHITE, c, 2)
         self._draw_chair(surface, sim)
+        surface.set_clip(None)
         self._draw_panel(surface, sim, coordinator, lines, show, help_lines)
 
     def _draw_objects(self, surface: pygame.Surface, sim: Simulator) -> None:

@@ -250,7 +250,7 @@ class DriveSession:
         arrival, a right click or a new goal [s], None for not yet), ``coordinators`` (each
         switch) and ``reached`` (whether the last goal was reached).
         """
-        self.sim.reason = "quit" if self.quit else "running"
+        self.sim.reason = "quit" if self.quit else "timeout"
         episode = self.sim.episode()
         self.sim.reason = ""
         episode.metrics["goals"] = [dict(g) for g in self.goals]

@@ -21,7 +21,15 @@ __all__ = ["LAYER_KEYS", "QUIT_KEYS", "WINDOW_KEYS", "FileSource", "LiveSource"]
 LAYER_KEYS = {"l": "laser", "r": "returns", "p": "contours", "v": "inset", "h": "help"}
 """Keys that toggle a layer of the picture."""
 
-WINDOW_KEYS = {"space": "pause", "n": "step", **{k: f"layer:{v}" for k, v in LAYER_KEYS.items()}}
+WINDOW_KEYS = {
+    "space": "pause",
+    "n": "step",
+    "=": "zoom:in",
+    "[+]": "zoom:in",
+    "-": "zoom:out",
+    "[-]": "zoom:out",
+    **{k: f"layer:{v}" for k, v in LAYER_KEYS.items()},
+}
 """Keys the window handles itself (they do not change the simulation)."""
 
 QUIT_KEYS = ("escape", "q")
