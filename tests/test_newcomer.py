@@ -65,10 +65,10 @@ def test_help_lists_scenarios_coordinators_and_benchmarks(tmp_path: Path) -> Non
     bench = " ".join(_cli("bench", "--help", cwd=tmp_path).stdout.split())
     assert "navfn: navigation function" in bench and "tick: the parts" in bench
     navfn = " ".join(_cli("navfn", "--help", cwd=tmp_path).stdout.split())
-    assert "paper_room 8.5 3.2" in navfn
+    assert "default: the built-in scenario's; required with a map file" in navfn
 
 
-def test_navfn_takes_builtin_map_names_without_a_goal(tmp_path: Path) -> None:
+def test_navfn_takes_builtin_names_without_a_goal(tmp_path: Path) -> None:
     out = tmp_path / "door.png"
     assert main(["navfn", "corridor_doorway", "--out", str(out)]) == 0
     assert out.stat().st_size > 1000

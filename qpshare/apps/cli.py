@@ -24,9 +24,6 @@ if TYPE_CHECKING:
 
 __all__ = ["main"]
 
-BUILTIN_GOALS = {"paper_room": (8.5, 3.2), "corridor_doorway": (10.5, 3.0)}
-"""Default goal of ``qpshare navfn`` on each built-in map: that of its built-in scenario [m]."""
-
 
 def _seed(text: str) -> int:
     """A seed: a non-negative integer (argparse names the option in its error)."""
@@ -53,16 +50,11 @@ def _load_grid(map_arg: str | None) -> tuple[OccupancyGrid, str]:
 
 
 def _cmd_navfn(args: argparse.Namespace) -> int:
+    from qpshare.apps.mapinfo import navfn_target
     from qpshare.apps.plotting import navigation_figure, save_figure
     from qpshare.planning.navigation import NavigationFunction
 
-    grid, name = _load_grid(args.map)
-    if args.goal is not None:
-        goal = (args.goal[0], args.goal[1])
-    elif name in BUILTIN_GOALS and (args.map is None or args.map in BUILTIN_MAPS):
-        goal = BUILTIN_GOALS[name]
-    else:
-        raise QPShareError("--goal X Y is required with a map file")
+    grid, name, goal = navfn_target(args.map, None if args.goal is None else tuple(args.goal))
     nav = NavigationFunction(
         grid,
         goal,
@@ -106,6 +98,19 @@ def _check_out_folder(out: Path, source: str, *, given: bool) -> None:
         raise QPShareError(
             f"{out} holds the results of {previous}, not of {source}; choose {option}"
         )
+
+
+def _cmd_map_info(args: argparse.Namespace) -> int:
+    from qpshare.apps.mapinfo import map_info
+
+    print(map_info(_load_grid(args.map)[0], args.radius, args.goals).report())
+    return 0
+
+
+def _cmd_drive(args: argparse.Namespace) -> int:
+    from qpshare.apps.drive.cli import run_drive_command
+
+    return run_drive_command(args)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -298,16 +303,16 @@ def _parser() -> argparse.ArgumentParser:
 
     nav = sub.add_parser("navfn", help="draw the navigation function of a map (the paper's Fig. 7)")
     nav.add_argument(
-        "map", nargs="?", help="ROS map_server YAML file or built-in map name (default paper_room)"
+        "map",
+        nargs="?",
+        help="ROS map_server YAML file, built-in map or scenario name (default paper_room)",
     )
     nav.add_argument(
         "--goal",
         nargs=2,
         type=float,
         metavar=("X", "Y"),
-        help="goal [m]; required with a map file (default on a built-in map: its scenario's "
-        + ", ".join(f"{k} {x:g} {y:g}" for k, (x, y) in BUILTIN_GOALS.items())
-        + ")",
+        help="goal [m] (default: the built-in scenario's; required with a map file)",
     )
     nav.add_argument(
         "--start",
@@ -350,6 +355,16 @@ def _parser() -> argparse.ArgumentParser:
         help="also write an animation: .gif (pillow) or .mp4 (needs ffmpeg on the PATH)",
     )
     run.set_defaults(func=_cmd_run)
+
+    info = sub.add_parser("map-info", help="a map's size, extents, free area, reachable goals")
+    info.add_argument("map", help="ROS map_server YAML file or built-in map name")
+    info.add_argument("--radius", type=float, default=0.35, help="chair radius [m] (0.35)")
+    info.add_argument("--goals", type=int, default=5, help="goals to suggest (5)")
+    info.set_defaults(func=_cmd_map_info)
+
+    from qpshare.apps.drive.cli import add_drive_parser
+
+    add_drive_parser(sub).set_defaults(func=_cmd_drive)
 
     from qpshare.sim.groups import GROUP_SCENARIOS
 
