@@ -35,7 +35,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
             episodes=2,
             users=["autonomous", "consistent"],
             coordinators=["paper", "qp-barrier"],
-            workers=1,
+            scheduler="serial",
             progress=False,
         )
         summary_path = folder / "study_summary.md"

@@ -12,21 +12,38 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["load_results", "paired_difference", "summarise", "to_markdown", "wilson"]
+__all__ = [
+    "coordinator_table",
+    "load_results",
+    "paired_difference",
+    "summarise",
+    "to_markdown",
+    "wilson",
+]
+
+_GRID = ("delta", "phi_limit_deg", "gamma_limit_deg", "barrier_gain", "c_min")
 
 
 def load_results(path: str | Path) -> pd.DataFrame:
-    """The study's rows with typed columns (``.csv`` or ``.csv.gz``).
+    """The study's rows with typed columns (``.csv``, ``.csv.gz`` or ``.parquet``).
+
+    Besides the file's columns: ``collided`` (any collision; at fault when the file has
+    ``collisions_at_fault``), ``stalled`` and ``failed`` (the run raised: see ``error``).
 
     Args:
         path: The CSV written by :func:`qpshare.apps.study.run_study`.
 
     Returns:
-        One row per (family, episode, user, coordinator).
+        One row per (family, episode, user, coordinator[, grid parameters]).
     """
-    df = pd.read_csv(path)
+    p = Path(path)
+    df = pd.read_parquet(p) if p.suffix == ".parquet" else pd.read_csv(p)
     df["reached"] = df["reached"].astype(str) == "True"
-    df["collided"] = df["collisions"] > 0
+    errors = df["error"] if "error" in df else pd.Series(math.nan, index=df.index)
+    df["failed"] = errors.notna() & (errors.astype(str) != "")
+    at_fault = "collisions_at_fault" in df and bool(df["collisions_at_fault"].notna().any())
+    df["collided"] = (df["collisions_at_fault"] if at_fault else df["collisions"]) > 0
+    df.attrs["collisions_at_fault"] = at_fault
     df["stalled"] = df["reason"] == "stalled"
     return df
 
@@ -45,9 +62,11 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
 def summarise(df: pd.DataFrame, by: tuple[str, ...] = ("coordinator",)) -> pd.DataFrame:
     """The study's figures per group.
 
-    Episodes, success (with its Wilson interval), collision and stall rates, median time to goal
+    Runs, success (with its Wilson interval), collision and stall rates, median time to goal
     of the runs that reached it, median minimum clearance, mean fidelity to the user, the share
     of ticks whose executed velocity violates a row of the paper, and the median solve time.
+    Runs that raised are left out of every figure (with a column ``errors`` counting them when
+    the file has an ``error`` column).
 
     Args:
         df: Rows from :func:`load_results`.
@@ -57,7 +76,8 @@ def summarise(df: pd.DataFrame, by: tuple[str, ...] = ("coordinator",)) -> pd.Da
         One row per group.
     """
     out = []
-    for key, g in df.groupby(list(by), sort=True):
+    for key, every in df.groupby(list(by), sort=True, dropna=False):
+        g = every[~every["failed"]]
         n = len(g)
         lo, hi = wilson(int(g["reached"].sum()), n)
         row = dict(zip(by, key if isinstance(key, tuple) else (key,), strict=True))
@@ -76,8 +96,46 @@ def summarise(df: pd.DataFrame, by: tuple[str, ...] = ("coordinator",)) -> pd.Da
                 "solve_us": 1e6 * g["solve_time_median"].median(),
             }
         )
+        if "error" in df:
+            row["errors"] = len(every) - n
         out.append(row)
     return pd.DataFrame(out)
+
+
+def coordinator_table(df: pd.DataFrame) -> str:
+    """The study's headline table by coordinator (and grid parameters), as markdown.
+
+    Success with its Wilson interval, collisions (at fault when the file reports it), stalls,
+    the median minimum clearance, and the runs that raised.
+
+    Args:
+        df: Rows from :func:`load_results`.
+
+    Returns:
+        A markdown table, one row per coordinator and combination of swept parameters.
+    """
+    by = ("coordinator", *(c for c in _GRID if c in df))
+    collided = "collisions at fault" if df.attrs.get("collisions_at_fault") else "collisions"
+    head = ["coordinator", *by[1:], "runs", "success", collided, "stalled", "clearance"]
+    head.append("errors")
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key, g in df.groupby(list(by), sort=True, dropna=False):
+        keys = key if isinstance(key, tuple) else (key,)
+        r = g[~g["failed"]]
+        n = len(r)
+        lo, hi = wilson(int(r["reached"].sum()), n)
+        cells = [str(keys[0]), *("–" if pd.isna(v) else f"{v:g}" for v in keys[1:])]
+        cells.append(str(n))
+        if n:
+            cells.append(f"{100 * r['reached'].mean():.1f}% ({100 * lo:.0f}–{100 * hi:.0f})")
+            cells.append(f"{100 * r['collided'].mean():.1f}%")
+            cells.append(f"{100 * r['stalled'].mean():.1f}%")
+            cells.append(f"{r['min_clearance'].median():.3f} m")
+        else:
+            cells += ["–"] * 4
+        cells.append(str(len(g) - n))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 def paired_difference(

@@ -158,19 +158,17 @@ def _cmd_group(args: argparse.Namespace) -> int:
 
 
 def _cmd_study(args: argparse.Namespace) -> int:
-    from qpshare.apps.study import run_study
+    from qpshare.apps.study import run_study, study_options, summary_path
 
-    out = run_study(
-        args.out,
-        families=args.families,
-        episodes=args.episodes,
-        users=args.users,
-        coordinators=args.coordinators,
-        workers=args.workers,
-        seed=args.seed,
-        progress=not args.quiet,
-    )
-    print(f"wrote {out}")
+    given = {k: getattr(args, k) for k in ("out", "episodes", "families", "users", "seed")}
+    given |= {k: getattr(args, k) for k in ("coordinators", "time_limit", "scheduler", "workers")}
+    options = study_options(args.file, given, parquet=args.parquet)
+    out = run_study(**options, force_new=args.force_new, progress=not args.quiet)
+    print(summary_path(out).read_text().split("\n", 2)[2], end="")
+    written = [out, summary_path(out)]
+    if options["parquet"]:
+        written.append(out.with_suffix(".parquet"))
+    print("wrote " + ", ".join(map(str, written)))
     return 0
 
 
@@ -272,16 +270,32 @@ def _parser() -> argparse.ArgumentParser:
     group.add_argument("--out", help="output folder (runs/<scenario>-<on|off>-seed<N>)")
     group.set_defaults(func=_cmd_group)
 
-    from qpshare.apps.study import FAMILIES, STUDY_COORDINATORS, USERS
+    from qpshare.apps.study import FAMILIES, STUDY_COORDINATORS, USERS, count_argument
 
     study = sub.add_parser("study", help="run or resume the QP-vs-paper comparison study")
-    study.add_argument("--out", default="runs/study.csv", help="CSV of results (runs/study.csv)")
-    study.add_argument("--episodes", type=int, default=200, help="episodes per map family (200)")
-    study.add_argument("--families", nargs="+", default=list(FAMILIES), choices=list(FAMILIES))
-    study.add_argument("--users", nargs="+", default=list(USERS), choices=list(USERS))
-    study.add_argument("--coordinators", nargs="+", default=list(STUDY_COORDINATORS))
-    study.add_argument("--workers", type=int, help="processes (all cores)")
-    study.add_argument("--seed", type=int, default=0, help="seed of the study (0)")
+    study.add_argument("--file", help="study file (YAML): families, users, grids...; options win")
+    study.add_argument("--out", help="CSV of results (runs/study.csv)")
+    study.add_argument("--episodes", type=count_argument, help="episodes per map family (200)")
+    study.add_argument("--families", nargs="+", choices=list(FAMILIES))
+    study.add_argument("--users", nargs="+", choices=list(USERS))
+    study.add_argument("--coordinators", nargs="+", help=f"({' '.join(STUDY_COORDINATORS)})")
+    study.add_argument("--seed", type=int, help="seed of the study (0)")
+    study.add_argument(
+        "--time-limit", type=float, metavar="S", help="cap on each episode's duration [s]"
+    )
+    study.add_argument(
+        "--scheduler",
+        metavar="local|ADDRESS",
+        help="a Dask cluster of this machine (local, the default) or a scheduler's address "
+        "(tcp://host:8786); serial runs in this process",
+    )
+    study.add_argument(
+        "--workers", type=count_argument, help="worker processes of local (all cores)"
+    )
+    study.add_argument(
+        "--force-new", action="store_true", help="start a new file over an existing one"
+    )
+    study.add_argument("--parquet", action="store_true", help="also write a Parquet copy")
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=_cmd_study)
 

@@ -1,24 +1,16 @@
-"""The comparison study: seeded episodes over maps x users x coordinators, to a tidy CSV.
+"""The episodes of the comparison study: seeded geometry, shared by every user and coordinator.
 
 An *episode* is a map family and an index: from them a seed fixes the start, the goal, the
 unmodelled obstacles (static ones near the planned path, and with probability 0.5 a person who
 walks across it) and the sensor noise.  Every user model and every coordinator drive the same
-episode, so the comparison is paired.  An episode is one task: its navigation function is built
-once and all its rows are written together, as soon as it finishes, so an interrupted study
-loses at most the tasks under way and resumes where it stopped.
+episode, so the comparison is paired.
 """
 
 from __future__ import annotations
 
-import csv
 import math
-import os
-import time
-from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from multiprocessing import get_context
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,17 +21,16 @@ from qpshare.errors import GoalError, QPShareError
 from qpshare.planning.builtin_maps import builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import NavigationFunction
-from qpshare.sim.scenarios import COORDINATORS, load_scenario, resolve_shared_map
+from qpshare.sim.scenarios import resolve_shared_map
 
 __all__ = [
     "FAMILIES",
-    "METRIC_COLUMNS",
+    "STALL_TIME",
     "STUDY_COORDINATORS",
     "USERS",
     "EpisodePlan",
     "plan_episode",
-    "run_episode_task",
-    "run_study",
+    "user_spec",
 ]
 
 FAMILIES: dict[str, str] = {
@@ -52,25 +43,6 @@ FAMILIES: dict[str, str] = {
 
 USERS = ("autonomous", "consistent", "deviating", "careless", "noisy", "tremor")
 STUDY_COORDINATORS = ("paper", "qp-paper", "qp-limits", "qp-barrier")
-METRIC_COLUMNS = (
-    "reached",
-    "reason",
-    "time",
-    "path_length",
-    "min_clearance",
-    "collisions",
-    "mean_deviation",
-    "user_ticks",
-    "interventions",
-    "goal_progress",
-    "violated_ticks",
-    "max_violation",
-    "solve_time_median",
-    "solve_time_p99",
-    "ticks",
-)
-KEY_COLUMNS = ("family", "episode", "user", "coordinator")
-COLUMNS = (*KEY_COLUMNS, "seed", *METRIC_COLUMNS, "wall_time")
 _NAV = {"clearance_weight": 2.0, "clearance_distance": 0.8}
 STALL_TIME = 10.0
 """An episode in which q moves less than 5 cm in this long ends as "stalled" (a deadlock)."""
@@ -279,144 +251,3 @@ def user_spec(user: str, plan: EpisodePlan) -> dict[str, Any]:
             return {"type": "careless", "target": list(c), "start": start, "stop": start + 5.0}
         return {"type": "careless", "start": start, "stop": start + 3.0}
     raise QPShareError(f"unknown user model '{user}'; choose one of {USERS}")
-
-
-def run_episode_task(
-    task: tuple[str, int, int, tuple[str, ...], tuple[str, ...]],
-) -> list[dict[str, Any]]:
-    """Run one episode with every user and coordinator (one worker's unit of work).
-
-    Args:
-        task: (family, episode, base seed, users, coordinators).
-
-    Returns:
-        One row per (user, coordinator), with :data:`COLUMNS`.
-    """
-    family, episode, base_seed, users, coordinators = task
-    plan = plan_episode(family, episode, base_seed)
-    rows = []
-    base = load_scenario(dict(plan.spec, user={"type": "autonomous"}))
-    for user in users:
-        spec = user_spec(user, plan)
-        for name in coordinators:
-            scenario = base.with_coordinator(COORDINATORS[name])
-            scenario.user_spec = spec
-            t0 = time.perf_counter()
-            sim = scenario.simulator()
-            sim.stall_time = STALL_TIME
-            ep = sim.run(plan.seed)
-            row: dict[str, Any] = {
-                "family": family,
-                "episode": episode,
-                "user": user,
-                "coordinator": name,
-                "seed": plan.seed,
-            }
-            row.update({k: ep.metrics[k] for k in METRIC_COLUMNS})
-            row["wall_time"] = time.perf_counter() - t0
-            rows.append(row)
-    return rows
-
-
-def _done_keys(path: Path, per_episode: int) -> set[tuple[str, int]]:
-    """Episodes whose rows are all in the CSV already.
-
-    A batch killed while writing can leave an episode with some of its rows or a cut last line;
-    such rows are dropped (the file is rewritten without them, atomically) and the episode runs
-    again, so no episode is lost or counted twice.
-    """
-    if not path.is_file() or path.stat().st_size == 0:
-        return set()
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        rows = [r for r in reader if None not in r.values() and len(r) == len(COLUMNS)]
-    counts: dict[tuple[str, int], int] = {}
-    for r in rows:
-        key = (r["family"], int(r["episode"]))
-        counts[key] = counts.get(key, 0) + 1
-    done = {k for k, n in counts.items() if n == per_episode}
-    keep = [r for r in rows if (r["family"], int(r["episode"])) in done]
-    with path.open(newline="") as f:
-        total_lines = sum(1 for _ in f) - 1
-    if len(keep) != total_lines:
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        with tmp.open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=COLUMNS)
-            writer.writeheader()
-            writer.writerows(keep)
-        tmp.replace(path)
-    return done
-
-
-def run_study(
-    out: str | Path,
-    *,
-    families: Sequence[str] = tuple(FAMILIES),
-    episodes: int = 200,
-    users: Sequence[str] = USERS,
-    coordinators: Sequence[str] = STUDY_COORDINATORS,
-    workers: int | None = None,
-    seed: int = 0,
-    progress: bool = True,
-) -> Path:
-    """Run (or resume) the study, appending rows to a CSV as episodes finish.
-
-    Args:
-        out: CSV file; episodes already in it are not run again.
-        families: Map families.
-        episodes: Episodes per family (each is run by every user and coordinator).
-        users: User models.
-        coordinators: Coordinator names of :data:`qpshare.sim.scenarios.COORDINATORS`.
-        workers: Processes; all cores by default, 1 runs in this process.
-        seed: Seed of the study.
-        progress: Show a progress bar.
-
-    Returns:
-        The CSV path.
-    """
-    path = Path(out)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    for name in coordinators:
-        if name not in COORDINATORS:
-            raise QPShareError(
-                f"unknown coordinator '{name}'; choose one of {sorted(COORDINATORS)}"
-            )
-    for user in users:
-        if user not in USERS:
-            raise QPShareError(f"unknown user model '{user}'; choose one of {USERS}")
-    done = _done_keys(path, len(users) * len(coordinators))
-    tasks = [
-        (f, e, seed, tuple(users), tuple(coordinators))
-        for e in range(episodes)
-        for f in families
-        if (f, e) not in done
-    ]
-    new_file = not path.is_file() or path.stat().st_size == 0
-    n_workers = workers or os.cpu_count() or 1
-    with path.open("a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        if new_file:
-            writer.writeheader()
-            f.flush()
-        for rows in _progress(_results(tasks, n_workers), len(tasks), progress):
-            writer.writerows(rows)
-            f.flush()
-            os.fsync(f.fileno())
-    return path
-
-
-def _results(tasks: list[Any], workers: int) -> Iterator[list[dict[str, Any]]]:
-    if workers <= 1 or len(tasks) <= 1:
-        yield from map(run_episode_task, tasks)
-        return
-    with get_context("spawn").Pool(workers) as pool:
-        yield from pool.imap_unordered(run_episode_task, tasks)
-
-
-def _progress(items: Iterable[Any], total: int, show: bool) -> Iterable[Any]:
-    if not show:
-        return items
-    from tqdm import tqdm
-
-    bar: Iterable[Any] = tqdm(items, total=total, unit="episode", desc="study")
-    return bar
