@@ -5,7 +5,11 @@ coordinators, into ``experiments/results/study.csv`` (resumable: run again to co
 summary goes to ``experiments/results/study_summary.md`` and the figures to
 ``experiments/figures/``.  Quick mode runs a tiny batch into a temporary file.
 
-Usage: ``python experiments/study.py [--quick] [--out-dir DIR] [--workers N] [--episodes N]``
+Full mode runs on a local Dask cluster (``--workers``), or on a running scheduler
+(``--scheduler ADDRESS``); quick mode runs in this process.
+
+Usage: ``python experiments/study.py [--quick] [--out-dir DIR] [--workers N] [--episodes N]
+[--scheduler local|ADDRESS]``
 """
 
 from __future__ import annotations
@@ -24,7 +28,8 @@ RESULTS = ROOT / "experiments" / "results"
 
 def main(argv: list[str] | None = None) -> list[Path]:
     p = parser(__doc__ or "")
-    p.add_argument("--workers", type=int, default=None, help="processes (all cores)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (all cores)")
+    p.add_argument("--scheduler", default="local", help="local or a Dask scheduler's address")
     p.add_argument("--episodes", type=int, default=200, help="episodes per map family (200)")
     args = p.parse_args(argv)
     if args.quick:
@@ -40,7 +45,12 @@ def main(argv: list[str] | None = None) -> list[Path]:
         )
         summary_path = folder / "study_summary.md"
     else:
-        csv_path = run_study(RESULTS / "study.csv", episodes=args.episodes, workers=args.workers)
+        csv_path = run_study(
+            RESULTS / "study.csv",
+            episodes=args.episodes,
+            workers=args.workers,
+            scheduler=args.scheduler,
+        )
         summary_path = RESULTS / "study_summary.md"
     df = load_results(csv_path)
     text = "## By coordinator\n\n" + to_markdown(summarise(df))
