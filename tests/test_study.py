@@ -101,6 +101,10 @@ def test_a_resume_with_other_parameters_is_refused(tmp_path: Path) -> None:
     run_study(out, **{**KW, "episodes": 2, "families": ["room"]})
     assert len(_rows(out)) == 2 * 4
     assert json.loads(sidecar_path(out).read_text())["study"]["episodes"] == 2
+    grown = out.read_text()
+    run_study(out, **{**KW, "episodes": 1, "families": ["room"]})  # fewer: nothing run or lost
+    assert out.read_text() == grown
+    assert json.loads(sidecar_path(out).read_text())["study"]["episodes"] == 2
     run_study(out, **{**KW, "episodes": 1, "families": ["room"], "seed": 5, "force_new": True})
     rows = _rows(out)
     assert len(rows) == 4

@@ -50,13 +50,16 @@ def _fsync_write(path: Path, text: str) -> None:
     tmp.replace(path)
 
 
-def check_resume(csv_path: Path, config: StudyConfig, columns: Sequence[str]) -> None:
+def check_resume(csv_path: Path, config: StudyConfig, columns: Sequence[str]) -> int:
     """Refuse to append to an output that another study wrote.
 
     Args:
         csv_path: The CSV.
         config: The study asked now.
         columns: The columns this study writes.
+
+    Returns:
+        The episodes per family that the sidecar records (0 without a sidecar).
 
     Raises:
         StudyError: The CSV has rows but no sidecar, or its sidecar records other parameters
@@ -70,7 +73,7 @@ def check_resume(csv_path: Path, config: StudyConfig, columns: Sequence[str]) ->
                 f"{csv_path} has no record of its parameters ({side.name}), so it cannot be "
                 "resumed; use --force-new to start a new file or choose another --out"
             )
-        return
+        return 0
     try:
         data = json.loads(side.read_text())
         recorded = data["study"]
@@ -87,6 +90,8 @@ def check_resume(csv_path: Path, config: StudyConfig, columns: Sequence[str]) ->
             header = next(csv.reader(f), [])
         if tuple(header) != tuple(columns):
             raise StudyError(f"{csv_path}: its columns are not this study's; use --force-new")
+    episodes = recorded.get("episodes", 0)
+    return episodes if isinstance(episodes, int) and not isinstance(episodes, bool) else 0
 
 
 def write_sidecar(csv_path: Path, config: StudyConfig, extra: dict[str, Any]) -> Path:
@@ -204,5 +209,7 @@ def write_parquet(csv_path: Path) -> Path:
     from qpshare.apps.analysis import load_results
 
     out = csv_path.with_suffix(".parquet")
-    load_results(csv_path).to_parquet(out, index=False)
+    with csv_path.open(newline="") as f:
+        header = next(csv.reader(f))
+    load_results(csv_path)[header].to_parquet(out, index=False)
     return out

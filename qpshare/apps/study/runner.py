@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import replace
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -57,7 +58,7 @@ def run_study(
         out: CSV file; episodes already in it are not run again.
         families: Map families.
         episodes: Episodes per family (each is run by every user and coordinator); a resume may
-            ask for more than the file has.
+            ask for more than the file has (and asking fewer runs nothing and drops nothing).
         users: User models.
         coordinators: Coordinator names of :data:`qpshare.sim.scenarios.COORDINATORS`.
         seed: Seed of the study.
@@ -104,14 +105,17 @@ def run_study(
     if force_new:
         for p in (path, sidecar_path(path), summary_path(path), path.with_suffix(".parquet")):
             p.unlink(missing_ok=True)
-    check_resume(path, config, cols)
-    tasks = tasks_of(config)
+    recorded = check_resume(path, config, cols)
+    # a file with more episodes than asked keeps them: they count as done, not as cut rows
+    span = replace(config, episodes=max(config.episodes, recorded))
+    tasks = tasks_of(span)
     done = done_keys(path, cols, [t.keys() for t in tasks])
-    write_sidecar(path, config, {"columns": list(cols), "qpshare": _qpshare_version()})
-    todo = [t for i, t in enumerate(tasks) if i not in done]
+    write_sidecar(path, span, {"columns": list(cols), "qpshare": _qpshare_version()})
+    asked = [i for i, t in enumerate(tasks) if t.episode < config.episodes]
+    todo = [tasks[i] for i in asked if i not in done]
     with RowWriter(path, cols) as writer:
         results = run_tasks(todo, scheduler, workers)
-        for _, rows in _progress(results, len(tasks), len(done), progress):
+        for _, rows in _progress(results, len(asked), len(asked) - len(todo), progress):
             writer.write(rows)
     write_summary(path)
     if parquet:
