@@ -78,6 +78,7 @@ def _figure(summary: dict[str, dict[str, float]], title: str) -> Any:
     bars = ax.barh(names, rates, color=["#4c72b0" if "Dask" in n else "#999999" for n in names])
     for bar, rate in zip(bars, rates, strict=True):
         ax.text(bar.get_width(), bar.get_y() + bar.get_height() / 2, f" {rate:,.0f}", va="center")
+    ax.set_xlim(0, 1.15 * max(rates))
     ax.set_xlabel("simulated control ticks per second of wall time (median of the rounds)")
     ax.set_title(title)
     ax.invert_yaxis()

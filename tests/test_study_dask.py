@@ -41,7 +41,7 @@ def _content(rows: list[dict[str, str]]) -> list[tuple[tuple[str, str], ...]]:
 @pytest.fixture(scope="module")
 def cluster() -> Iterator[Any]:
     with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
     ) as c:
         yield c
 
@@ -86,3 +86,40 @@ def test_a_local_cluster_writes_the_rows_of_the_serial_run(tmp_path: Path) -> No
     serial = _rows(run_study(tmp_path / "serial.csv", scheduler="serial", **kw))
     local = _rows(run_study(tmp_path / "local.csv", scheduler="local", workers=2, **kw))
     assert _content(local) == _content(serial)
+
+
+def test_a_task_lost_with_its_worker_too_often_is_recorded_and_the_study_goes_on(
+    tmp_path: Path,
+) -> None:
+    import dask
+
+    kw = {**KW, "episodes": 2}
+    out = tmp_path / "lost.csv"
+    with (
+        dask.config.set({"distributed.scheduler.allowed-failures": 0}),
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+        ) as c,
+    ):
+        with distributed.Client(c) as client:
+            victim = next(iter(client.run(os.getpid).values()))
+
+        def kill_when_one_episode_is_in() -> None:
+            deadline = time.monotonic() + 60
+            while time.monotonic() < deadline:
+                if out.is_file() and len(out.read_text().splitlines()) > 1 + 4:
+                    os.kill(victim, signal.SIGKILL)
+                    return
+                time.sleep(0.02)
+
+        killer = threading.Thread(target=kill_when_one_episode_is_in)
+        killer.start()
+        run_study(out, scheduler=c.scheduler_address, **kw)
+        killer.join()
+    rows = _rows(out)
+    assert len(rows) == 2 * 2 * 2 * 2
+    lost = [r for r in rows if r["error"]]
+    assert lost, "no task was lost with its worker"
+    assert all(r["error"].startswith("KilledWorker") for r in lost)
+    assert all(r["reached"] == "" for r in lost)
+    assert len(lost) % 4 == 0  # whole episodes (2 users x 2 coordinators)
