@@ -31,6 +31,7 @@ _NAMES = {
     "PaperCoordinator": "qpshare.control.coordinators",
     "QPCoordinator": "qpshare.control.coordinators",
     "QPShareError": "qpshare.errors",
+    "RecordingError": "qpshare.errors",
     "Scan": "qpshare.control.scan",
     "ScenarioError": "qpshare.errors",
     "Simulator": "qpshare.sim.simulator",
@@ -55,6 +56,7 @@ __all__ = [
     "PaperCoordinator",
     "QPCoordinator",
     "QPShareError",
+    "RecordingError",
     "Scan",
     "ScenarioError",
     "Simulator",
@@ -74,7 +76,14 @@ if TYPE_CHECKING:
     from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
     from qpshare.control.scan import Scan
     from qpshare.control.tick import Decision, Mode, Tick, build_tick
-    from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
+    from qpshare.errors import (
+        GoalError,
+        MapError,
+        QPShareError,
+        RecordingError,
+        ScenarioError,
+        SolverError,
+    )
     from qpshare.planning.builtin_maps import builtin_map
     from qpshare.planning.grid import OccupancyGrid, load_map
     from qpshare.planning.navigation import NavigationFunction

@@ -25,3 +25,19 @@ class ScenarioError(QPShareError, ValueError):
 
 class SolverError(QPShareError, RuntimeError):
     """A QP backend is unknown, not installed, or failed to return a usable answer."""
+
+
+class RecordingError(QPShareError, ValueError):
+    """A recording (a CARMEN log, a ROS bag) is missing, truncated or garbled, or lacks data.
+
+    Attributes:
+        path: The file the problem is in.
+        line: The line (CARMEN) or message (bag) number, from 1, or None for the whole file.
+    """
+
+    def __init__(self, path: object, line: int | None, what: str) -> None:
+        self.path = str(path)
+        self.line = line
+        self.what = what
+        where = self.path if line is None else f"{self.path}:{line}"
+        super().__init__(f"{where}: {what}")

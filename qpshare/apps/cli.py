@@ -174,6 +174,12 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from qpshare.apps.replay.command import run
+
+    return run(args)
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from qpshare.apps import bench
 
@@ -284,6 +290,12 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--seed", type=int, default=0, help="seed of the study (0)")
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=_cmd_study)
+
+    from qpshare.apps.replay.command import add_arguments as replay_arguments
+
+    replay = sub.add_parser("replay", help="replay a CARMEN log or a ROS bag through a coordinator")
+    replay_arguments(replay)
+    replay.set_defaults(func=_cmd_replay)
 
     bench = sub.add_parser("bench", help="measure speed against baselines run alongside")
     bench.add_argument(

@@ -14,7 +14,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["ChairParams", "ChairState", "J", "J_inv", "apply_limits", "integrate"]
+__all__ = [
+    "ChairParams",
+    "ChairState",
+    "J",
+    "J_inv",
+    "apply_limits",
+    "axle_from_sensor",
+    "integrate",
+]
 
 
 @dataclass(frozen=True)
@@ -185,3 +193,31 @@ def apply_limits(
     v = min(max(v, -params.v_max), params.v_max)
     w = min(max(w, -params.omega_max), params.omega_max)
     return np.array([v, w])
+
+
+def axle_from_sensor(
+    sensor_pose: ArrayLike,
+    params: ChairParams,
+    mount: tuple[float, float, float] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The axle's pose and the controlled point q from the world pose of a sensor on the chair.
+
+    A recording gives the pose of its laser (a CARMEN ``FLASER`` line, a ROS TF chain to the
+    laser's frame); the coordinators need the axle's heading and q.
+
+    Args:
+        sensor_pose: World pose of the sensor (x [m], y [m], heading [rad]).
+        params: The chair (d; ``laser_offset`` when no mount is given).
+        mount: The sensor's pose in the axle's frame (ahead [m], left [m], yaw [rad]);
+            ``(params.laser_offset, 0, 0)`` by default.
+
+    Returns:
+        ``(pose, q)``: the axle's (x [m], y [m], θ [rad]), θ wrapped to (−π, π], and q (2,) [m].
+    """
+    sx, sy, sth = np.asarray(sensor_pose, dtype=float).reshape(3)
+    ahead, left, yaw = (params.laser_offset, 0.0, 0.0) if mount is None else mount
+    th = math.atan2(math.sin(sth - yaw), math.cos(sth - yaw))
+    c, s = math.cos(th), math.sin(th)
+    x = sx - c * ahead + s * left
+    y = sy - s * ahead - c * left
+    return np.array([x, y, th]), np.array([x + params.d * c, y + params.d * s])

@@ -369,6 +369,8 @@ class QPCoordinator:
             mode = Mode.GOAL_PROJECTED
         elif changed and np.any(binding & current.soft):
             mode = Mode.BEHAVIOUR
+        elif changed and ("speed" in active or "acceleration" in active):
+            mode = Mode.LIMITED
         if not np.any(u) and np.any(problem.u_ref):
             mode = Mode.STOPPED
         nu = J_inv(tick.theta, self.chair.d) @ u

@@ -11,6 +11,7 @@ input                                          reaction
 =============================================  ==============================================
 joystick NaN or infinite                       no user input this tick (``stick_invalid``)
 joystick outside [-1, 1]²                      clipped to the square (``stick_clipped``)
+the user's (v, ω) or u NaN or infinite         no user input this tick (``user_invalid``)
 gradient NaN or infinite                       no goal this tick (``gradient_invalid``)
 gradient of zero length (at the goal)          no goal this tick (``at_goal``)
 a return NaN or infinite                       that return is dropped (``returns_dropped``)
@@ -31,7 +32,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.control.chair import ChairParams
+from qpshare.control.chair import ChairParams, J
 
 __all__ = [
     "Agent",
@@ -55,6 +56,8 @@ class Mode(StrEnum):
     OBSTACLE_PROJECTED = "obstacle_projected"
     STOPPED = "stopped"
     BEHAVIOUR = "behaviour"
+    LIMITED = "limited"
+    """The command was changed by the chair's speed or acceleration limits and nothing else."""
 
 
 def _vec(value: ArrayLike | None, name: str) -> NDArray[np.float64] | None:
@@ -249,6 +252,8 @@ def build_tick(
     dt: float = 0.05,
     time: float = 0.0,
     agents: Sequence[Agent] = (),
+    user_nu: tuple[float, float] | None = None,
+    user_u: ArrayLike | None = None,
 ) -> Tick:
     """Build a clean Tick from raw inputs, handling bad values as the module table says.
 
@@ -265,9 +270,16 @@ def build_tick(
         dt: Tick length [s].
         time: Time [s].
         agents: Tracked agents; those with a non-finite state are dropped.
+        user_nu: The user's command as (v [m/s], ω [rad/s]) instead of a stick (a recorded
+            ``cmd_vel``): u_h = J(θ) ν, not clipped to a stick or to the chair's limits (a
+            coordinator with limit rows applies those).
+        user_u: The user's command as a velocity of q (2,) [m/s] instead of a stick.
 
     Returns:
         The tick; ``flags`` lists what was handled.
+
+    Raises:
+        ValueError: More than one of ``stick``, ``user_nu`` and ``user_u`` is given.
     """
     flags: list[str] = []
     q_arr = np.asarray(q, dtype=float).reshape(2)
@@ -281,6 +293,14 @@ def build_tick(
                 flags.append("stick_clipped")
                 j = np.clip(j, -1.0, 1.0)
             u_h = stick_to_velocity(j, theta, chair.v_max)
+    if user_nu is not None or user_u is not None:
+        if (stick is not None) + (user_nu is not None) + (user_u is not None) > 1:
+            raise ValueError("build_tick: give one of stick, user_nu and user_u")
+        w = np.asarray(user_nu if user_nu is not None else user_u, dtype=float).reshape(2)
+        if not np.all(np.isfinite(w)):
+            flags.append("user_invalid")
+        else:
+            u_h = J(float(theta), chair.d) @ w if user_nu is not None else w
     grad = None
     if gradient is not None:
         g = np.asarray(gradient, dtype=float).reshape(2)

@@ -1,0 +1,1 @@
+"""Replay recorded laser data through the coordinators."""
