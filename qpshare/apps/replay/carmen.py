@@ -36,7 +36,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.apps.replay.recording import Frame, Recording, commands_from_poses, repair_stamps
+from qpshare.apps.replay.recording import (
+    Frame,
+    Recording,
+    commands_from_poses,
+    is_coarse,
+    repair_stamps,
+)
 from qpshare.control.chair import ChairParams, axle_from_sensor
 from qpshare.control.scan import Scan
 from qpshare.errors import RecordingError
@@ -336,7 +342,8 @@ def read_carmen(
     rows = lasers[chosen]
     tail: list[tuple[int, float, int]] = []
     digits = max(r.digits for r in rows)
-    if cut and period is None and max(_resolution(r.stamp, digits) for r in rows) > 0.05:
+    resolution = max(_resolution(r.stamp, digits) for r in rows)
+    if cut and period is None and is_coarse([r.stamp for r in rows], resolution):
         tail = _tail_stamps(lines, chosen, stamped)
     parsed = _Parsed(rows, chosen, params, odom, stamped, bad, ignored, skip_bad, tail)
     return _frames(p, parsed, mount, period, commands, range_max, max_frames)
@@ -451,7 +458,7 @@ def _frames(
     line_of = np.array([r.line for r in rows] + [t[0] for t in parsed.tail])
     full = np.concatenate([raw, [t[1] for t in parsed.tail]])
     anchor_pos = []
-    if resolution > 0.05:  # coarse stamps: finely stamped lines anchor the rebuilt ones
+    if is_coarse(full, resolution):  # finely stamped lines anchor the rebuilt stamps
         anchor_pos = [
             (float(np.searchsorted(line_of, line)), t)
             for line, t, text in parsed.stamped
@@ -471,7 +478,8 @@ def _frames(
     beams: dict[int, int] = {}
     for i, r in enumerate(rows):
         n = len(r.readings)
-        beams[n] = beams.get(n, 0) + 1
+        if max_frames is None or i < max_frames:
+            beams[n] = beams.get(n, 0) + 1
         if r.config is not None and kind == "ROBOTLASER1":
             start, _, res_r, max_r = r.config
             key: tuple[Any, ...] = ("rl", n, start, res_r)

@@ -27,6 +27,7 @@ __all__ = [
     "Recording",
     "arc_command",
     "commands_from_poses",
+    "is_coarse",
     "read_recording",
     "repair_stamps",
 ]
@@ -151,6 +152,20 @@ def _interpolate(
     return out
 
 
+def is_coarse(
+    raw: Sequence[float] | NDArray[np.float64], resolution: float, coarse: float = 0.05
+) -> bool:
+    """Whether stamps are too coarse to time the frames.
+
+    They are when printed to more than ``coarse`` seconds and most frames share their stamp
+    with the one before.
+    """
+    t = np.asarray(raw, dtype=np.float64).reshape(-1)
+    if resolution <= coarse or len(t) < 2:
+        return False
+    return bool(np.mean(np.diff(t) == 0.0) > 0.5)
+
+
 def repair_stamps(
     raw: Sequence[float] | NDArray[np.float64],
     *,
@@ -162,14 +177,16 @@ def repair_stamps(
 ) -> tuple[NDArray[np.float64], dict[str, Any]]:
     """Strictly increasing stamps for frames whose recorded stamps may step back or repeat.
 
-    The order of the frames is trusted, their stamps are not.  With stamps finer than
-    ``coarse`` the longest run of frames whose stamps advance by at least ``min_step`` times the
+    The order of the frames is trusted, their stamps are not.  Of stamps fine enough to time
+    the frames, the longest run of frames whose stamps advance by at least ``min_step`` times the
     median step per frame is kept, and every other frame's stamp is interpolated between its
     kept neighbours: one stamp out of order changes one frame, and so does a burst of frames
     stamped a few milliseconds apart after the logger stalled (the intel log has them: scans
     0.01 s apart whose poses differ by 30°).
-    Stamps printed with too few digits (``1.13486e+09`` is a stamp to 10⁴ s) are rebuilt
-    instead: each frame where the printed value changes has crossed a rounding boundary, which
+
+    Stamps printed with too few digits (``1.13486e+09`` is a stamp to 10⁴ s), so that most
+    frames share their stamp with the one before, are rebuilt instead (:func:`is_coarse`):
+    each frame where the printed value changes has crossed a rounding boundary, which
     anchors it in time, as does any finely stamped line of the file (``anchors``); frames in
     between are interpolated, frames beyond extrapolated at the rate of the nearest anchored
     span.  A given ``period`` replaces all that: frame k is at ``raw[0] + k period``.
@@ -180,7 +197,7 @@ def repair_stamps(
         anchors: (frame position, time) of finely stamped lines that are not frames; a
             position is the number of frames before the line.
         period: Seconds between frames, overriding the stamps.
-        coarse: Resolution above which stamps are rebuilt rather than repaired [s].
+        coarse: Resolution above which repeated stamps are rebuilt rather than repaired [s].
         min_step: The smallest step per frame a kept stamp makes, as a fraction of the median.
 
     Returns:
@@ -202,7 +219,7 @@ def repair_stamps(
         start = t[0] if math.isfinite(t[0]) else 0.0
         out = start + period * np.arange(n, dtype=np.float64)
         return out, {**report, "regime": "period", "repaired": n, "period": float(period)}
-    if resolution > coarse:
+    if is_coarse(t, resolution, coarse):
         idx: list[float] = []
         times: list[float] = []
         for i in range(1, n):
