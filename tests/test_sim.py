@@ -138,7 +138,7 @@ def test_log_writes_csv_and_json(tmp_path: Path) -> None:
     ep.to_json(tmp_path / "s.json", include_log=True)
     rows = list(csv.DictReader((tmp_path / "t.csv").open()))
     assert len(rows) == ep.metrics["ticks"] == 40
-    assert rows[0]["mode"] in {"autonomous", "obstacle_projected"}
+    assert rows[0]["mode"] in {"autonomous", "obstacle_projected", "limited"}  # from rest
     assert float(rows[5]["qx"]) == ep.log["qx"][5]
     data = json.loads((tmp_path / "s.json").read_text())
     assert data["seed"] == 3

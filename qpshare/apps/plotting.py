@@ -205,6 +205,7 @@ MODE_COLOURS = {
     "obstacle_projected": "tab:green",
     "stopped": "tab:brown",
     "behaviour": "tab:cyan",
+    "limited": "tab:blue",
 }
 
 

@@ -25,7 +25,6 @@ if TYPE_CHECKING:
 
 __all__ = ["replay_figure", "save"]
 
-_COLOURS = {**MODE_COLOURS, "limited": "tab:blue"}
 _MAX_POINTS = 250_000
 
 
@@ -54,11 +53,11 @@ def replay_figure(result: ReplayResult, title: str | None = None) -> Figure:
     modes = [str(m) for m in t["mode"]]
     if xy is not None and len(xy) > 1:
         segs = np.stack([xy[:-1], xy[1:]], axis=1)
-        colours = [_COLOURS.get(m, "black") for m in modes[:-1]]
+        colours = [MODE_COLOURS.get(m, "black") for m in modes[:-1]]
         ax.add_collection(LineCollection(list(segs), colors=colours, linewidths=1.6, zorder=3))
         for mode in sorted(set(modes)):
             count = modes.count(mode)
-            ax.plot([], [], color=_COLOURS.get(mode, "black"), lw=2, label=f"{mode} ({count})")
+            ax.plot([], [], color=MODE_COLOURS.get(mode, "black"), lw=2, label=f"{mode} ({count})")
         stops = t["mode"] == "stopped"
         if np.any(stops):
             ax.scatter(xy[stops, 0], xy[stops, 1], marker="x", s=40, c="tab:red", zorder=4)
