@@ -45,12 +45,22 @@ def _row(name: str, chair: str, r: ReplayResult) -> str:
 
 
 def _stops(name: str, r: ReplayResult) -> list[str]:
+    """One row per stop: the scan, the user's command, and the returns inside the disc."""
     t = r.table
+    chair = r.geometry.chair
     out = []
     for i in np.flatnonzero(t["mode"] == "stopped"):
+        scan = r.recording.frames[i].scan
+        q = np.array([t["qx"][i], t["qy"][i]])
+        ok = np.isfinite(scan.ranges)
+        inside = np.hypot(*(scan.points() - q).T) < chair.radius
+        beams = np.degrees(scan.angles[ok][inside])
+        ranges = scan.ranges[ok][inside]
         out.append(
             f"| {name} | {i} | {t['line'][i]} | {t['user_v'][i]:.2f}, {t['user_omega'][i]:.2f} | "
-            f"{t['nearest'][i]:.3f} | {t['nearest_bearing_deg'][i]:.0f}° | {t['stop_reason'][i]} |"
+            f"{t['nearest'][i]:.3f} | {t['nearest_bearing_deg'][i]:.0f}° | {len(beams)}: "
+            f"{beams.min():.0f}° to {beams.max():.0f}°, {ranges.min():.2f}–{ranges.max():.2f} m | "
+            f"{t['stop_reason'][i]} |"
         )
     return out
 
@@ -138,8 +148,12 @@ def main(argv: list[str] | None = None) -> list[Path]:
         "",
         "## Every stop of `qp` on the Pioneer geometry",
         "",
-        "| log | scan | line | user (v, ω) | nearest return from q [m] | bearing | reason |",
-        "|---|---|---|---|---|---|---|",
+        "Each stop's returns inside the disc: how many beams, at which angles from the laser's "
+        "heading, at which ranges from the laser.",
+        "",
+        "| log | scan | line | user (v, ω) | nearest return from q [m] | its bearing from q | "
+        "beams inside the disc | reason |",
+        "|---|---|---|---|---|---|---|---|",
         *stop_rows,
         "",
     ]

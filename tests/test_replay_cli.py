@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import gzip
+import io
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -168,3 +171,19 @@ def test_replay_speed_on_361_beam_scans(tmp_path: Path) -> None:
     assert r["scans"] == 150 and r["beams"] == [361]
     assert r["replay"] > 500  # scans/s of CPU time: 4000-5000 measured; a loose floor here
     assert "target >= 2000" in bench_report(r)
+
+
+def test_the_docs_example_runs_as_printed(tmp_path: Path) -> None:
+    log = shared_log("intel")
+    from conftest import ROOT
+
+    text = (ROOT / "docs" / "replay.md").read_text()
+    (block,) = re.findall(r"```python\n(.*?)```", text, flags=re.S)
+    code = block.replace("../shared/logs/intel/intel-corrected.log.gz", str(log))
+    code = code.replace('"runs/', f'"{tmp_path}/')
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        exec(compile(code, "docs/replay.md", "exec"), {})
+    expected = [line.split("# ", 1)[1] for line in block.splitlines() if line.startswith("print(")]
+    assert out.getvalue().splitlines() == expected
+    assert (tmp_path / "replay-intel" / "summary.json").is_file()
