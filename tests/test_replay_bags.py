@@ -185,3 +185,28 @@ def test_a_damaged_bag_names_the_file(tmp_path: Path) -> None:
         read_bag(path)
     with pytest.raises(RecordingError, match="not a ROS bag"):
         read_bag(tmp_path)
+
+
+def test_a_garbled_message_names_bag_and_message(log: Recording, tmp_path: Path) -> None:
+    from rosbags import rosbag2
+
+    good = write_bag(log.head(12), tmp_path / "good")
+    path = tmp_path / "garbled"
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    scans = 0
+    with AnyReader([good]) as r, rosbag2.Writer(path, version=9) as w:
+        cons = {}
+        for con, t, raw in r.messages():
+            if con.topic not in cons:
+                cons[con.topic] = w.add_connection(con.topic, con.msgtype, typestore=ts)
+            if con.topic == "/scan":
+                scans += 1
+                if scans == 5:
+                    raw = raw[:40]  # cut short
+            w.write(cons[con.topic], t, raw)
+    with pytest.raises(RecordingError, match=r"message \d+ on /scan cannot be read") as info:
+        read_bag(path)
+    assert info.value.line is not None
+    rec = read_bag(path, skip_bad=True)
+    assert len(rec) == 11
+    assert len(rec.bad) == 1 and "/scan" in rec.bad[0]

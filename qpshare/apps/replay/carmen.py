@@ -298,8 +298,6 @@ def read_carmen(
             continue
         kind = tokens[0]
         try:
-            if not _TYPE.match(kind):
-                raise _BadLineError(f"garbled line: {kind[:24]!r} is no message type")
             if kind in lasers:
                 lasers[kind].append(_parse_laser(kind, tokens, lineno))
                 if limit is not None and any(len(lasers[k]) >= limit for k in wanted):
@@ -327,8 +325,10 @@ def read_carmen(
                     stamp = float(tokens[3])
                     if stamp > 0.0:
                         stamped.append((lineno, stamp, tokens[3]))
-            else:
+            elif _TYPE.match(kind):
                 ignored[kind] = ignored.get(kind, 0) + 1
+            else:
+                raise _BadLineError(f"garbled line: {kind[:24]!r} is no message type")
         except _BadLineError as exc:
             if not skip_bad:
                 raise RecordingError(p, lineno, str(exc)) from None
@@ -457,13 +457,15 @@ def _frames(
     resolution = max(_resolution(r.stamp, digits) for r in rows)
     line_of = np.array([r.line for r in rows] + [t[0] for t in parsed.tail])
     full = np.concatenate([raw, [t[1] for t in parsed.tail]])
-    anchor_pos = []
+    anchor_pos: list[tuple[float, float]] = []
     if is_coarse(full, resolution):  # finely stamped lines anchor the rebuilt stamps
-        anchor_pos = [
-            (float(np.searchsorted(line_of, line)), t)
-            for line, t, text in parsed.stamped
-            if _resolution(t, _digits(text)) <= 1e-3
-        ]
+        fine: dict[str, bool] = {}  # many lines share one printed stamp
+        for line, t, text in parsed.stamped:
+            ok = fine.get(text)
+            if ok is None:
+                ok = fine[text] = _resolution(t, _digits(text)) <= 1e-3
+            if ok:
+                anchor_pos.append((float(np.searchsorted(line_of, line)), t))
     try:
         stamps, report = repair_stamps(
             full, resolution=resolution, anchors=anchor_pos, period=period

@@ -41,9 +41,10 @@ ROBOTS: dict[str, ChairParams] = {
 }
 """Presets: ``chair``, qpshare's default wheelchair; ``pioneer``, a Pioneer-class base (an
 ActivMedia Pioneer 2-DX is 0.44 m long and 0.38 m wide, swing radius 0.26 m; an RWI B21r is a
-0.52 m cylinder): a 0.25 m disc around q, q 0.1 m ahead of the axle, the laser at the logged
-pose (the corrected logs say ``robot_frontlaser_offset 0``), the base's usual speed and
-acceleration limits under a driver (0.8 m/s, 1.5 rad/s, 0.5 m/s², 2 rad/s²)."""
+0.52 m cylinder): a 0.25 m disc around q, q 0.1 m ahead of the axle (so the disc reaches
+√(0.25² − 0.1²) = 0.23 m to either side of the axle, and J stays well conditioned), the laser
+at the logged pose (the corrected logs say ``robot_frontlaser_offset 0``), the base's usual
+speed and acceleration limits under a driver (0.8 m/s, 1.5 rad/s, 0.5 m/s², 2 rad/s²)."""
 
 _CHAIR_KEYS = tuple(f.name for f in fields(ChairParams))
 _MOUNT_KEYS = ("laser_offset", "laser_left", "laser_yaw_deg")

@@ -335,14 +335,7 @@ def read_bag(
                             float(v.y),
                             _yaw(tr.transform.rotation),
                         )
-            except (
-                IndexError,
-                AttributeError,
-                ValueError,
-                TypeError,
-                KeyError,
-                AssertionError,
-            ) as exc:
+            except Exception as exc:  # a garbled message fails inside rosbags in many ways
                 what = (
                     f"message {number} on {con.topic} cannot be read ({type(exc).__name__}: {exc})"
                 )
