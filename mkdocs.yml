@@ -12,6 +12,9 @@ hooks:
   - docs/readme_hook.py
 nav:
   - Guide: index.md
+  - Replaying recordings: replay.md
+  - Driving it yourself, and learning with it: drive.md
+  - Studies on Dask: study.md
   - API reference:
       - Top level: api/index.md
       - Control (on the chair): api/control.md

@@ -25,7 +25,9 @@ def _module_name(path: Path) -> str:
 
 
 MODULES = {_module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
-LAZY = {"qpshare", "qpshare.control", "qpshare.planning", "qpshare.sim"}
+LAZY = {
+    n for n, p in MODULES.items() if p.name == "__init__.py" and "lazy_exports(" in p.read_text()
+}
 """Packages whose names are re-exported lazily: importing from them hides the real module."""
 
 

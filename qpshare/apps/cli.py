@@ -235,6 +235,12 @@ def _cmd_study(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from qpshare.apps.replay.command import run
+
+    return run(args)
+
+
 def _measuring(what: str) -> None:
     print(f"measuring {what} ...", file=sys.stderr, flush=True)
 
@@ -279,6 +285,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         )
         for name, t in parts.items():
             print(f"  {name:12s} {t * 1e6:8.1f}")
+    if args.what in ("replay", "all"):
+        _measuring("the replay of a recording")
+        from qpshare.apps.replay.bench import bench_replay, bench_report
+
+        print(bench_report(bench_replay()))
     return 0
 
 
@@ -288,6 +299,7 @@ BENCHMARKS = {
     "solvers": "QP backends at several sizes, and the coordinators' decisions",
     "behaviours": "behaviour rows, symbolic and by hand, and decisions with behaviours",
     "tick": "the parts of one control tick of a scenario",
+    "replay": "replaying a 361-beam CARMEN log: parse, tick and decision, in scans per second",
 }
 
 
@@ -405,6 +417,12 @@ def _parser() -> argparse.ArgumentParser:
     study.add_argument("--parquet", action="store_true", help="also write a Parquet copy")
     study.add_argument("--quiet", action="store_true", help="no progress bar")
     study.set_defaults(func=_cmd_study)
+
+    from qpshare.apps.replay.command import add_arguments as replay_arguments
+
+    replay = sub.add_parser("replay", help="replay a CARMEN log or a ROS bag through a coordinator")
+    replay_arguments(replay)
+    replay.set_defaults(func=_cmd_replay)
 
     bench = sub.add_parser(
         "bench",

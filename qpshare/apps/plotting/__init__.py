@@ -16,6 +16,7 @@ from qpshare.apps.plotting.maps import (
     save_figure,
     world_extent,
 )
+from qpshare.apps.plotting.replay import replay_figure
 from qpshare.apps.plotting.runs import (
     MODE_COLOURS,
     behaviour_figure,
@@ -40,6 +41,7 @@ __all__ = [
     "draw_velocity_space",
     "group_scenario_figure",
     "navigation_figure",
+    "replay_figure",
     "save_figure",
     "study_figures",
     "trajectory_figure",

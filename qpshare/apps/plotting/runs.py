@@ -38,6 +38,7 @@ MODE_COLOURS = {
     "obstacle_projected": "tab:green",
     "stopped": "tab:brown",
     "behaviour": "tab:cyan",
+    "limited": "tab:blue",
 }
 
 
