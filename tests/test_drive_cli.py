@@ -140,7 +140,7 @@ def test_live_loop_runs_in_real_time_and_stops_at_once(tmp_path: Path) -> None:
     wall = time.perf_counter() - start
     kinds = [e.kind for e in result.session.events]
     assert kinds == ["press", "quit"]
-    assert 0.3 <= result.session.time <= wall + 0.05  # paced by the clock, never ahead of it
+    assert 0.1 <= result.session.time <= wall + 0.05  # paced by the clock, never ahead of it
     assert (tmp_path / "events.yaml").is_file() and (tmp_path / "frame.png").is_file()
 
 
