@@ -28,9 +28,9 @@ from .events import STICK_KEYS, Event, StickState
 from .manual import PassThrough
 from .navbuild import NavBuild, NavSettings
 
-__all__ = ["COORDINATOR_KEYS", "DriveSession", "StickUser", "coordinator_names"]
+__all__ = ["NEXT_COORDINATOR_KEY", "DriveSession", "StickUser", "coordinator_names"]
 
-COORDINATOR_KEYS = "c"
+NEXT_COORDINATOR_KEY = "c"
 """Key that switches to the next coordinator; the digit keys 1–9 pick one by its place."""
 
 NONE = "none"
@@ -120,6 +120,7 @@ class DriveSession:
         self.message = ""
         self.quit = False
         self.decision: Decision | None = None
+        """The coordinator's decision of the last tick."""
         self.clearance = math.inf
         """Clearance of the chair now [m] (capped at 1.5 m)."""
         self.collisions = 0
@@ -184,7 +185,7 @@ class DriveSession:
     def _press(self, key: str) -> None:
         if key in STICK_KEYS:
             return
-        if key == COORDINATOR_KEYS:
+        if key == NEXT_COORDINATOR_KEY:
             i = self.names.index(self.coordinator_name)
             self.set_coordinator(self.names[(i + 1) % len(self.names)])
         elif key.isdigit() and 1 <= int(key) <= len(self.names):
