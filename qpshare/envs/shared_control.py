@@ -113,6 +113,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         self.sim.user = self._user
         self.sim.duration = self.scenario.duration if max_time is None else float(max_time)
         self.sim.stop_on_collision = True
+        self.sim.stall_time = None  # the time limit alone truncates
         filt: Coordinator
         if safety_filter:
             filt = make_coordinator(COORDINATORS[coordinator], chair)
@@ -137,9 +138,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._obs_rng = np.random.default_rng(0)
         self._phi = 0.0
-        self._renderer: Any = None
-        self._window: Any = None
-        self._clock: Any = None
+        self._view: Any = None
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -189,7 +188,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
             self._observation(),
             float(reward),
             reason in ("goal", "collision"),
-            reason == "timeout",
+            reason in ("timeout", "stalled"),
             info,
         )
 
@@ -198,20 +197,25 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         if self.render_mode is None:
             gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array'")
             return None
-        from qpshare.envs.rendering import draw_env
+        from qpshare.envs.rendering import EnvView, draw_env
 
-        frame, self._renderer, self._window, self._clock = draw_env(
-            self, self._renderer, self._window, self._clock
-        )
-        return frame
+        if self._view is None:
+            self._view = EnvView(
+                self.scenario.grid,
+                self.render_mode == "human",
+                f"{self.coordinator_name} (filter {'on' if self.safety_filter else 'off'})",
+                int(self.metadata["render_fps"]),
+                self.scenario.name,
+            )
+        return draw_env(self._view, self.sim)
 
     def close(self) -> None:
         """Close the window, if one is open."""
-        if self._window is not None:
+        if self._view is not None and self._view.window is not None:
             import pygame
 
             pygame.display.quit()
-            self._window = None
+        self._view = None
 
     # ------------------------------------------------------------------ observation
 

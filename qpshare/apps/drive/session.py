@@ -105,6 +105,7 @@ class DriveSession:
         self.sim.user = self.user
         self.sim.duration = math.inf
         self.sim.stop_on_collision = False
+        self.sim.stall_time = None  # a person may well sit still
         self.settings = NavSettings(
             scenario.chair.radius, scenario.clearance_weight, scenario.clearance_distance
         )
