@@ -87,6 +87,14 @@ def test_map_info_goals_are_reachable_from_one_another(capsys: pytest.CaptureFix
     assert room.regions >= 1 and room.region_area < room.free_area
 
 
+def test_navfn_takes_builtin_names(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for name in ("corridor_doorway", "willow_corridor"):
+        assert main(["navfn", name, "--out", str(tmp_path / f"{name}.png")]) == 0
+        assert (tmp_path / f"{name}.png").is_file()
+    assert main(["navfn", str(HOUSE), "--out", str(tmp_path / "h.png")]) == 2
+    assert "reachable goals" in capsys.readouterr().err
+
+
 def test_live_source_turns_pygame_input_into_events() -> None:
     from qpshare.apps.drive.render import Renderer
     from qpshare.apps.drive.source import LiveSource

@@ -34,16 +34,11 @@ def _load_grid(map_arg: str | None) -> tuple[OccupancyGrid, str]:
 
 
 def _cmd_navfn(args: argparse.Namespace) -> int:
+    from qpshare.apps.mapinfo import navfn_target
     from qpshare.apps.plotting import navigation_figure, save_figure
     from qpshare.planning.navigation import NavigationFunction
 
-    grid, name = _load_grid(args.map)
-    if args.goal is None:
-        if args.map is not None:
-            raise QPShareError("--goal X Y is required with a map file")
-        goal = DEFAULT_NAVFN_GOAL
-    else:
-        goal = (args.goal[0], args.goal[1])
+    grid, name, goal = navfn_target(args.map, None if args.goal is None else tuple(args.goal))
     nav = NavigationFunction(
         grid,
         goal,
@@ -58,6 +53,19 @@ def _cmd_navfn(args: argparse.Namespace) -> int:
         f"{int(nav.reachable.sum())} reachable cells)"
     )
     return 0
+
+
+def _cmd_map_info(args: argparse.Namespace) -> int:
+    from qpshare.apps.mapinfo import map_info
+
+    print(map_info(_load_grid(args.map)[0], args.radius, args.goals).report())
+    return 0
+
+
+def _cmd_drive(args: argparse.Namespace) -> int:
+    from qpshare.apps.drive.cli import run_drive_command
+
+    return run_drive_command(args)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -221,9 +229,13 @@ def _parser() -> argparse.ArgumentParser:
 
     nav = sub.add_parser("navfn", help="draw the navigation function of a map (the paper's Fig. 7)")
     nav.add_argument(
-        "map", nargs="?", help="ROS map_server YAML file or built-in map name (default paper_room)"
+        "map",
+        nargs="?",
+        help="ROS map_server YAML file, built-in map or scenario name (default paper_room)",
     )
-    nav.add_argument("--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal [m]")
+    nav.add_argument(
+        "--goal", nargs=2, type=float, metavar=("X", "Y"), help="goal [m] (the scenario's)"
+    )
     nav.add_argument(
         "--start",
         nargs=2,
@@ -258,6 +270,16 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="output folder (runs/<scenario>-<coordinator>-seed<N>)")
     run.add_argument("--animate", metavar="FILE", help="also write an animation (.gif or .mp4)")
     run.set_defaults(func=_cmd_run)
+
+    info = sub.add_parser("map-info", help="a map's size, extents, free area, reachable goals")
+    info.add_argument("map", help="ROS map_server YAML file or built-in map name")
+    info.add_argument("--radius", type=float, default=0.35, help="chair radius [m] (0.35)")
+    info.add_argument("--goals", type=int, default=5, help="goals to suggest (5)")
+    info.set_defaults(func=_cmd_map_info)
+
+    from qpshare.apps.drive.cli import add_drive_parser
+
+    add_drive_parser(sub).set_defaults(func=_cmd_drive)
 
     from qpshare.sim.groups import GROUP_SCENARIOS
 
@@ -297,17 +319,7 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--size", type=int, default=2000, help="grid cells per side (2000)")
     bench.add_argument("--repeats", type=int, default=5, help="timed repeats (5)")
     bench.set_defaults(func=_cmd_bench)
-    _add_drive_commands(sub)
     return parser
-
-
-def _add_drive_commands(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
-    """``map-info`` and ``drive`` (their code lives in apps/mapinfo.py and apps/drive/)."""
-    from qpshare.apps.drive.cli import add_drive_parser
-    from qpshare.apps.mapinfo import add_map_info_parser
-
-    add_map_info_parser(sub, _load_grid)
-    add_drive_parser(sub)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

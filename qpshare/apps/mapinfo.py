@@ -7,10 +7,7 @@ cells are connected, so a navigation function from any of them reaches every oth
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -141,20 +138,40 @@ def map_info(grid: OccupancyGrid, robot_radius: float = 0.35, goals: int = 5) ->
     )
 
 
-def add_map_info_parser(sub: Any, load_grid: Callable[[str], tuple[OccupancyGrid, str]]) -> None:
-    """Add ``map-info`` to the subcommands ``sub`` (an argparse subparsers object).
+def navfn_target(
+    name: str | None, goal: tuple[float, float] | None
+) -> tuple[OccupancyGrid, str, tuple[float, float]]:
+    """The map, its name and the goal for ``qpshare navfn``.
 
     Args:
-        sub: The subparsers.
-        load_grid: The CLI's map loader (a built-in map name or a ROS map YAML file).
+        name: A built-in map or scenario name (the scenario's map and goal), or a ROS map YAML
+            file; None for ``paper_room``.
+        goal: The goal [m]; the built-in scenario's when None.
+
+    Returns:
+        (grid, name, goal).
+
+    Raises:
+        MapError: The map file is invalid.
+        GoalError: No goal was given with a map file (the message suggests some).
     """
+    from pathlib import Path
 
-    def run(args: argparse.Namespace) -> int:
-        print(map_info(load_grid(args.map)[0], args.radius, args.goals).report())
-        return 0
+    from qpshare.errors import GoalError
+    from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
+    from qpshare.planning.grid import load_map
+    from qpshare.sim.scenarios import BUILTIN_SCENARIOS, load_scenario
 
-    p = sub.add_parser("map-info", help="a map's size, extents, free area and reachable goals")
-    p.add_argument("map", help="ROS map_server YAML file or built-in map name")
-    p.add_argument("--radius", type=float, default=0.35, help="chair radius [m] (0.35)")
-    p.add_argument("--goals", type=int, default=5, help="goals to suggest (5)")
-    p.set_defaults(func=run)
+    key = name or "paper_room"
+    if key in BUILTIN_SCENARIOS:
+        scenario = load_scenario(key)
+        grid, default = scenario.grid, scenario.goal
+    elif key in BUILTIN_MAPS:
+        grid, default = builtin_map(key), None
+    else:
+        grid, default, key = load_map(key), None, Path(key).stem
+    chosen = goal or default
+    if chosen is None:
+        tips = ", ".join(f"{g[0]:.2f} {g[1]:.2f}" for g in map_info(grid, goals=3).goals)
+        raise GoalError(f"--goal X Y is required with a map file (reachable goals: {tips})")
+    return grid, key, (float(chosen[0]), float(chosen[1]))

@@ -2,61 +2,51 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pygame
 from numpy.typing import NDArray
 
 from qpshare.apps.drive.render import Layers, Renderer, headless
-from qpshare.planning.grid import OccupancyGrid
-from qpshare.sim.simulator import Simulator
 
-__all__ = ["FRAME_SIZE", "EnvView", "draw_env"]
+if TYPE_CHECKING:
+    from qpshare.envs.shared_control import SharedControlEnv
+
+__all__ = ["FRAME_SIZE", "draw_env"]
 
 FRAME_SIZE = (960, 540)
 
 
-@dataclass
-class EnvView:
-    """How an environment is drawn, and what it keeps between frames.
+def draw_env(
+    env: SharedControlEnv, renderer: Any, window: Any, clock: Any
+) -> tuple[NDArray[np.uint8] | None, Any, Any, Any]:
+    """Draw the environment's state once.
 
-    Attributes:
-        grid: The map.
-        human: Show the frames in a window rather than return them.
-        coordinator: Label of the coordinator (and whether it filters).
-        fps: Frames per second of the window.
-        title: Window title.
+    Returns:
+        The RGB frame (height, width, 3) for ``rgb_array`` (None for ``human``), and the
+        renderer, window and clock to keep for the next frame.
     """
-
-    grid: OccupancyGrid
-    human: bool
-    coordinator: str
-    fps: int
-    title: str
-    renderer: Any = None
-    window: Any = None
-    clock: Any = None
-
-
-def draw_env(view: EnvView, sim: Simulator) -> NDArray[np.uint8] | None:
-    """Draw the simulator once: the RGB frame (height, width, 3), or None shown in the window."""
-    if not view.human:
+    human = env.render_mode == "human"
+    if not human:
         headless()
-    if view.renderer is None:
+    if renderer is None:
         pygame.display.init()
-        view.renderer = Renderer(view.grid, FRAME_SIZE)
-    kwargs: dict[str, Any] = {"coordinator": view.coordinator, "layers": Layers(help=False)}
-    if not view.human:
-        frame: NDArray[np.uint8] = view.renderer.frame(sim, **kwargs)
-        return frame
-    if view.window is None:
-        view.window = pygame.display.set_mode(view.renderer.size)
-        pygame.display.set_caption(f"qpshare/SharedControl-v0: {view.title}")
-        view.clock = pygame.time.Clock()
+        renderer = Renderer(env.scenario.grid, FRAME_SIZE)
+    lines = [f"filter: {'on' if env.safety_filter else 'off'}"]
+    kwargs: dict[str, Any] = {
+        "coordinator": env.coordinator_name,
+        "lines": lines,
+        "layers": Layers(help=False),
+    }
+    if not human:
+        return renderer.frame(env.sim, **kwargs), renderer, window, clock
+    if window is None:
+        window = pygame.display.set_mode(renderer.size)
+        pygame.display.set_caption(f"qpshare/SharedControl-v0: {env.scenario.name}")
+        clock = pygame.time.Clock()
     pygame.event.pump()
-    view.renderer.draw(view.window, sim, **kwargs)
+    renderer.draw(window, env.sim, **kwargs)
     pygame.display.flip()
-    view.clock.tick(view.fps)
-    return None
+    clock.tick(env.metadata["render_fps"])
+    return None, renderer, window, clock

@@ -138,7 +138,9 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         self.action_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
         self._obs_rng = np.random.default_rng(0)
         self._phi = 0.0
-        self._view: Any = None
+        self._renderer: Any = None
+        self._window: Any = None
+        self._clock: Any = None
 
     # ------------------------------------------------------------------ gymnasium API
 
@@ -188,7 +190,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
             self._observation(),
             float(reward),
             reason in ("goal", "collision"),
-            reason in ("timeout", "stalled"),
+            reason == "timeout",
             info,
         )
 
@@ -197,25 +199,20 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         if self.render_mode is None:
             gym.logger.warn("render() without a render_mode: pass render_mode='rgb_array'")
             return None
-        from qpshare.envs.rendering import EnvView, draw_env
+        from qpshare.envs.rendering import draw_env
 
-        if self._view is None:
-            self._view = EnvView(
-                self.scenario.grid,
-                self.render_mode == "human",
-                f"{self.coordinator_name} (filter {'on' if self.safety_filter else 'off'})",
-                int(self.metadata["render_fps"]),
-                self.scenario.name,
-            )
-        return draw_env(self._view, self.sim)
+        frame, self._renderer, self._window, self._clock = draw_env(
+            self, self._renderer, self._window, self._clock
+        )
+        return frame
 
     def close(self) -> None:
         """Close the window, if one is open."""
-        if self._view is not None and self._view.window is not None:
+        if self._window is not None:
             import pygame
 
             pygame.display.quit()
-        self._view = None
+            self._window = None
 
     # ------------------------------------------------------------------ observation
 

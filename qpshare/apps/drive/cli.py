@@ -11,7 +11,7 @@ __all__ = ["add_drive_parser", "run_drive_command"]
 
 
 def add_drive_parser(sub: Any) -> argparse.ArgumentParser:
-    """Add ``drive`` to the subcommands ``sub`` (an argparse subparsers object), wired to run."""
+    """Add ``drive`` to the subcommands ``sub`` (an argparse subparsers object)."""
     p: argparse.ArgumentParser = sub.add_parser(
         "drive",
         help="drive the chair yourself in a window (or replay an events file headless)",
@@ -37,7 +37,6 @@ def add_drive_parser(sub: Any) -> argparse.ArgumentParser:
     p.add_argument(
         "--dead-zone", type=float, default=0.15, help="controller stick dead zone (0.15)"
     )
-    p.set_defaults(func=run_drive_command)
     return p
 
 

@@ -104,8 +104,8 @@ class DriveSession:
         self.sim: Simulator = scenario.simulator()
         self.sim.user = self.user
         self.sim.duration = math.inf
+        self.sim.stall_time = None  # a person may stop and think; only they end a session
         self.sim.stop_on_collision = False
-        self.sim.stall_time = None  # a person may well sit still
         self.settings = NavSettings(
             scenario.chair.radius, scenario.clearance_weight, scenario.clearance_distance
         )
