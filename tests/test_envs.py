@@ -129,3 +129,14 @@ def test_human_mode_opens_the_drive_window() -> None:
     assert len(np.unique(pygame.surfarray.array3d(window).reshape(-1, 3), axis=0)) > 20
     env.close()
     assert not pygame.display.get_init()
+
+
+def test_an_agent_at_rest_is_truncated_at_the_time_limit_only() -> None:
+    """Scenarios may end a run as 'stalled' after seconds at rest; the env must not."""
+    env = SharedControlEnv("corridor_doorway", max_time=12.0)
+    env.reset(seed=0)
+    steps, terminated, truncated = 0, False, False
+    while not (terminated or truncated):
+        _, _, terminated, truncated, info = env.step(np.zeros(2, dtype=np.float32))
+        steps += 1
+    assert truncated and info["reason"] == "timeout" and steps == 240
