@@ -113,6 +113,7 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         self.sim.user = self._user
         self.sim.duration = self.scenario.duration if max_time is None else float(max_time)
         self.sim.stop_on_collision = True
+        self.sim.stall_time = None  # the time limit alone truncates
         filt: Coordinator
         if safety_filter:
             filt = make_coordinator(COORDINATORS[coordinator], chair)
