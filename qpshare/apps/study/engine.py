@@ -87,7 +87,6 @@ def _dask(tasks: Sequence[EpisodeTask], scheduler: str, workers: int | None) -> 
         client = Client(scheduler, timeout=20)
     try:
         client.wait_for_workers(1)
-        window = max(4 * sum(client.nthreads().values()), 8)
         pending = iter(tasks)
         running: dict[str, EpisodeTask] = {}
 
@@ -98,16 +97,20 @@ def _dask(tasks: Sequence[EpisodeTask], scheduler: str, workers: int | None) -> 
             running[future.key] = task
             return future
 
-        done = as_completed([submit(t) for t in islice(pending, window)])
+        def window() -> int:  # a few tasks per thread in flight, as the cluster grows or shrinks
+            return max(4 * int(sum(client.nthreads().values())), 8)
+
+        done = as_completed([submit(t) for t in islice(pending, window())])
         for future in done:
             task = running.pop(future.key)
             if future.status == "finished":
                 rows = future.result()
-            else:
+            elif future.status == "error":
                 rows = task.error_rows(_error(future.exception()))
+            else:  # cancelled: the scheduler dropped it
+                rows = task.error_rows(f"the scheduler's task ended as {future.status}")
             future.release()
-            nxt = next(pending, None)
-            if nxt is not None:
+            for nxt in islice(pending, max(window() - len(running), 0)):
                 done.add(submit(nxt))
             yield task, rows
     finally:
