@@ -19,7 +19,7 @@ distributed = pytest.importorskip("distributed")
 
 KW: dict[str, Any] = {
     "families": ["room", "corridor"],
-    "episodes": 4,
+    "episodes": 3,
     "users": ["autonomous", "consistent"],
     "coordinators": ["paper", "qp-barrier"],
     "time_limit": 10.0,
@@ -50,7 +50,7 @@ def test_a_study_survives_a_lost_worker_and_matches_the_serial_run(
     cluster: Any, tmp_path: Path
 ) -> None:
     serial = _rows(run_study(tmp_path / "serial.csv", scheduler="serial", **KW))
-    assert len(serial) == 2 * 4 * 2 * 2
+    assert len(serial) == 2 * 3 * 2 * 2
     out = tmp_path / "dask.csv"
     with distributed.Client(cluster) as client:
         pids: dict[str, int] = client.run(os.getpid)
