@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from qpshare.control.memory import ReturnMemory
 from qpshare.control.scan import Scan
@@ -22,26 +23,59 @@ def _fan(origin: tuple[float, float, float], ranges: float) -> Scan:
 def test_a_still_chair_remembers_until_the_backstop() -> None:
     memory = ReturnMemory(travel=1.5, horizon=60.0)
     q = np.zeros(2)
-    memory.update(np.array([[0.0, 0.6]]), q, 0.0)  # beside the chair, then out of view
+    memory.update(np.array([[0.0, 1.7]]), q, 0.0)  # beyond reach, then out of view
     for t in np.arange(1.0, 60.0, 1.0):
         assert len(memory.update(np.zeros((0, 2)), q, float(t))) == 1
     assert len(memory.update(np.zeros((0, 2)), q, 60.5)) == 0
 
 
+def test_a_return_beside_the_body_outlives_the_backstop() -> None:
+    memory = ReturnMemory(travel=1.5, horizon=60.0)
+    q = np.zeros(2)
+    memory.update(np.array([[0.0, 0.6]]), q, 0.0)  # beside the chair, never seen again
+    assert len(memory.update(np.zeros((0, 2)), q, 600.0)) == 1
+
+
 def test_travel_forgets_a_return_the_chair_no_longer_sees() -> None:
     memory = ReturnMemory(travel=1.5, horizon=1e9, radius=10.0)
-    memory.update(np.array([[0.0, 0.0]]), np.array([0.5, 0.0]), 0.0)
+    memory.update(np.array([[0.0, 0.0]]), np.array([1.6, 0.0]), 0.0)
     travelled = 0.0
     angle = 0.0
-    q_prev = np.array([0.5, 0.0])
+    q_prev = np.array([1.6, 0.0])
     kept = True
     while kept:
-        angle += 0.05  # circle round the return, 0.5 m away: it stays within the radius
-        q = 0.5 * np.array([math.cos(angle), math.sin(angle)])
+        angle += 0.03  # circle round the return, 1.6 m away: beyond reach, within the radius
+        q = 1.6 * np.array([math.cos(angle), math.sin(angle)])
         travelled += float(np.hypot(*(q - q_prev)))
         q_prev = q
         kept = len(memory.update(np.zeros((0, 2)), q, angle)) == 1
-    assert 1.5 < travelled < 1.5 + 0.03
+    assert 1.5 < travelled < 1.5 + 0.06
+
+
+def test_travel_beside_a_return_does_not_forget_it() -> None:
+    """Regression (issue 11): a chair wandering round a pillar it saw once forgot it after
+    1.5 m of travel although the pillar stayed beside it, and drove into it."""
+    memory = ReturnMemory()
+    memory.update(np.array([[0.0, 0.0]]), np.array([0.5, 0.0]), 0.0)
+    q = np.array([0.5, 0.0])
+    travelled = 0.0
+    for k in range(1, 400):  # about 20 m round the return, 0.5 m from it
+        angle = 0.05 * k
+        q_new = 0.5 * np.array([math.cos(angle), math.sin(angle)])
+        travelled += float(np.hypot(*(q_new - q)))
+        q = q_new
+        assert len(memory.update(np.zeros((0, 2)), q, 0.05 * k)) == 1
+    assert travelled > 9.0
+    # a beam that passes through where it was clears it
+    toward = math.atan2(-q[1], -q[0])
+    assert len(memory.update(np.zeros((0, 2)), q, 30.0, _fan((*q, toward), 3.0))) == 0
+
+
+def test_memory_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="reach"):
+        ReturnMemory(reach=2.5, radius=2.0)
+    with pytest.raises(ValueError, match="travel"):
+        ReturnMemory(travel=math.nan)
 
 
 def test_a_beam_through_a_remembered_return_clears_it() -> None:
@@ -55,7 +89,7 @@ def test_a_beam_through_a_remembered_return_clears_it() -> None:
 
 
 def test_returns_far_from_the_chair_are_dropped() -> None:
-    memory = ReturnMemory(radius=1.2)
+    memory = ReturnMemory(radius=1.2, reach=0.85)
     memory.update(np.array([[0.0, 1.0]]), np.zeros(2), 0.0)
     assert len(memory.update(np.zeros((0, 2)), np.array([0.0, -0.3]), 0.1)) == 0
 
@@ -83,7 +117,7 @@ def test_a_chair_waiting_beside_a_door_frame_does_not_forget_it() -> None:
     for angle in (40.0, 60.0):
         metrics = _doorway_run(angle, 0.1, ReturnMemory())
         assert metrics["collisions"] == 0 and float(metrics["min_clearance"]) > 0.05  # type: ignore[arg-type]
-    aged_in_time = _doorway_run(40.0, 0.1, ReturnMemory(travel=math.inf, horizon=10.0))
+    aged_in_time = _doorway_run(40.0, 0.1, ReturnMemory(travel=math.inf, horizon=10.0, reach=0.0))
     assert aged_in_time["collisions"] == 1  # the failure the default memory prevents
 
 

@@ -219,12 +219,32 @@ class ObstacleConstraint:
     ``barrier_gain`` α > 0, ``b_i = α (clearance_i - c_min)`` is a barrier-function relaxation that
     lets the chair approach until ``c_min`` and pushes it away inside.
 
+    **The whole disc during a turn.**  A row on u holds only at the start of the tick: the chair
+    executes ν = J(θ)⁻¹u for the whole tick, along which q's velocity turns with the heading,
+    ``q̇(s) = R(ωs) u``.  Tangent to a return and turning toward it at the ω limit, the rim of
+    the disc sweeps into it although ``n·u = 0``.  So each return gives two rows, on u turned by
+    ±φ with φ = ω_max T (T = ``sweep``, at least the tick):
+
+        ``n·R(±φ) u <= b cos φ``  (b > 0),   ``n·R(±φ) u <= b``  (b <= 0).
+
+    ``ψ ↦ n·R(ψ)u = A cos(ψ − ψ₀)`` is a sinusoid; with 2φ < π its values at ±φ bound it on the
+    whole interval when b <= 0, and when its peak A lies inside, the nearer end is within φ of
+    it, so A <= b.  Hence ``n·q̇(s) <= b`` for every s in the tick and every |ω| <= ω_max, and
+    the distance of the return from q is at least ``D − n·(q(s) − q(0)) >= D − b s``: the
+    clearance never drops below ``c − b s`` during the tick (with the barrier and α T <= 1, never
+    below ``c_min``; with the paper's rows, never below its start).  ``sweep = 0`` gives the
+    single row of the paper, and is the default with the paper's rows (``barrier_gain = 0``),
+    so that the QP with them stays the paper's coordinator exactly.
+
     Attributes:
-        chair: The chair (its radius).
+        chair: The chair (its radius and ω_max).
         delta: Activation distance δ [m].
         barrier_gain: α [1/s]; 0 for the paper's rows.
         c_min: Clearance the barrier keeps [m].
         name: Row label.
+        sweep: T, how long the rows protect the disc at any turn rate up to ω_max [s]; :meth:`rows`
+            takes the longer of it and the tick.  None: 0.1 s (ticks up to 0.1 s) with the
+            barrier, 0 with the paper's rows.
     """
 
     chair: ChairParams = field(default_factory=ChairParams)
@@ -232,6 +252,28 @@ class ObstacleConstraint:
     barrier_gain: float = 0.0
     c_min: float = DEFAULT_C_MIN
     name: str = "obstacle"
+    sweep: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.sweep is not None and not (
+            0.0 <= self.sweep * self.chair.omega_max < 0.25 * math.pi
+        ):
+            raise ValueError(
+                f"ObstacleConstraint.sweep: expected 0 <= sweep * omega_max < π/4, got "
+                f"sweep={self.sweep}"
+            )
+
+    def turn(self, dt: float | None = None) -> float:
+        """φ, the largest turn of q's velocity the rows allow for, over ``max(sweep, dt)`` [rad].
+
+        0 with the paper's rows unless ``sweep`` is given.
+        """
+        sweep = self.sweep
+        if sweep is None:
+            if self.barrier_gain <= 0.0:
+                return 0.0
+            sweep = 0.1
+        return self.chair.omega_max * max(sweep, 0.0 if dt is None else float(dt))
 
     def active(self, tick: Tick) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unit vectors ∇g (k, 2) toward the active returns and their clearances (k,) [m]."""
@@ -242,20 +284,48 @@ class ObstacleConstraint:
         return grad, clearance
 
     def rows(self, tick: Tick) -> HalfSpaces | None:
-        """One row per active return, or None when none is active."""
-        return self.rows_from(*self.active(tick))
+        """Two rows per active return (one with ``sweep = 0``), or None when none is active."""
+        return self.rows_from(*self.active(tick), dt=tick.dt)
 
     def rows_from(
-        self, grad: NDArray[np.float64], clearance: NDArray[np.float64]
+        self, grad: NDArray[np.float64], clearance: NDArray[np.float64], dt: float | None = None
     ) -> HalfSpaces | None:
-        """The rows of already computed active returns (see :meth:`active`)."""
+        """The rows of already computed active returns (see :meth:`active`).
+
+        Args:
+            grad: Unit vectors from q to the returns (k, 2).
+            clearance: Their clearances (k,) [m].
+            dt: The tick [s]; the rows protect the disc over ``max(sweep, dt)``.
+
+        Returns:
+            The rows, or None when no return is active.
+        """
         if len(clearance) == 0:
             return None
         if self.barrier_gain > 0.0:
-            h = self.barrier_gain * (clearance - self.c_min)
+            b = self.barrier_gain * (clearance - self.c_min)
         else:
-            h = np.zeros(len(clearance))
-        return HalfSpaces(grad, h, (self.name,) * len(h))
+            b = np.zeros(len(clearance))
+        phi = self.turn(dt)
+        if phi == 0.0:
+            return HalfSpaces(grad, b, (self.name,) * len(b))
+        return _swept_rows(grad, b, phi, self.name)
+
+
+def _swept_rows(
+    grad: NDArray[np.float64], b: NDArray[np.float64], phi: float, name: str
+) -> HalfSpaces:
+    """Rows ``n·R(±φ)u <= b cos φ`` (b > 0) or ``<= b`` (b <= 0) per unit n (see above)."""
+    c, s = math.cos(phi), math.sin(phi)
+    nx, ny = grad[:, 0], grad[:, 1]
+    # n·R(ψ)u = (R(−ψ) n)·u
+    G = np.empty((2 * len(b), 2))
+    G[0::2, 0] = c * nx + s * ny
+    G[0::2, 1] = -s * nx + c * ny
+    G[1::2, 0] = c * nx - s * ny
+    G[1::2, 1] = s * nx + c * ny
+    h = np.repeat(np.where(b > 0.0, b * c, b), 2)
+    return HalfSpaces(G, h, (name,) * len(h))
 
 
 def nu_band(

@@ -9,8 +9,17 @@ person who walked away is not remembered), when the chair has travelled some way
 last seen, when the chair is far from it, or, as a backstop, when it is very old.  Age counts in
 distance travelled, not in time: a chair that waits beside a door frame for the way to clear
 must still know the frame is there when it moves on, and neither the laser (ahead of q) nor the
-side IR cones (at the axle) see it there.  Returns are merged on a fine lattice, the newest
-winning, so the memory stays small.
+side IR cones (at the axle) see it there.
+
+Returns within ``reach`` of q are never aged at all, neither by travel nor by time: only a
+current beam that shows the space free clears them.  A chair circling a pillar it saw once, or
+standing beside it for minutes, keeps it however far it has driven since; what it cannot see now
+is not free.  ``reach`` is the distance from which the chair can come back beside a return
+without driving toward it (turning, curling round it, reversing), which the laser would see:
+issue 11 found chairs that forgot a pillar 1.2 m away (beyond the old radius) or after 1.5 m of
+travel round it and later swung into it.  The lattice bounds the memory to a few thousand cells
+within ``radius``, so nothing grows without bound.  Returns are merged on the lattice, the
+newest winning.
 """
 
 from __future__ import annotations
@@ -38,6 +47,7 @@ def _merge(
     qx: float,
     qy: float,
     radius: float,
+    reach: float,
     horizon: float,
     travel: float,
     cell: float,
@@ -67,7 +77,8 @@ def _merge(
                 old_t[i - n_new],
                 old_odo[i - n_new],
             )
-            if t - ti > horizon or odo - oi > travel:
+            beside = math.hypot(x - qx, y - qy) <= reach
+            if not beside and (t - ti > horizon or odo - oi > travel):
                 continue
             if nb > 1:
                 dx, dy = x - scan_x, y - scan_y
@@ -112,6 +123,8 @@ class ReturnMemory:
         travel: A return is forgotten once q has travelled this far since it was last seen [m].
         horizon: ... or once it is this old, however still the chair stood [s].
         radius: Only returns within this distance of the chair are kept [m].
+        reach: Returns within this distance of q are never aged out, only cleared by a beam
+            that passes through them [m]; at most ``radius``.
         cell: Lattice size on which returns are merged [m].
         clear_margin: A beam clears a remembered return only if it reaches this much beyond it
             [m].
@@ -119,7 +132,8 @@ class ReturnMemory:
 
     travel: float = 1.5
     horizon: float = 60.0
-    radius: float = 1.2
+    radius: float = 2.0
+    reach: float = 1.5
     cell: float = 0.04
     clear_margin: float = 0.1
     _points: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)), repr=False)
@@ -127,6 +141,17 @@ class ReturnMemory:
     _odos: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0), repr=False)
     _odometer: float = field(default=0.0, repr=False)
     _last_q: NDArray[np.float64] | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        for name in ("travel", "horizon", "radius", "cell", "clear_margin"):
+            value = getattr(self, name)
+            if not (value > 0.0):  # NaN fails too
+                raise ValueError(f"ReturnMemory.{name}: expected a positive number, got {value}")
+        if not (0.0 <= self.reach <= self.radius):
+            raise ValueError(
+                f"ReturnMemory.reach: expected a number in [0, radius={self.radius}], "
+                f"got {self.reach}"
+            )
 
     def clear(self) -> None:
         """Forget everything."""
@@ -181,6 +206,7 @@ class ReturnMemory:
             qx,
             qy,
             self.radius,
+            self.reach,
             self.horizon,
             self.travel,
             self.cell,
