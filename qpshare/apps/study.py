@@ -59,6 +59,8 @@ METRIC_COLUMNS = (
     "path_length",
     "min_clearance",
     "collisions",
+    "collisions_at_fault",
+    "collisions_struck",
     "mean_deviation",
     "user_ticks",
     "interventions",

@@ -27,6 +27,8 @@ from qpshare.control.memory import ReturnMemory
 from qpshare.control.scan import Scan
 from qpshare.control.tick import Agent, Decision, Mode, Tick, build_tick
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.contact import at_fault, contact_normal
+from qpshare.sim.people import Body, Crowd
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.users import Autonomous, Observation, User
 from qpshare.sim.world import World
@@ -158,6 +160,9 @@ class Simulator:
             seconds; None never does.
         agents: What the chair's tracker knows of other agents (companions, other chairs) at a
             time, for the behaviours; None tracks nothing.
+        people: People moved by the social force (their bodies must be obstacles of the
+            world); the simulator resets them and moves them after each tick, the chair among
+            the bodies they avoid.  None: no such people.
     """
 
     world: World
@@ -177,6 +182,7 @@ class Simulator:
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
     stall_time: float | None = None
     agents: Callable[[float], Sequence[Agent]] | None = None
+    people: Crowd | None = None
 
     def __post_init__(self) -> None:
         self.last_scan: Scan | None = None
@@ -205,6 +211,8 @@ class Simulator:
         root = np.random.default_rng(seed)
         self._rng_sensors, rng_user = root.spawn(2)
         self.user.reset(rng_user)
+        if self.people is not None:
+            self.people.reset(root.spawn(1)[0])  # a third stream: the first two stay as they were
         x, y, th = (float(v) for v in self.start)
         self.state = ChairState(x, y, th)
         self.time = 0.0
@@ -212,6 +220,7 @@ class Simulator:
         self._rows: list[list[float]] = []
         self._in_collision = False
         self._collisions = 0
+        self._at_fault = 0
         self._anchor = (0.0, self.q)
         self._nu_next: NDArray[np.float64] | None = None
         self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
@@ -341,8 +350,12 @@ class Simulator:
         nu, self._nu_next = self._nu_next, None
         x, y, th = integrate(self.state.pose, nu, self.dt)
         self.state = ChairState(x, y, th, float(nu[0]), float(nu[1]))
+        t = self.time
         self._ticks += 1
         self.time = self._ticks * self.dt  # no drift from adding dt again and again
+        if self.people is not None:
+            chair = Body((*self.q,), (*self.velocity,), self.chair.radius)
+            self.people.step(t, self.time - t, [chair])
 
     @property
     def velocity(self) -> NDArray[np.float64]:
@@ -379,6 +392,8 @@ class Simulator:
         colliding = self._clearance < 0.0
         if colliding and not self._in_collision:
             self._collisions += 1
+            normal = contact_normal(self.world, q, self.time, self.chair.radius + 0.5)
+            self._at_fault += at_fault(self.velocity, normal)
         self._in_collision = colliding
         if (
             self.nav is not None
@@ -402,7 +417,10 @@ class Simulator:
         """Reset and run until the goal, a collision or the time limit.
 
         Metrics: ``reached``, ``reason`` (goal, collision, timeout, stalled), ``time`` [s],
-        ``path_length`` of q [m], ``min_clearance`` [m], ``collisions`` (events),
+        ``path_length`` of q [m], ``min_clearance`` [m], ``collisions`` (events), split into
+        ``collisions_at_fault`` (the chair's q moving toward what it hit at contact, see
+        :mod:`qpshare.sim.contact`) and ``collisions_struck`` (hit while at rest or moving
+        along or away),
         ``mean_deviation`` (mean ‖u − u_h‖ while the user drives) [m/s], ``interventions``
         (stretches in which the command differs from the user's), ``goal_progress`` (fraction
         of φ at the start removed), ``violated_ticks`` (ticks whose executed velocity violates
@@ -451,6 +469,8 @@ class Simulator:
             "path_length": float(np.sum(np.hypot(*np.diff(path, axis=0).T))),
             "min_clearance": float(np.min(log["clearance"])) if len(q) else math.nan,
             "collisions": self._collisions,
+            "collisions_at_fault": self._at_fault,
+            "collisions_struck": self._collisions - self._at_fault,
             "mean_deviation": float(np.mean(dev[driving])) if driving.any() else math.nan,
             "user_ticks": int(driving.sum()),
             "interventions": interventions,

@@ -1,0 +1,170 @@
+"""Social-force people against the closed form of Helbing and Molnár, and whose collisions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from qpshare.control.chair import ChairParams
+from qpshare.control.coordinators_passthrough import PassThroughCoordinator
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.sim.contact import at_fault, contact_normal
+from qpshare.sim.people import Body, Crowd, Person, SocialForce, pair_force
+from qpshare.sim.scenarios import COORDINATORS, make_coordinator
+from qpshare.sim.simulator import Simulator
+from qpshare.sim.users import Autonomous, Careless
+from qpshare.sim.world import Circle, World
+
+PRM = SocialForce()
+
+
+def _potential(r: np.ndarray, v: np.ndarray, contact: float) -> float:
+    """V₀ exp((ρ − b)/σ) with b the semi-minor axis of Helbing and Molnár's ellipse."""
+    step = float(np.hypot(*v)) * PRM.step_time
+    e = v / np.hypot(*v) if step > 0 else np.zeros(2)
+    a, c = float(np.hypot(*r)), float(np.hypot(*(r - step * e)))
+    b = 0.5 * math.sqrt((a + c) ** 2 - step**2)
+    return PRM.v0_potential * math.exp((contact - b) / PRM.sigma)
+
+
+def test_a_still_body_repels_along_the_line_with_the_exponential_law() -> None:
+    for dist in (0.4, 0.7, 1.5):
+        r = dist * np.array([0.6, 0.8])
+        f = pair_force(r, (0.0, 0.0), 0.5, PRM)
+        expected = PRM.v0_potential / PRM.sigma * math.exp((0.5 - dist) / PRM.sigma)
+        assert f == pytest.approx(expected * np.array([0.6, 0.8]), rel=1e-12)
+
+
+def test_the_force_of_a_moving_body_is_minus_the_gradient_of_its_potential() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        r = rng.uniform(-2.0, 2.0, 2)
+        v = rng.uniform(-1.5, 1.5, 2)
+        if np.hypot(*r) < 0.2:
+            continue
+        h = 1e-6
+        grad = np.array(
+            [
+                (_potential(r + h * e, v, 0.5) - _potential(r - h * e, v, 0.5)) / (2 * h)
+                for e in np.eye(2)
+            ]
+        )
+        assert pair_force(r, v, 0.5, PRM) == pytest.approx(-grad, rel=1e-5, abs=1e-9)
+    # the ellipse stretches along β's motion: ahead of it the push is stronger than behind
+    ahead = np.hypot(*pair_force((1.0, 0.3), (1.0, 0.0), 0.5, PRM))
+    behind = np.hypot(*pair_force((-1.0, 0.3), (1.0, 0.0), 0.5, PRM))
+    assert ahead > behind
+
+
+def test_alone_a_person_relaxes_to_the_desired_velocity() -> None:
+    crowd = Crowd([Person((0.0, 0.0), ((100.0, 0.0),), speed=1.2)])
+    for k in range(50):
+        crowd.step(0.05 * k, 0.05)
+    # explicit Euler of dv/dt = (v0 − v)/τ over 250 steps of 0.01 s, against e^(−t/τ)
+    h = PRM.substep
+    exact = 1.2 * (1.0 - math.exp(-2.5 / PRM.tau))
+    discrete = 1.2 * (1.0 - (1.0 - h / PRM.tau) ** 250)
+    assert crowd.velocity[0] == pytest.approx([discrete, 0.0], abs=1e-9)
+    assert discrete == pytest.approx(exact, abs=0.01)
+
+
+def test_a_wall_pushes_with_the_exponential_law() -> None:
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, :10] = True  # wall face at x = 0.5 m (cells of 5 cm)
+    grid = OccupancyGrid(occ, resolution=0.05)
+    crowd = Crowd([Person((1.0, 1.01), (), radius=0.25)], grid=grid)
+    acc = crowd.acceleration(0.0, ())
+    gap = 1.0 - 0.5 - 0.25
+    assert acc[0] == pytest.approx(
+        [PRM.u0 / PRM.wall_range * math.exp(-gap / PRM.wall_range), 0.0], rel=1e-9
+    )
+
+
+def _head_on(attentive: bool) -> float:
+    crowd = Crowd(
+        [
+            Person((0.0, 0.0), ((8.0, 0.05),), attentive=attentive),
+            Person((8.0, 0.0), ((0.0, -0.05),), attentive=attentive),
+        ]
+    )
+    closest = math.inf
+    for k in range(200):
+        crowd.step(0.05 * k, 0.05)
+        closest = min(closest, float(np.hypot(*(crowd.position[0] - crowd.position[1]))))
+    return closest - 0.5
+
+
+def test_two_people_head_on_pass_each_other_unless_inattentive() -> None:
+    assert _head_on(True) > 0.05
+    assert _head_on(False) < 0.0
+
+
+def test_the_inattentive_share_is_drawn_per_episode() -> None:
+    people = [Person((float(i), 0.0), ()) for i in range(200)]
+    crowd = Crowd(people, inattentive=0.3)
+    crowd.reset(np.random.default_rng(0))
+    assert 0.2 < 1.0 - crowd.attentive.mean() < 0.4
+    with pytest.raises(ValueError, match="inattentive"):
+        Crowd(people, inattentive=1.5)
+
+
+def _room() -> OccupancyGrid:
+    occ = np.zeros((80, 120), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    return OccupancyGrid(occ, resolution=0.05)
+
+
+def _walker(attentive: bool) -> dict[str, object]:
+    """A person walks straight at a chair standing still in a room."""
+    grid = _room()
+    crowd = Crowd([Person((5.5, 2.0), ((1.0, 2.0),), speed=1.0, attentive=attentive)], grid)
+    chair = ChairParams()
+    sim = Simulator(
+        World(grid, crowd.obstacles),
+        make_coordinator(COORDINATORS["qp"], chair),
+        (2.0, 2.0, 0.0),
+        None,
+        Autonomous(),
+        chair,
+        duration=8.0,
+        people=crowd,
+    )
+    return sim.run(seed=0).metrics
+
+
+def test_a_person_who_walks_into_a_still_chair_struck_it() -> None:
+    hit = _walker(False)
+    assert hit["collisions"] == 1
+    assert hit["collisions_struck"] == 1 and hit["collisions_at_fault"] == 0
+    avoided = _walker(True)
+    assert avoided["collisions"] == 0 and float(avoided["min_clearance"]) > 0.0  # type: ignore[arg-type]
+
+
+def test_a_chair_that_drives_into_a_static_circle_is_at_fault() -> None:
+    grid = _room()
+    chair = ChairParams()
+    sim = Simulator(
+        World(grid, [Circle((4.0, 2.0), 0.3)]),
+        PassThroughCoordinator(chair),  # nothing between the careless push and the motors
+        (2.0, 2.0, 0.0),
+        None,
+        Careless(),
+        chair,
+        duration=8.0,
+        memory=None,
+    )
+    m = sim.run(seed=0).metrics
+    assert m["collisions"] == 1
+    assert m["collisions_at_fault"] == 1 and m["collisions_struck"] == 0
+
+
+def test_contact_normal_points_at_what_was_hit() -> None:
+    world = World(_room(), [Circle((3.0, 2.0), 0.3)])
+    n = contact_normal(world, (2.4, 2.0), 0.0)
+    assert n == pytest.approx([1.0, 0.0])
+    wall = contact_normal(world, (0.3, 3.0), 0.0)  # the wall column x in [0, 0.05]
+    assert wall == pytest.approx([-1.0, 0.0])
+    assert at_fault((0.3, 0.0), n) and not at_fault((0.0, 0.0), n) and not at_fault((-0.2, 0.1), n)
+    assert Body((0.0, 0.0), (0.0, 0.0), 0.3).radius == 0.3
