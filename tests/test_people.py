@@ -76,7 +76,7 @@ def test_a_wall_pushes_with_the_exponential_law() -> None:
     grid = OccupancyGrid(occ, resolution=0.05)
     crowd = Crowd([Person((1.0, 1.01), (), radius=0.25)], grid=grid)
     acc = crowd.acceleration(0.0, ())
-    gap = 1.0 - 0.5 - 0.25
+    gap = 1.0 - 0.5  # from the centre, as Helbing and Molnár measure it
     assert acc[0] == pytest.approx(
         [PRM.u0 / PRM.wall_range * math.exp(-gap / PRM.wall_range), 0.0], rel=1e-9
     )

@@ -11,6 +11,7 @@ grid frame [rad].
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -22,9 +23,32 @@ from PIL import Image, UnidentifiedImageError
 from qpshare.errors import MapError
 from qpshare.planning import _edt
 
-__all__ = ["OccupancyGrid", "classify_pixels", "load_map"]
+__all__ = [
+    "MAX_CELLS",
+    "MAX_ORIGIN",
+    "MAX_RESOLUTION",
+    "MIN_RESOLUTION",
+    "OccupancyGrid",
+    "classify_pixels",
+    "load_map",
+]
 
 _MODES = ("trinary", "scale", "raw")
+
+MAX_CELLS = 64_000_000
+"""Largest map :func:`load_map` reads: 64 million cells (8000 x 8000, a 400 m square at 5 cm).
+The declared size is checked before the image is decoded, so a decompression bomb or a header
+that declares 100000 x 100000 gives a :class:`~qpshare.errors.MapError`, not a memory blow-up."""
+
+MIN_RESOLUTION = 1e-4
+"""Finest cell :func:`load_map` accepts [m] (0.1 mm)."""
+
+MAX_RESOLUTION = 1e3
+"""Coarsest cell :func:`load_map` accepts [m] (1 km)."""
+
+MAX_ORIGIN = 1e7
+"""Largest |x| or |y| of a map's origin :func:`load_map` accepts [m] (beyond it, world points
+lose their centimetres in double precision)."""
 
 
 class OccupancyGrid:
@@ -347,6 +371,10 @@ def classify_pixels(
     return out
 
 
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split())
+
+
 def _field(meta: dict[str, Any], name: str, where: Path, default: Any = None) -> Any:
     if name in meta:
         return meta[name]
@@ -365,10 +393,33 @@ def _number(value: Any, name: str, where: Path) -> float:
 
 
 def _read_pixels(image_path: Path, where: Path) -> tuple[NDArray[np.uint8], bool]:
-    if not image_path.is_file():
+    try:
+        found = image_path.is_file()
+    except OSError as exc:  # a name too long for the file system, say
+        raise MapError(f"{where}: field 'image': {_one_line(exc)}") from exc
+    if not found:
         raise MapError(f"{where}: field 'image': file not found: {image_path}")
     try:
-        with Image.open(image_path) as opened:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            opened_ = Image.open(image_path)
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
+        raise MapError(
+            f"{where}: field 'image': {image_path} declares more than {MAX_CELLS} cells: {exc}"
+        ) from exc
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+        raise MapError(
+            f"{where}: field 'image': cannot read {image_path}: {_one_line(exc)}"
+        ) from exc
+    width, height = opened_.size
+    if width <= 0 or height <= 0 or width * height > MAX_CELLS:
+        opened_.close()
+        raise MapError(
+            f"{where}: field 'image': {image_path} declares {width} x {height} cells; at most "
+            f"{MAX_CELLS} are read (qpshare.planning.grid.MAX_CELLS)"
+        )
+    try:
+        with opened_ as opened:
             opened.load()
             img: Image.Image = opened
             if img.mode.startswith("I"):
@@ -382,8 +433,10 @@ def _read_pixels(image_path: Path, where: Path) -> tuple[NDArray[np.uint8], bool
                 img = img.convert("RGBA" if "A" in img.mode else "L" if img.mode == "1" else "RGB")
             has_alpha = img.mode in ("LA", "RGBA")
             arr = np.asarray(img, dtype=np.uint8)
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
-        raise MapError(f"{where}: field 'image': cannot read {image_path}: {exc}") from exc
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError) as exc:
+        raise MapError(
+            f"{where}: field 'image': cannot read {image_path}: {_one_line(exc)}"
+        ) from exc
     if arr.ndim == 2:
         arr = arr[:, :, None]
     return arr, has_alpha
@@ -413,9 +466,11 @@ def load_map(path: str | Path) -> OccupancyGrid:
     if not where.is_file():
         raise MapError(f"{where}: map file not found")
     try:
-        meta = yaml.safe_load(where.read_text())
+        meta = yaml.safe_load(where.read_bytes().decode("utf-8"))
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MapError(f"{where}: not a valid YAML file: {exc}") from exc
+        raise MapError(f"{where}: not a valid UTF-8 YAML file: {_one_line(exc)}") from exc
+    except (OSError, RecursionError) as exc:
+        raise MapError(f"{where}: cannot read: {_one_line(exc)}") from exc
     if not isinstance(meta, dict):
         raise MapError(f"{where}: expected a YAML mapping of map_server fields")
 
@@ -423,12 +478,17 @@ def load_map(path: str | Path) -> OccupancyGrid:
     if not isinstance(image_name, str) or not image_name:
         raise MapError(f"{where}: field 'image' must be a file name, got {image_name!r}")
     resolution = _number(_field(meta, "resolution", where), "resolution", where)
-    if resolution <= 0.0:
-        raise MapError(f"{where}: field 'resolution' must be positive, got {resolution}")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise MapError(
+            f"{where}: field 'resolution' must be in [{MIN_RESOLUTION}, {MAX_RESOLUTION}] m, "
+            f"got {resolution}"
+        )
     origin = _field(meta, "origin", where)
     if not isinstance(origin, list | tuple) or len(origin) != 3:
         raise MapError(f"{where}: field 'origin' must be [x, y, yaw], got {origin!r}")
     origin_xyz = tuple(_number(v, "origin", where) for v in origin)
+    if max(abs(origin_xyz[0]), abs(origin_xyz[1])) > MAX_ORIGIN:
+        raise MapError(f"{where}: field 'origin' must lie within {MAX_ORIGIN} m, got {origin!r}")
     occ_th = _number(_field(meta, "occupied_thresh", where), "occupied_thresh", where)
     free_th = _number(_field(meta, "free_thresh", where), "free_thresh", where)
     if not 0.0 <= free_th < occ_th <= 1.0:

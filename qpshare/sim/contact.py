@@ -14,16 +14,19 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim.world import World
 
-__all__ = ["MOVING_TOWARD", "at_fault", "contact_normal"]
+__all__ = ["MOVING_TOWARD", "at_fault", "contact_normal", "nearest_wall_point"]
 
 MOVING_TOWARD = 1e-3
 """Speed of q toward the contact above which the chair counts as moving toward it [m/s]."""
 
 
-def _nearest_cell(world: World, q: NDArray[np.float64], reach: float) -> NDArray[np.float64] | None:
-    grid = world.grid
+def nearest_wall_point(
+    grid: OccupancyGrid, q: NDArray[np.float64], reach: float
+) -> NDArray[np.float64] | None:
+    """The nearest point of an occupied cell to q within ``reach`` [m], or None."""
     res = grid.resolution
     cell = grid.world_to_cell(q.reshape(1, 2))[0]
     k = math.ceil(reach / res) + 1
@@ -64,7 +67,7 @@ def contact_normal(
     """
     p = np.asarray(q, dtype=float).reshape(2)
     candidates: list[NDArray[np.float64]] = []
-    wall = _nearest_cell(world, p, reach)
+    wall = nearest_wall_point(world.grid, p, reach)
     if wall is not None:
         candidates.append(wall)
     snap = world.snapshot(t)

@@ -12,7 +12,8 @@ exponential potential of the semi-minor axis b of an ellipse that stretches alon
 
 where r = r_α − r_β, Δs = |v_β| Δt (the step β makes in Δt) and ρ_αβ the sum of the two radii
 (so V₀ is the potential at contact: Helbing–Molnár's V₀ for points scaled by exp(ρ_αβ/σ)); and
-the repulsion of the walls ``f_αB = −∇ U₀ exp(−d_αB/R)`` with d_αB the gap to the nearest wall.
+the repulsion of the walls ``f_αB = −∇ U₀ exp(−d_αB/R)`` with d_αB the distance from the
+person's centre to the nearest wall, as in the paper.
 A body behind the person (outside the field of view 2φ) weighs ``c`` < 1.  Speeds are capped
 at ``max_speed_factor`` v⁰.
 
@@ -115,11 +116,14 @@ def pair_force(
     return out
 
 
-def wall_force(gap: float, normal: ArrayLike, params: SocialForce) -> NDArray[np.float64]:
-    """f_αB of a wall at ``gap`` [m] whose unit ``normal`` points from it to the person [m/s²]."""
+def wall_force(distance: float, normal: ArrayLike, params: SocialForce) -> NDArray[np.float64]:
+    """f_αB of a wall ``distance`` [m] from the person's centre [m/s²].
+
+    The unit ``normal`` points from the wall to the person.
+    """
     n = np.asarray(normal, dtype=float).reshape(2)
     out: NDArray[np.float64] = (
-        params.u0 / params.wall_range * math.exp(-gap / params.wall_range) * n
+        params.u0 / params.wall_range * math.exp(-distance / params.wall_range) * n
     )
     return out
 
@@ -224,8 +228,7 @@ class Crowd:
         d = math.hypot(away[0], away[1])
         if d == 0.0:
             return np.zeros(2)
-        gap = d - radius
-        return wall_force(gap, away / d, self.params)
+        return wall_force(d, away / d, self.params)
 
     def acceleration(self, t: float, others: Sequence[Body]) -> NDArray[np.float64]:
         """dv/dt of everyone at time t, with the chair and other bodies ``others`` [m/s²]."""

@@ -21,12 +21,16 @@ from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.people import Crowd, Person
 from qpshare.sim.scenarios.fields import Fields
 from qpshare.sim.scenarios.parts import (
     COORDINATORS,
+    check_clear,
     make_coordinator,
     make_obstacle,
+    make_people,
     make_user,
+    one_line,
     resolve_shared_map,
 )
 from qpshare.sim.sensors import IRSensors, Laser
@@ -63,6 +67,7 @@ _TOP = {
     "seed",
     "goal_tolerance",
     "goal_speed",
+    "people",
 }
 
 
@@ -90,6 +95,8 @@ class Scenario:
         clearance_weight: Clearance cost of the navigation function.
         clearance_distance: Reach of the clearance cost [m].
         source: File it came from.
+        people: Simulated people who walk by the social force (:mod:`qpshare.sim.people`).
+        inattentive: Share of them (those without ``attentive``) who avoid nothing.
     """
 
     name: str
@@ -111,6 +118,8 @@ class Scenario:
     clearance_weight: float = 0.0
     clearance_distance: float = 1.0
     source: str = ""
+    people: tuple[Person, ...] = ()
+    inattentive: float = 0.0
     _nav: NavigationFunction | None = field(default=None, init=False, repr=False)
 
     def navigation(self) -> NavigationFunction | None:
@@ -145,7 +154,12 @@ class Scenario:
             The simulator (call ``run(seed)`` on it).
         """
         where = self.source or self.name
-        world = World(self.grid, [] if plan_only else self.obstacles)
+        crowd = None
+        if self.people and not plan_only:
+            crowd = Crowd(self.people, self.grid, inattentive=self.inattentive)
+        world = World(
+            self.grid, [] if plan_only else [*self.obstacles, *(crowd.obstacles if crowd else ())]
+        )
         user = Autonomous() if plan_only else make_user(Fields(self.user_spec, where, "user"))
         coordinator = make_coordinator(self.coordinator_spec, self.chair, where)
         return Simulator(
@@ -161,6 +175,7 @@ class Scenario:
             self.duration,
             self.goal_tolerance,
             self.goal_speed,
+            people=crowd,
         )
 
 
@@ -204,9 +219,13 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
                 f"{path}: scenario not found (built-in: {', '.join(BUILTIN_SCENARIOS)})"
             )
         try:
-            data = yaml.safe_load(path.read_text())
+            data = yaml.safe_load(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as exc:
+            raise ScenarioError(f"{path}: not UTF-8 text (a binary file?): {exc.reason}") from exc
         except yaml.YAMLError as exc:
-            raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
+            raise ScenarioError(f"{path}: not valid YAML: {one_line(exc)}") from exc
+        except (OSError, RecursionError) as exc:
+            raise ScenarioError(f"{path}: cannot read: {one_line(exc)}") from exc
     f = Fields(data, where, "")
     f.known(_TOP)
     grid = _load_grid(f, base)
@@ -238,6 +257,7 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
     user_spec = f.data.get("user", {}) or {}
     make_user(Fields(user_spec, where, "user"))
     coord_spec = f.data.get("coordinator", {"type": "qp"}) or {"type": "qp"}
+    Fields(coord_spec, where, "coordinator")  # a mapping, or a ScenarioError naming it
     laser_f = f.sub("sensors").sub("laser")
     ir_f = f.sub("sensors").sub("ir")
     f.sub("sensors").known({"laser", "ir"})
@@ -254,6 +274,7 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
             raise
         raise f.fail("sensors", str(exc)) from exc
     goal_speed = f.number("goal_speed", positive=True) if "goal_speed" in f.data else None
+    people, inattentive = make_people(f.sub("people"))
     seed = f.data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise f.fail("seed", f"expected a non-negative integer, got {seed!r}")
@@ -277,10 +298,13 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
         clearance_weight=nav.number("clearance_weight", 0.0, minimum=0.0),
         clearance_distance=nav.number("clearance_distance", 1.0, positive=True),
         source=where,
+        people=people,
+        inattentive=inattentive,
     )
     make_coordinator(scenario.coordinator_spec, chair, where)
+    check_clear(f, grid, chair, (x, y, th), goal, obstacles)
     try:
         scenario.navigation()
     except GoalError as exc:
-        raise f.fail("goal", str(exc)) from exc
+        raise f.fail("start" if str(exc).startswith("start") else "goal", str(exc)) from exc
     return scenario

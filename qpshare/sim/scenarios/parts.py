@@ -7,10 +7,15 @@ import os
 from pathlib import Path
 from typing import Any
 
-from qpshare.control.chair import ChairParams
+import numpy as np
+
+from qpshare.control.chair import ChairParams, ChairState
 from qpshare.control.constraints import DEFAULT_C_MIN
 from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator
 from qpshare.errors import MapError, ScenarioError, SolverError
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.sim.contact import nearest_wall_point
+from qpshare.sim.people import Person
 from qpshare.sim.scenarios.fields import Fields
 from qpshare.sim.users import (
     Autonomous,
@@ -24,7 +29,16 @@ from qpshare.sim.users import (
 )
 from qpshare.sim.world import Circle, ConstantVelocity, Motion, Polygon, Static, Waypoints
 
-__all__ = ["COORDINATORS", "make_coordinator", "make_obstacle", "make_user", "resolve_shared_map"]
+__all__ = [
+    "COORDINATORS",
+    "check_clear",
+    "make_coordinator",
+    "make_obstacle",
+    "make_people",
+    "make_user",
+    "one_line",
+    "resolve_shared_map",
+]
 
 _CHECKOUT = Path(__file__).resolve().parents[3]
 
@@ -205,3 +219,93 @@ def make_coordinator(
         return QPCoordinator(**kw)
     except SolverError as exc:
         raise f.fail("backend", str(exc)) from exc
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line."""
+    return " ".join(str(exc).split())
+
+
+def _gap(ob: Circle | Polygon, p: np.ndarray) -> float:
+    """Distance from p to an obstacle where it stands at t = 0; 0 inside [m]."""
+    if isinstance(ob, Circle):
+        return max(0.0, float(np.hypot(*(p - ob.center_at(0.0)))) - ob.radius)
+    v = ob.vertices_at(0.0)
+    inside = False
+    best = np.inf
+    for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
+        if (a[1] > p[1]) != (b[1] > p[1]) and p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (
+            b[1] - a[1]
+        ):
+            inside = not inside
+        e = b - a
+        u = min(1.0, max(0.0, float((p - a) @ e) / max(float(e @ e), 1e-300)))
+        best = min(best, float(np.hypot(*(p - a - u * e))))
+    return 0.0 if inside else best
+
+
+def check_clear(
+    f: Fields,
+    grid: OccupancyGrid,
+    chair: ChairParams,
+    start: tuple[float, float, float],
+    goal: tuple[float, float] | None,
+    obstacles: list[Circle | Polygon],
+) -> None:
+    """Refuse a start whose disc overlaps a wall or an obstacle, or a goal inside an obstacle.
+
+    Raises:
+        ScenarioError: Naming ``start`` or ``goal`` and what it is inside.
+    """
+    q0 = ChairState(*start).q(chair.d)
+    cell = grid.world_to_cell(q0.reshape(1, 2))
+    if not bool(grid.contains(cell)[0]):
+        raise f.fail("start", f"q = {tuple(q0.round(3))} lies outside the map")
+    wall = nearest_wall_point(grid, q0, chair.radius)
+    if wall is not None and float(np.hypot(*(wall - q0))) < chair.radius:
+        raise f.fail(
+            "start",
+            f"the chair's disc (radius {chair.radius} m round q = {tuple(q0.round(3))}) "
+            f"overlaps a wall at {tuple(wall.round(3))}",
+        )
+    for i, ob in enumerate(obstacles):
+        if _gap(ob, q0) < chair.radius:
+            raise f.fail(
+                "start", f"the chair's disc at q = {tuple(q0.round(3))} overlaps obstacles[{i}]"
+            )
+        static = isinstance(ob.motion, Static)
+        if static and goal is not None and _gap(ob, np.asarray(goal, dtype=float)) < chair.radius:
+            raise f.fail("goal", f"the chair's disc at the goal {goal} overlaps obstacles[{i}]")
+
+
+def make_people(f: Fields) -> tuple[tuple[Person, ...], float]:
+    """People from ``{inattentive: share, walkers: [{start, waypoints, speed, ...}]}``."""
+    f.known({"inattentive", "walkers"})
+    share = f.number("inattentive", 0.0, minimum=0.0)
+    if share > 1.0:
+        raise f.fail("inattentive", f"expected a share in [0, 1], got {share}")
+    raw = f.data.get("walkers", []) or []
+    if not isinstance(raw, list):
+        raise f.fail("walkers", "expected a list")
+    people = []
+    for i, item in enumerate(raw):
+        w = Fields(item, f.where, f.name(f"walkers[{i}]"))
+        w.known({"start", "waypoints", "speed", "radius", "start_time", "attentive"})
+        pts = w.data.get("waypoints")
+        if not isinstance(pts, list) or not pts:
+            raise w.fail("waypoints", "expected a list of [x, y] points")
+        sub = Fields({f"{k}": p for k, p in enumerate(pts)}, f.where, w.name("waypoints"))
+        goals = tuple((v[0], v[1]) for v in (sub.vector(f"{k}", 2) for k in range(len(pts))))
+        sx, sy = w.vector("start", 2)
+        attentive = w.boolean("attentive", True) if "attentive" in w.data else None
+        people.append(
+            Person(
+                (sx, sy),
+                goals,
+                w.number("speed", 1.0, positive=True),
+                w.number("radius", 0.25, positive=True),
+                w.number("start_time", 0.0, minimum=0.0),
+                attentive,
+            )
+        )
+    return tuple(people), share
