@@ -135,6 +135,14 @@ def test_people_in_a_scenario_walk_and_avoid(tmp_path: Path) -> None:
     for _ in range(40):
         sim.step()
     assert sim.people.position[0, 1] > 3.0
+    crossing = {"center": [6.0, 2.0], "radius": 0.25, "waypoints": [[0.0, 4.0]], "speed": 1.0}
+    converted = load_scenario(
+        _scenario(
+            tmp_path,
+            {**GOOD, "obstacles": [{"circle": crossing}], "people": {"social_waypoints": True}},
+        )
+    )
+    assert converted.obstacles == [] and converted.people[0].waypoints == ((6.0, 6.0),)
     bad = _scenario(tmp_path, {**GOOD, "people": {"walkers": [{"start": [1, 2]}]}})
     with pytest.raises(ScenarioError, match=r"people\.walkers\[0\]\.waypoints"):
         load_scenario(bad)

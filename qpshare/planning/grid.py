@@ -11,17 +11,24 @@ grid frame [rad].
 from __future__ import annotations
 
 import math
-import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
 from qpshare.errors import MapError
 from qpshare.planning import _edt
+from qpshare.planning._image import (
+    MAX_CELLS,
+    MAX_ORIGIN,
+    MAX_RESOLUTION,
+    MIN_RESOLUTION,
+    one_line,
+    read_pixels,
+)
 
 __all__ = [
     "MAX_CELLS",
@@ -34,21 +41,6 @@ __all__ = [
 ]
 
 _MODES = ("trinary", "scale", "raw")
-
-MAX_CELLS = 64_000_000
-"""Largest map :func:`load_map` reads: 64 million cells (8000 x 8000, a 400 m square at 5 cm).
-The declared size is checked before the image is decoded, so a decompression bomb or a header
-that declares 100000 x 100000 gives a :class:`~qpshare.errors.MapError`, not a memory blow-up."""
-
-MIN_RESOLUTION = 1e-4
-"""Finest cell :func:`load_map` accepts [m] (0.1 mm)."""
-
-MAX_RESOLUTION = 1e3
-"""Coarsest cell :func:`load_map` accepts [m] (1 km)."""
-
-MAX_ORIGIN = 1e7
-"""Largest |x| or |y| of a map's origin :func:`load_map` accepts [m] (beyond it, world points
-lose their centimetres in double precision)."""
 
 
 class OccupancyGrid:
@@ -371,10 +363,6 @@ def classify_pixels(
     return out
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
-
-
 def _field(meta: dict[str, Any], name: str, where: Path, default: Any = None) -> Any:
     if name in meta:
         return meta[name]
@@ -390,56 +378,6 @@ def _number(value: Any, name: str, where: Path) -> float:
     if not math.isfinite(out):
         raise MapError(f"{where}: field '{name}' must be finite, got {value!r}")
     return out
-
-
-def _read_pixels(image_path: Path, where: Path) -> tuple[NDArray[np.uint8], bool]:
-    try:
-        found = image_path.is_file()
-    except OSError as exc:  # a name too long for the file system, say
-        raise MapError(f"{where}: field 'image': {_one_line(exc)}") from exc
-    if not found:
-        raise MapError(f"{where}: field 'image': file not found: {image_path}")
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("error", Image.DecompressionBombWarning)
-            opened_ = Image.open(image_path)
-    except (Image.DecompressionBombError, Image.DecompressionBombWarning) as exc:
-        raise MapError(
-            f"{where}: field 'image': {image_path} declares more than {MAX_CELLS} cells: {exc}"
-        ) from exc
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
-        raise MapError(
-            f"{where}: field 'image': cannot read {image_path}: {_one_line(exc)}"
-        ) from exc
-    width, height = opened_.size
-    if width <= 0 or height <= 0 or width * height > MAX_CELLS:
-        opened_.close()
-        raise MapError(
-            f"{where}: field 'image': {image_path} declares {width} x {height} cells; at most "
-            f"{MAX_CELLS} are read (qpshare.planning.grid.MAX_CELLS)"
-        )
-    try:
-        with opened_ as opened:
-            opened.load()
-            img: Image.Image = opened
-            if img.mode.startswith("I"):
-                # 16- and 32-bit grey: keep the high byte, as an 8-bit loader would see it.
-                wide = np.asarray(img).astype(np.int64)
-                shift = 8 if img.mode.startswith("I;16") or int(wide.max(initial=0)) < 65536 else 24
-                img = Image.fromarray(np.clip(wide >> shift, 0, 255).astype(np.uint8))
-            elif img.mode == "P":
-                img = img.convert("RGBA" if "transparency" in img.info else "RGB")
-            elif img.mode not in ("L", "LA", "RGB", "RGBA"):
-                img = img.convert("RGBA" if "A" in img.mode else "L" if img.mode == "1" else "RGB")
-            has_alpha = img.mode in ("LA", "RGBA")
-            arr = np.asarray(img, dtype=np.uint8)
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, EOFError) as exc:
-        raise MapError(
-            f"{where}: field 'image': cannot read {image_path}: {_one_line(exc)}"
-        ) from exc
-    if arr.ndim == 2:
-        arr = arr[:, :, None]
-    return arr, has_alpha
 
 
 def load_map(path: str | Path) -> OccupancyGrid:
@@ -468,9 +406,9 @@ def load_map(path: str | Path) -> OccupancyGrid:
     try:
         meta = yaml.safe_load(where.read_bytes().decode("utf-8"))
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MapError(f"{where}: not a valid UTF-8 YAML file: {_one_line(exc)}") from exc
+        raise MapError(f"{where}: not a valid UTF-8 YAML file: {one_line(exc)}") from exc
     except (OSError, RecursionError) as exc:
-        raise MapError(f"{where}: cannot read: {_one_line(exc)}") from exc
+        raise MapError(f"{where}: cannot read: {one_line(exc)}") from exc
     if not isinstance(meta, dict):
         raise MapError(f"{where}: expected a YAML mapping of map_server fields")
 
@@ -509,7 +447,7 @@ def load_map(path: str | Path) -> OccupancyGrid:
     image_path = Path(image_name)
     if not image_path.is_absolute():
         image_path = where.parent / image_path
-    pixels, has_alpha = _read_pixels(image_path, where)
+    pixels, has_alpha = read_pixels(image_path, where)
     values = classify_pixels(
         pixels,
         has_alpha=has_alpha,

@@ -32,6 +32,7 @@ from qpshare.sim.scenarios.parts import (
     make_user,
     one_line,
     resolve_shared_map,
+    social_walkers,
 )
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import Simulator
@@ -275,6 +276,9 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
         raise f.fail("sensors", str(exc)) from exc
     goal_speed = f.number("goal_speed", positive=True) if "goal_speed" in f.data else None
     people, inattentive = make_people(f.sub("people"))
+    if f.sub("people").boolean("social_waypoints", False):
+        obstacles, walkers = social_walkers(obstacles)
+        people = (*people, *walkers)
     seed = f.data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise f.fail("seed", f"expected a non-negative integer, got {seed!r}")

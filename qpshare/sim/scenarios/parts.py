@@ -38,6 +38,7 @@ __all__ = [
     "make_user",
     "one_line",
     "resolve_shared_map",
+    "social_walkers",
 ]
 
 _CHECKOUT = Path(__file__).resolve().parents[3]
@@ -278,9 +279,34 @@ def check_clear(
             raise f.fail("goal", f"the chair's disc at the goal {goal} overlaps obstacles[{i}]")
 
 
+def social_walkers(
+    obstacles: list[Circle | Polygon],
+) -> tuple[list[Circle | Polygon], list[Person]]:
+    """Circles that walk along waypoints (and do not loop) as social-force people instead.
+
+    Returns:
+        The other obstacles, and the people (start at the circle's centre, the waypoints as
+        world points, the same speed, radius and start time).
+    """
+    rest: list[Circle | Polygon] = []
+    people: list[Person] = []
+    for ob in obstacles:
+        m = ob.motion
+        if isinstance(ob, Circle) and isinstance(m, Waypoints) and not m.loop and m.points:
+            goals = tuple((ob.center[0] + dx, ob.center[1] + dy) for dx, dy in m.points)
+            people.append(Person(ob.center, goals, m.speed, ob.radius, m.start_time))
+        else:
+            rest.append(ob)
+    return rest, people
+
+
 def make_people(f: Fields) -> tuple[tuple[Person, ...], float]:
-    """People from ``{inattentive: share, walkers: [{start, waypoints, speed, ...}]}``."""
-    f.known({"inattentive", "walkers"})
+    """People from ``{inattentive: share, walkers: [{start, waypoints, speed, ...}]}``.
+
+    With ``social_waypoints: true`` the caller also turns the scenario's walking circles into
+    people (:func:`social_walkers`).
+    """
+    f.known({"inattentive", "walkers", "social_waypoints"})
     share = f.number("inattentive", 0.0, minimum=0.0)
     if share > 1.0:
         raise f.fail("inattentive", f"expected a share in [0, 1], got {share}")
