@@ -43,6 +43,7 @@ _NAMES = {
     "nu_band": ".constraints",
     "ObstacleConstraint": ".constraints",
     "PaperCoordinator": ".coordinators",
+    "PassThroughCoordinator": ".coordinators_passthrough",
     "QPCoordinator": ".coordinators",
     "QPProblem": ".coordinators",
     "QPResult": ".solvers",
@@ -81,6 +82,7 @@ __all__ = [
     "Mode",
     "ObstacleConstraint",
     "PaperCoordinator",
+    "PassThroughCoordinator",
     "QPCoordinator",
     "QPProblem",
     "QPResult",
@@ -131,6 +133,7 @@ if TYPE_CHECKING:
         nu_band,
     )
     from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator, QPProblem
+    from qpshare.control.coordinators_passthrough import PassThroughCoordinator
     from qpshare.control.memory import ReturnMemory
     from qpshare.control.scan import Scan
     from qpshare.control.solvers import (
