@@ -112,7 +112,7 @@ def test_a_broken_scenario_yaml_is_one_line(tmp_path: Path) -> None:
         load_scenario(tmp_path / "s.yaml")
     assert "\n" not in str(info.value) and "line 3" in str(info.value)
     (tmp_path / "b.yaml").write_bytes(b"\xff\xfe\x00binary")
-    with pytest.raises(ScenarioError, match="not a UTF-8 text file"):
+    with pytest.raises(ScenarioError, match="not UTF-8 text"):
         load_scenario(tmp_path / "b.yaml")
 
 

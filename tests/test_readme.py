@@ -54,7 +54,7 @@ def test_the_api_example_prints_what_qpshare_run_prints(
     monkeypatch.chdir(tmp_path)
     blocks = _section_code("The Python API")
     _, lines = _run(blocks, monkeypatch)
-    assert lines == ["goal 15.40 s 0.099 m"]
+    assert lines == ["goal 16.50 s 0.111 m"]
     assert _promised(blocks) == lines
     from qpshare.sim.scenarios import load_scenario
 

@@ -369,7 +369,11 @@ class QPCoordinator:
             mode = Mode.GOAL_PROJECTED
         elif changed and np.any(binding & current.soft):
             mode = Mode.BEHAVIOUR
-        elif changed and ("speed" in active or "acceleration" in active):
+        elif (
+            changed
+            and problem.base_mode == Mode.MANUAL
+            and ("speed" in active or "acceleration" in active)
+        ):
             mode = Mode.LIMITED
         if not np.any(u) and np.any(problem.u_ref):
             mode = Mode.STOPPED

@@ -57,7 +57,8 @@ class Mode(StrEnum):
     STOPPED = "stopped"
     BEHAVIOUR = "behaviour"
     LIMITED = "limited"
-    """The command was changed by the chair's speed or acceleration limits and nothing else."""
+    """The user's command was changed by the chair's speed or acceleration limits and nothing
+    else (the planner's velocity meeting the limits stays ``autonomous``)."""
 
 
 def _vec(value: ArrayLike | None, name: str) -> NDArray[np.float64] | None:

@@ -18,12 +18,28 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from PIL import Image, UnidentifiedImageError
+from PIL import Image
 
 from qpshare.errors import MapError
 from qpshare.planning import _edt
+from qpshare.planning._image import (
+    MAX_CELLS,
+    MAX_ORIGIN,
+    MAX_RESOLUTION,
+    MIN_RESOLUTION,
+    one_line,
+    read_pixels,
+)
 
-__all__ = ["OccupancyGrid", "classify_pixels", "load_map"]
+__all__ = [
+    "MAX_CELLS",
+    "MAX_ORIGIN",
+    "MAX_RESOLUTION",
+    "MIN_RESOLUTION",
+    "OccupancyGrid",
+    "classify_pixels",
+    "load_map",
+]
 
 _MODES = ("trinary", "scale", "raw")
 
@@ -380,31 +396,6 @@ def _number(value: Any, name: str, where: Path) -> float:
     return out
 
 
-def _read_pixels(image_path: Path, where: Path) -> tuple[NDArray[np.uint8], bool]:
-    if not image_path.is_file():
-        raise MapError(f"{where}: field 'image': file not found: {image_path}")
-    try:
-        with Image.open(image_path) as opened:
-            opened.load()
-            img: Image.Image = opened
-            if img.mode.startswith("I"):
-                # 16- and 32-bit grey: keep the high byte, as an 8-bit loader would see it.
-                wide = np.asarray(img).astype(np.int64)
-                shift = 8 if img.mode.startswith("I;16") or int(wide.max(initial=0)) < 65536 else 24
-                img = Image.fromarray(np.clip(wide >> shift, 0, 255).astype(np.uint8))
-            elif img.mode == "P":
-                img = img.convert("RGBA" if "transparency" in img.info else "RGB")
-            elif img.mode not in ("L", "LA", "RGB", "RGBA"):
-                img = img.convert("RGBA" if "A" in img.mode else "L" if img.mode == "1" else "RGB")
-            has_alpha = img.mode in ("LA", "RGBA")
-            arr = np.asarray(img, dtype=np.uint8)
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
-        raise MapError(f"{where}: field 'image': cannot read {image_path}: {exc}") from exc
-    if arr.ndim == 2:
-        arr = arr[:, :, None]
-    return arr, has_alpha
-
-
 def load_map(path: str | Path) -> OccupancyGrid:
     """Load a ROS ``map_server`` map: a YAML file and the PGM or PNG image it names.
 
@@ -429,9 +420,11 @@ def load_map(path: str | Path) -> OccupancyGrid:
     if not where.is_file():
         raise MapError(f"{where}: map file not found")
     try:
-        meta = yaml.safe_load(where.read_text())
+        meta = yaml.safe_load(where.read_bytes().decode("utf-8"))
     except (yaml.YAMLError, UnicodeDecodeError) as exc:
-        raise MapError(f"{where}: not a valid YAML file: {exc}") from exc
+        raise MapError(f"{where}: not a valid UTF-8 YAML file: {one_line(exc)}") from exc
+    except (OSError, RecursionError) as exc:
+        raise MapError(f"{where}: cannot read: {one_line(exc)}") from exc
     if not isinstance(meta, dict):
         raise MapError(f"{where}: expected a YAML mapping of map_server fields")
 
@@ -439,12 +432,17 @@ def load_map(path: str | Path) -> OccupancyGrid:
     if not isinstance(image_name, str) or not image_name:
         raise MapError(f"{where}: field 'image' must be a file name, got {image_name!r}")
     resolution = _number(_field(meta, "resolution", where), "resolution", where)
-    if resolution <= 0.0:
-        raise MapError(f"{where}: field 'resolution' must be positive, got {resolution}")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise MapError(
+            f"{where}: field 'resolution' must be in [{MIN_RESOLUTION}, {MAX_RESOLUTION}] m, "
+            f"got {resolution}"
+        )
     origin = _field(meta, "origin", where)
     if not isinstance(origin, list | tuple) or len(origin) != 3:
         raise MapError(f"{where}: field 'origin' must be [x, y, yaw], got {origin!r}")
     origin_xyz = tuple(_number(v, "origin", where) for v in origin)
+    if max(abs(origin_xyz[0]), abs(origin_xyz[1])) > MAX_ORIGIN:
+        raise MapError(f"{where}: field 'origin' must lie within {MAX_ORIGIN} m, got {origin!r}")
     occ_th = _number(_field(meta, "occupied_thresh", where), "occupied_thresh", where)
     free_th = _number(_field(meta, "free_thresh", where), "free_thresh", where)
     if not 0.0 <= free_th < occ_th <= 1.0:
@@ -465,7 +463,7 @@ def load_map(path: str | Path) -> OccupancyGrid:
     image_path = Path(image_name)
     if not image_path.is_absolute():
         image_path = where.parent / image_path
-    pixels, has_alpha = _read_pixels(image_path, where)
+    pixels, has_alpha = read_pixels(image_path, where)
     values = classify_pixels(
         pixels,
         has_alpha=has_alpha,

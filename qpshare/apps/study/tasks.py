@@ -25,7 +25,6 @@ from .episodes import STALL_TIME, EpisodePlan, plan_episode, user_spec
 __all__ = [
     "KEY_COLUMNS",
     "METRIC_COLUMNS",
-    "OPTIONAL_METRICS",
     "EpisodeTask",
     "columns",
     "run_episode_task",
@@ -39,6 +38,8 @@ METRIC_COLUMNS = (
     "path_length",
     "min_clearance",
     "collisions",
+    "collisions_at_fault",
+    "collisions_struck",
     "mean_deviation",
     "user_ticks",
     "interventions",
@@ -49,8 +50,6 @@ METRIC_COLUMNS = (
     "solve_time_p99",
     "ticks",
 )
-OPTIONAL_METRICS = ("collisions_at_fault",)
-"""Metrics written when the simulator reports them (the column is empty otherwise)."""
 KEY_COLUMNS = ("family", "episode", "user", "coordinator")
 
 
@@ -61,7 +60,6 @@ def columns(grid_keys: tuple[str, ...] = ()) -> tuple[str, ...]:
         *grid_keys,
         "seed",
         *METRIC_COLUMNS,
-        *OPTIONAL_METRICS,
         "error",
         "wall_time",
     )
@@ -198,7 +196,6 @@ def run_episode_task(task: EpisodeTask) -> list[dict[str, Any]]:
                 sim.stall_time = STALL_TIME
                 ep = sim.run(plan.seed)
                 row.update({k: ep.metrics[k] for k in METRIC_COLUMNS})
-                row.update({k: ep.metrics.get(k, "") for k in OPTIONAL_METRICS})
                 row["error"] = ""
             except Exception as exc:
                 row["error"] = _error(exc)

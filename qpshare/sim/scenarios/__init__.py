@@ -23,13 +23,18 @@ from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.sim.people import Crowd, Person
 from qpshare.sim.scenarios.fields import Fields, yaml_problem
 from qpshare.sim.scenarios.parts import (
     COORDINATORS,
+    check_clear,
     make_coordinator,
     make_obstacle,
+    make_people,
     make_user,
+    one_line,
     resolve_shared_map,
+    social_walkers,
 )
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import DEFAULT_STALL_TIME, Simulator
@@ -65,6 +70,7 @@ _TOP = {
     "goal_tolerance",
     "goal_speed",
     "stall_time",
+    "people",
 }
 
 
@@ -94,6 +100,8 @@ class Scenario:
         stall_time: End a run as "stalled" when q has moved less than 5 cm in this long [s]
             (the comparison study's rule); None lets a deadlock run to the time limit.
         source: File it came from.
+        people: Simulated people who walk by the social force (:mod:`qpshare.sim.people`).
+        inattentive: Share of them (those without ``attentive``) who avoid nothing.
     """
 
     name: str
@@ -116,6 +124,8 @@ class Scenario:
     clearance_distance: float = 1.0
     stall_time: float | None = DEFAULT_STALL_TIME
     source: str = ""
+    people: tuple[Person, ...] = ()
+    inattentive: float = 0.0
     _nav: NavigationFunction | None = field(default=None, init=False, repr=False)
 
     def navigation(self) -> NavigationFunction | None:
@@ -150,7 +160,8 @@ class Scenario:
     def simulator(self) -> Simulator:
         """A fresh simulator of the scenario (call ``run(seed)`` on it)."""
         where = self.source or self.name
-        world = World(self.grid, self.obstacles)
+        crowd = Crowd(self.people, self.grid, inattentive=self.inattentive) if self.people else None
+        world = World(self.grid, [*self.obstacles, *(crowd.obstacles if crowd else ())])
         user = make_user(Fields(self.user_spec, where, "user"))
         coordinator = make_coordinator(self.coordinator_spec, self.chair, where)
         return Simulator(
@@ -167,6 +178,7 @@ class Scenario:
             self.goal_tolerance,
             self.goal_speed,
             stall_time=self.stall_time,
+            people=crowd,
         )
 
 
@@ -210,11 +222,13 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
                 f"{path}: scenario not found (built-in: {', '.join(BUILTIN_SCENARIOS)})"
             )
         try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
+            data = yaml.safe_load(path.read_bytes().decode("utf-8"))
         except UnicodeDecodeError as exc:
-            raise ScenarioError(f"{path}: not a UTF-8 text file ({exc.reason})") from exc
+            raise ScenarioError(f"{path}: not UTF-8 text (a binary file?): {exc.reason}") from exc
         except yaml.YAMLError as exc:
             raise ScenarioError(f"{path}: not valid YAML: {yaml_problem(exc)}") from exc
+        except (OSError, RecursionError) as exc:
+            raise ScenarioError(f"{path}: cannot read: {one_line(exc)}") from exc
     f = Fields(data, where, "")
     f.known(_TOP)
     grid = _load_grid(f, base)
@@ -246,6 +260,7 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
     user_spec = f.data.get("user", {}) or {}
     make_user(Fields(user_spec, where, "user"))
     coord_spec = f.data.get("coordinator", {"type": "qp"}) or {"type": "qp"}
+    Fields(coord_spec, where, "coordinator")  # a mapping, or a ScenarioError naming it
     laser_f = f.sub("sensors").sub("laser")
     ir_f = f.sub("sensors").sub("ir")
     f.sub("sensors").known({"laser", "ir"})
@@ -265,6 +280,10 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
     stall_time: float | None = DEFAULT_STALL_TIME
     if "stall_time" in f.data:
         stall_time = None if f.data["stall_time"] is None else f.number("stall_time", positive=True)
+    people, inattentive = make_people(f.sub("people"))
+    if f.sub("people").boolean("social_waypoints", False):
+        obstacles, walkers = social_walkers(obstacles)
+        people = (*people, *walkers)
     seed = f.data.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise f.fail("seed", f"expected a non-negative integer, got {seed!r}")
@@ -289,10 +308,13 @@ def load_scenario(source: str | Path | dict[str, Any]) -> Scenario:
         clearance_distance=nav.number("clearance_distance", 1.0, positive=True),
         stall_time=stall_time,
         source=where,
+        people=people,
+        inattentive=inattentive,
     )
     make_coordinator(scenario.coordinator_spec, chair, where)
+    check_clear(f, grid, chair, (x, y, th), goal, obstacles)
     try:
         scenario.navigation()
     except GoalError as exc:
-        raise f.fail("goal", str(exc)) from exc
+        raise f.fail("start" if str(exc).startswith("start") else "goal", str(exc)) from exc
     return scenario
