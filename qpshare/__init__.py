@@ -24,6 +24,7 @@ _NAMES = {
     "Decision": "qpshare.control.tick",
     "Episode": "qpshare.sim.simulator",
     "GoalError": "qpshare.errors",
+    "InputError": "qpshare.errors",
     "MapError": "qpshare.errors",
     "Mode": "qpshare.control.tick",
     "NavigationFunction": "qpshare.planning.navigation",
@@ -48,6 +49,7 @@ __all__ = [
     "Decision",
     "Episode",
     "GoalError",
+    "InputError",
     "MapError",
     "Mode",
     "NavigationFunction",
@@ -74,7 +76,14 @@ if TYPE_CHECKING:
     from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
     from qpshare.control.scan import Scan
     from qpshare.control.tick import Decision, Mode, Tick, build_tick
-    from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, SolverError
+    from qpshare.errors import (
+        GoalError,
+        InputError,
+        MapError,
+        QPShareError,
+        ScenarioError,
+        SolverError,
+    )
     from qpshare.planning.builtin_maps import builtin_map
     from qpshare.planning.grid import OccupancyGrid, load_map
     from qpshare.planning.navigation import NavigationFunction

@@ -25,3 +25,12 @@ class ScenarioError(QPShareError, ValueError):
 
 class SolverError(QPShareError, RuntimeError):
     """A QP backend is unknown, not installed, or failed to return a usable answer."""
+
+
+class InputError(QPShareError, ValueError):
+    """A programming error in what the control layer was handed: a wrong type or shape.
+
+    The message names the argument.  Value faults of sensors and estimators (a NaN range, an
+    infinite pose) are not programming errors: the tick builder turns them into a safe decision
+    with a flag instead (see :mod:`qpshare.control.tick`).
+    """

@@ -24,7 +24,8 @@ NUMERICAL = 2
 def _feasible(G: NDArray[np.float64], h: NDArray[np.float64], x: float, y: float) -> bool:
     scale = 1.0 + abs(x) + abs(y)
     for i in range(G.shape[0]):
-        if G[i, 0] * x + G[i, 1] * y - h[i] > 1e-12 * (scale + abs(h[i])):
+        # written so that NaN anywhere is infeasible
+        if not (G[i, 0] * x + G[i, 1] * y - h[i] <= 1e-12 * (scale + abs(h[i]))):
             return False
     return True
 
@@ -48,6 +49,11 @@ def solve(
     rx = r[0]
     ry = r[1]
     u = np.zeros(2)
+    if not (math.isfinite(rx) and math.isfinite(ry)):
+        return u, NUMERICAL, -1, -1
+    for i in range(m):
+        if not (math.isfinite(G[i, 0]) and math.isfinite(G[i, 1]) and not math.isnan(h[i])):
+            return u, NUMERICAL, -1, -1
     if _feasible(G, h, rx, ry):
         u[0] = rx
         u[1] = ry
@@ -55,12 +61,13 @@ def solve(
     big = 1.0 + abs(rx) + abs(ry)
     for i in range(m):
         n = math.hypot(G[i, 0], G[i, 1])
-        if n == 0.0:
+        if n == 0.0 or h[i] == -np.inf:
             if h[i] < 0.0:
                 return u, INFEASIBLE, -1, -1
             continue
-        big = max(big, abs(h[i]) / n)
-    big *= 1e6
+        if h[i] < np.inf:
+            big = max(big, abs(h[i]) / n)
+    big = min(big, 1e100) * 1e6
     cap = m + 5
     vx = np.empty(cap)
     vy = np.empty(cap)
@@ -76,9 +83,9 @@ def solve(
     for i in range(m):
         gx = G[i, 0]
         gy = G[i, 1]
-        if gx == 0.0 and gy == 0.0:
-            continue
         hi = h[i]
+        if (gx == 0.0 and gy == 0.0) or hi == np.inf:
+            continue
         n = 0
         for j in range(k):
             j1 = j + 1 if j + 1 < k else 0
@@ -111,7 +118,10 @@ def solve(
             continue
         gx = G[i, 0]
         gy = G[i, 1]
-        s = (gx * rx + gy * ry - h[i]) / (gx * gx + gy * gy)
+        gg = gx * gx + gy * gy
+        if not gg > 0.0:  # a denormal row's square underflows: no closed-form candidate
+            continue
+        s = (gx * rx + gy * ry - h[i]) / gg
         px = rx - s * gx
         py = ry - s * gy
         d = (px - rx) ** 2 + (py - ry) ** 2

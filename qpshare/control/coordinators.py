@@ -11,6 +11,13 @@ heavily weighted slack, which the decision reports; the goal row in turn gives w
 is dropped when that lets the behaviours give way less).  When even the hard rows have no
 solution they give way in a fixed order — acceleration limits, then the goal row — and the
 chair stops if the safety rows alone cannot be met.
+
+Both coordinators share the safety layer of :mod:`qpshare.control.sensing`: a tick with a fault
+(a stale or failed sensor, a lost pose) stops the chair with ``Mode.FAULT``, and the rows of
+unknown space (``tick.unknown``) are hard rows of the QP and a projection after Fig. 6's rules.
+Every answer is certified (:func:`~qpshare.control.solvers.certify`) on the coordinator's own
+copy of the problem; nothing that is not finite and within the hard rows is returned as
+``status="optimal"``.
 """
 
 from __future__ import annotations
@@ -39,19 +46,27 @@ from qpshare.control.constraints import (
 from qpshare.control.solvers import (
     DEFAULT_BACKEND,
     Backend,
+    ExactBackend,
     QPResult,
     SlackQP,
+    certify,
     check_answer,
     make_backend,
 )
-from qpshare.control.tick import Decision, Mode, SolverInfo, Tick
+from qpshare.control.tick import Decision, Mode, SolverInfo, Tick, fault_decision
+from qpshare.errors import InputError
 
-__all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem"]
+__all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem", "unknown_rows"]
 
 DEFAULT_PHI_LIMIT = 2.0 * math.pi / 3.0
 DEFAULT_GAMMA_LIMIT = math.radians(170.0)
 DEFAULT_DELTA = 0.5
+DEFAULT_TIME_BUDGET = 0.02
+"""Wall-clock time a backend may spend on one decision [s]: 40 % of a 50 ms tick."""
+DEFAULT_MAX_OVERRUNS = 3
+"""A backend over budget in this many decisions in a row is benched for the episode."""
 _ZERO = np.zeros(2)
+_ZERO.setflags(write=False)
 
 
 class Coordinator(Protocol):
@@ -72,6 +87,25 @@ def _project_onto_line(u: NDArray[np.float64], normal: NDArray[np.float64]) -> N
 
 def _stop(tick: Tick, chair: ChairParams, solver: SolverInfo, n_rows: int = 0) -> Decision:
     return Decision(_ZERO.copy(), np.zeros(2), Mode.STOPPED, (), n_rows, solver, tick.flags)
+
+
+def unknown_rows(tick: Tick) -> HalfSpaces | None:
+    """The rows ``n·u <= 0`` that keep the chair out of sectors its sensors cannot see.
+
+    Args:
+        tick: The tick (its ``unknown`` normals, from :mod:`qpshare.control.sensing`).
+
+    Returns:
+        Hard rows labelled "unknown", or None when every sector is seen.
+    """
+    n = tick.unknown
+    if not len(n):
+        return None
+    return HalfSpaces(n, np.zeros(len(n)), ("unknown",) * len(n))
+
+
+def _finite2(u: NDArray[np.float64]) -> bool:
+    return math.isfinite(u[0]) and math.isfinite(u[1])
 
 
 def _weighted_slack(rows: HalfSpaces, u: NDArray[np.float64]) -> float:
@@ -127,9 +161,14 @@ class PaperCoordinator:
     gamma_limit: float = DEFAULT_GAMMA_LIMIT
     chair: ChairParams = field(default_factory=ChairParams)
 
+    def __post_init__(self) -> None:
+        self._exact = ExactBackend()
+
     def decide(self, tick: Tick) -> Decision:
         """The command for one tick."""
         t0 = time.perf_counter()
+        if tick.faults:
+            return fault_decision(tick, "heuristic")
         info = SolverInfo("heuristic")
         if "return_inside" in tick.flags:
             return _stop(tick, self.chair, info)
@@ -164,9 +203,24 @@ class PaperCoordinator:
             elif gamma >= self.gamma_limit:
                 u_bar = _ZERO.copy()
                 mode = Mode.STOPPED
+        n_rows = 0
+        unknown = unknown_rows(tick)
+        if unknown is not None and check_answer(u_bar, unknown.G, unknown.h, tol=0.0):
+            # the safety layer's rows: the nearest command that keeps out of unseen space
+            n_rows = len(unknown)
+            res = self._exact.solve(unknown.G, unknown.h, u_bar)
+            ok = res.status == "optimal" and not certify(res.u, unknown.G, unknown.h, u_bar)
+            u_bar = res.u if ok else _ZERO.copy()
+            mode = Mode.OBSTACLE_PROJECTED
+            active.append("unknown")
+            if not np.any(u_bar):
+                mode = Mode.STOPPED
+        if not _finite2(u_bar):
+            info = SolverInfo("heuristic", "non-finite answer", time.perf_counter() - t0, "stop")
+            return _stop(tick, self.chair, info)
         nu = J_inv(tick.theta, self.chair.d) @ u_bar
         info = SolverInfo("heuristic", time=time.perf_counter() - t0)
-        return Decision(u_bar, nu, mode, tuple(active), 0, info, tick.flags)
+        return Decision(u_bar, nu, mode, tuple(active), n_rows, info, tick.flags)
 
 
 @dataclass(frozen=True)
@@ -190,6 +244,16 @@ class QPProblem:
 class QPCoordinator:
     """The solver-backed coordinator of DESIGN §2.
 
+    Every backend answer is checked on the coordinator's own copy of the problem (the backend
+    gets copies it may scribble on) for what it claims: finite, within every row, and optimal
+    (:func:`~qpshare.control.solvers.certify`).  A backend that fails any of it, raises, returns
+    something else than a :class:`~qpshare.control.solvers.QPResult`, or takes longer than
+    ``time_budget`` in one decision is replaced by the exact solver for that decision, and the
+    decision says why (``solver.fallback``); one over budget in ``max_overruns`` decisions in a
+    row is benched, replaced by the exact solver until :meth:`reset`.  The exact solver's answer
+    is certified the same way; when it cannot be, the chair stops.  A backend cannot be
+    interrupted: the budget is checked when it returns.
+
     Attributes:
         delta: Activation distance δ [m].
         phi_limit: Persistence cone ϕ_limit [rad].
@@ -205,6 +269,9 @@ class QPCoordinator:
             soft: they give way to the hard rows through a weighted slack (see
             :class:`~qpshare.control.solvers.SlackQP`), and
             :attr:`~qpshare.control.tick.Decision.slack` reports by how much.
+        time_budget: Wall-clock time the backend may spend on one decision [s]; None for no
+            limit.
+        max_overruns: Decisions over budget in a row after which the backend is benched.
     """
 
     delta: float = DEFAULT_DELTA
@@ -217,20 +284,41 @@ class QPCoordinator:
     c_min: float = DEFAULT_C_MIN
     backend: str | Backend = DEFAULT_BACKEND
     behaviours: Sequence[Constraint] = ()
+    time_budget: float | None = DEFAULT_TIME_BUDGET
+    max_overruns: int = DEFAULT_MAX_OVERRUNS
 
     def __post_init__(self) -> None:
         if self.stop_rule not in ("paper", "none"):
             raise ValueError(f"stop_rule: expected 'paper' or 'none', got {self.stop_rule!r}")
+        if self.time_budget is not None and not self.time_budget > 0.0:
+            raise InputError(f"time_budget: expected a positive time [s], got {self.time_budget}")
+        if not self.max_overruns >= 1:
+            raise InputError(f"max_overruns: expected at least 1, got {self.max_overruns}")
         self._backend = (
             make_backend(self.backend) if isinstance(self.backend, str) else self.backend
         )
-        self._exact = make_backend("exact")
+        self._exact = ExactBackend()
+        # the compiled exact solver is trusted: no copies, no clock
+        self._trusted = type(self._backend) is ExactBackend
         self._slack = SlackQP()
         self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
         self._limits: list[Constraint] = (
             [SpeedLimits(self.chair), AccelerationLimits(self.chair)] if self.speed_limits else []
         )
+        self.reset()
+
+    def reset(self) -> None:
+        """Start an episode: the backend is no longer benched."""
+        self._overruns = 0
+        self._benched = ""
+        self._spent = 0.0
+        self._over = False
+
+    @property
+    def benched(self) -> str:
+        """Why the backend is benched for the episode, or "" when it is not."""
+        return self._benched
 
     def build(self, tick: Tick) -> QPProblem:
         """The QP of a tick, for inspection or for solving elsewhere."""
@@ -245,7 +333,11 @@ class QPCoordinator:
             u_ref = _ZERO.copy()
             base = Mode.IDLE
         grad, clearance = self._obstacles.active(tick)
-        parts = [self._goal.rows(tick), self._obstacles.rows_from(grad, clearance)]
+        parts = [
+            self._goal.rows(tick),
+            self._obstacles.rows_from(grad, clearance),
+            unknown_rows(tick),
+        ]
         parts += [c.rows(tick) for c in self._limits]
         for b in self.behaviours:
             rows = b.rows(tick)
@@ -262,23 +354,72 @@ class QPCoordinator:
             stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
         return QPProblem(u_ref, rows, base, stop)
 
+    def _exact_solve(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> tuple[QPResult, str]:
+        """The exact solver's answer and "" when certified, else a result that is not optimal."""
+        try:
+            res = self._exact.solve(G, h, r)
+        except Exception as exc:  # never expected; the chair stops rather than crash
+            return QPResult(_ZERO.copy(), "error"), f"exact solver: {type(exc).__name__}: {exc}"
+        if res.status != "optimal":
+            return res, res.status
+        problem = certify(res.u, G, h, r)
+        if problem:
+            return QPResult(_ZERO.copy(), "uncertified"), problem
+        return res, ""
+
     def _solve(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the backend, check, fall back to exact: (result, backend used, fallback)."""
-        if not len(rows) or not check_answer(r, rows.G, rows.h, tol=0.0):
+        G, h = rows.G, rows.h
+        if not len(rows) or not check_answer(r, G, h, tol=0.0):
             return QPResult(r.copy(), "optimal"), "trivial", ""
+        if self._trusted:
+            res, problem = self._exact_solve(G, h, r)
+            ok = not problem or res.status == "infeasible"
+            return res, "exact", "" if ok else f"exact ({problem})"
+        if self._benched:
+            problem = self._benched
+        elif self.time_budget is not None and self._spent > self.time_budget:
+            problem = "over budget"
+        else:
+            answer = self._ask_backend(G, h, r)
+            if isinstance(answer, QPResult):
+                return answer, self._backend.name, ""
+            problem = answer
+        res, _ = self._exact_solve(G, h, r)  # not optimal unless certified
+        return res, "exact", f"exact ({problem})"
+
+    def _ask_backend(
+        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
+    ) -> QPResult | str:
+        """The backend's certified answer, or why there is none."""
+        Gc, hc, rc = G.copy(), h.copy(), r.copy()
+        t0 = time.perf_counter()
         try:
-            res = self._backend.solve(rows.G, rows.h, r)
-            problem = "" if res.status == "optimal" else res.status
-            if not problem:
-                problem = check_answer(res.u, rows.G, rows.h)
+            res: object = self._backend.solve(Gc, hc, rc)
         except Exception as exc:  # a backend may fail in any way; the exact solver stands in
-            res, problem = QPResult(_ZERO.copy(), "error"), f"{type(exc).__name__}: {exc}"
-        if not problem:
-            return res, self._backend.name, ""
-        if res.status == "infeasible" and self._backend.name == "exact":
-            return res, self._backend.name, ""
-        exact = self._exact.solve(rows.G, rows.h, r)
-        return exact, "exact", f"exact ({problem})"
+            res = exc
+        elapsed = time.perf_counter() - t0
+        self._spent += elapsed
+        if isinstance(res, Exception):
+            return f"{type(res).__name__}: {res}"
+        if self.time_budget is not None and self._spent > self.time_budget:
+            self._over = True
+            return f"over budget: {1e3 * self._spent:.3g} ms > {1e3 * self.time_budget:.3g} ms"
+        if not isinstance(res, QPResult):
+            return f"returned {type(res).__name__}, not a QPResult"
+        if not (np.array_equal(Gc, G) and np.array_equal(hc, h) and np.array_equal(rc, r)):
+            return "mutated its inputs"
+        if res.status != "optimal":
+            return str(res.status)
+        try:
+            problem = certify(res.u, G, h, r)
+        except Exception as exc:  # a malformed answer (wrong shape or type)
+            problem = f"malformed answer: {type(exc).__name__}"
+        if problem:
+            return problem
+        return QPResult(np.array(res.u, dtype=float).reshape(2), "optimal")
 
     def _solve_soft(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the behaviours' rows given a slack where they must give way.
@@ -315,6 +456,21 @@ class QPCoordinator:
 
     def decide(self, tick: Tick) -> Decision:
         """The command for one tick."""
+        if tick.faults:
+            return fault_decision(tick, self._backend.name)
+        self._spent = 0.0
+        self._over = False
+        try:
+            return self._decide(tick)
+        finally:
+            if self._over:
+                self._overruns += 1
+                if self._overruns >= self.max_overruns and not self._benched:
+                    self._benched = f"benched: over budget in {self._overruns} decisions in a row"
+            else:
+                self._overruns = 0
+
+    def _decide(self, tick: Tick) -> Decision:
         t0 = time.perf_counter()
         problem = self.build(tick)
         rows = problem.rows
@@ -353,21 +509,31 @@ class QPCoordinator:
                 fallback = fallback or fb2
                 relaxed = (*relaxed, "goal")
         u = res.u
+        soft = current.soft
+        hard = ~soft if soft.any() else None
+        unsafe = (
+            check_answer(u, current.G, current.h)
+            if hard is None
+            else check_answer(u, current.G[hard], current.h[hard])
+        )
+        if unsafe:  # never expected: every path above checked its answer
+            info = SolverInfo(used, unsafe, time.perf_counter() - t0, "stop", relaxed)
+            return _stop(tick, self.chair, info, len(rows))
         residual = current.residual(u)
         scale = 1e-9 * (1.0 + np.abs(current.h))
         binding = residual > -scale
         active = tuple(sorted({current.labels[i] for i in np.flatnonzero(binding)}))
         slack: dict[str, float] = {}
-        for i in np.flatnonzero(current.soft & (residual > scale)):
+        for i in np.flatnonzero(soft & (residual > scale)):
             label = current.labels[i]
             slack[label] = max(slack.get(label, 0.0), float(residual[i]))
         changed = float(np.hypot(*(u - problem.u_ref))) > 1e-9
         mode = problem.base_mode
-        if changed and "obstacle" in active:
+        if changed and ("obstacle" in active or "unknown" in active):
             mode = Mode.OBSTACLE_PROJECTED
         elif changed and "goal" in active:
             mode = Mode.GOAL_PROJECTED
-        elif changed and np.any(binding & current.soft):
+        elif changed and np.any(binding & soft):
             mode = Mode.BEHAVIOUR
         if not np.any(u) and np.any(problem.u_ref):
             mode = Mode.STOPPED

@@ -1,33 +1,75 @@
 """What a range sensor hands over: one sweep as REP 117 ranges, in the world frame.
 
 This is the type a real laser driver's message becomes before the control layer uses it (the
-simulated sensors in :mod:`qpshare.sim.sensors` produce it too).  Ranges follow REP 117:
-``+inf`` means no return within range, ``-inf`` an object closer than the minimum range, ``nan``
-an invalid reading (a dropout).
+simulated sensors in :mod:`qpshare.sim.sensors` produce it too).  Ranges follow REP 117 exactly:
+
+==============================  ===============================================================
+range                           meaning
+==============================  ===============================================================
+finite, in [range_min,          a return: an obstacle at that range
+range_max)
+``+inf``                        no return within range: the beam saw free space to range_max
+``-inf``                        an object closer than range_min (placed at range_min)
+``nan``                         an invalid reading (a dropout): unknown, not free
+any other finite value          invalid too (sensor_msgs/LaserScan: values outside
+                                [range_min, range_max] are to be discarded); a reading of
+                                exactly range_max is what a saturated or stuck driver sends
+==============================  ===============================================================
+
+How the control layer reads a scan (returns, unknown sectors, failed or stale sensors) is
+:mod:`qpshare.control.sensing`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from qpshare.errors import InputError
+
 __all__ = ["Scan"]
+
+
+def _beams(value: object, name: str) -> NDArray[np.float64]:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+        return value
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: expected an array of numbers ({exc})") from None
+    if out.ndim != 1:
+        raise InputError(f"{name}: expected a 1-D array, got shape {out.shape}")
+    return out
+
+
+def _real(value: object, name: str) -> float:
+    if type(value) is float:
+        return value
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InputError(f"{name}: expected a number, got {value!r}")
+    return float(value)
 
 
 @dataclass(frozen=True)
 class Scan:
     """One sweep of a range sensor.
 
+    Construction checks what a programmer controls and raises
+    :class:`~qpshare.errors.InputError` naming the field: the arrays' shapes, finite angles, and
+    ``0 <= range_min < range_max``.  What a sensor or an estimator controls is not checked here
+    (NaN ranges, a non-finite origin or stamp): the tick builder reads those as faults.
+
     Attributes:
-        angles: Beam angles relative to the sensor's heading (n,) [rad].
+        angles: Beam angles relative to the sensor's heading (n,) [rad], in scan order.
         ranges: Ranges (n,) [m], with the REP 117 values ``+inf``, ``-inf`` and ``nan``.
         origin: World pose of the sensor (x [m], y [m], heading [rad]).
         range_min: Minimum range [m].
         range_max: Maximum range [m].
+        stamp: When the sweep was taken [s], on the clock of the tick's ``time`` (keyword).
     """
 
     angles: NDArray[np.float64]
@@ -35,23 +77,70 @@ class Scan:
     origin: tuple[float, float, float]
     range_min: float
     range_max: float
+    stamp: float = field(default=0.0, kw_only=True)
+
+    def __post_init__(self) -> None:
+        angles = _beams(self.angles, "Scan.angles")
+        ranges = _beams(self.ranges, "Scan.ranges")
+        if angles.shape != ranges.shape:
+            raise InputError(
+                f"Scan: {angles.shape[0]} angles but {ranges.shape[0]} ranges (one angle per beam)"
+            )
+        if angles is not self.angles:
+            object.__setattr__(self, "angles", angles)
+        if ranges is not self.ranges:
+            object.__setattr__(self, "ranges", ranges)
+        if not _finite(angles):
+            raise InputError("Scan.angles: every angle must be a finite number")
+        origin = self.origin
+        plain = type(origin) is tuple and len(origin) == 3
+        if not (plain and all(type(v) is float for v in origin)):
+            try:
+                values = tuple(_real(v, "Scan.origin") for v in origin)
+            except TypeError:
+                values = ()
+            if len(values) != 3:
+                raise InputError(f"Scan.origin: expected (x, y, heading), got {origin!r}")
+            object.__setattr__(self, "origin", values)
+        lo = _real(self.range_min, "Scan.range_min")
+        hi = _real(self.range_max, "Scan.range_max")
+        if not (math.isfinite(lo) and 0.0 <= lo < hi) or math.isnan(hi):
+            raise InputError(
+                f"Scan.range_min, Scan.range_max: expected 0 <= range_min < range_max, "
+                f"got {self.range_min!r}, {self.range_max!r}"
+            )
+        object.__setattr__(self, "range_min", lo)
+        object.__setattr__(self, "range_max", hi)
+        object.__setattr__(self, "stamp", _real(self.stamp, "Scan.stamp"))
 
     def points(self) -> NDArray[np.float64]:
-        """World points (k, 2) of the finite returns [m]."""
-        ok = np.isfinite(self.ranges)
+        """World points (k, 2) of the returns, the finite ranges in [range_min, range_max) [m]."""
+        r = self.ranges
+        ok = np.isfinite(r) & (r >= self.range_min) & (r < self.range_max)
         a = self.angles[ok] + self.origin[2]
-        r = self.ranges[ok]
+        r = r[ok]
         return np.stack([self.origin[0] + r * np.cos(a), self.origin[1] + r * np.sin(a)], axis=1)
 
     def obstacle_points(self) -> NDArray[np.float64]:
         """World points (k, 2) of every return that shows an obstacle [m].
 
-        Finite returns, and ``-inf`` returns (too close to measure) placed at the minimum range,
-        which is the conservative reading for collision avoidance.  ``nan`` and ``+inf`` show
-        nothing.
+        The returns of :meth:`points`, and ``-inf`` returns (too close to measure) placed at the
+        minimum range, which is the conservative reading for collision avoidance.  ``nan``,
+        ``+inf`` and invalid finite ranges show nothing here (for what the control layer makes
+        of invalid beams, see :mod:`qpshare.control.sensing`).
         """
         x, y, heading = self.origin
-        return _obstacle_points(self.ranges, self.angles, x, y, heading, self.range_min)
+        return _obstacle_points(
+            self.ranges, self.angles, x, y, heading, self.range_min, self.range_max
+        )
+
+
+@njit(cache=True)
+def _finite(values: NDArray[np.float64]) -> bool:
+    acc = 0.0
+    for i in range(values.shape[0]):
+        acc += values[i] * 0.0  # NaN for a NaN or an infinity
+    return math.isfinite(acc)
 
 
 @njit(cache=True)
@@ -62,6 +151,7 @@ def _obstacle_points(
     y: float,
     heading: float,
     range_min: float,
+    range_max: float,
 ) -> NDArray[np.float64]:
     out = np.empty((ranges.shape[0], 2))
     k = 0
@@ -69,7 +159,7 @@ def _obstacle_points(
         r = ranges[i]
         if r == -np.inf:
             r = range_min
-        elif not math.isfinite(r):
+        elif not (range_min <= r < range_max):  # nan, +inf and invalid finite ranges
             continue
         a = angles[i] + heading
         out[k, 0] = x + r * math.cos(a)

@@ -12,8 +12,10 @@ name                   what it is
                        at its default settings
 =====================  ========================================================================
 
-A backend only solves; the coordinator checks every answer itself (see
-:func:`check_answer`) and falls back to ``exact``, then to stopping.
+A backend only solves; the coordinator checks every answer itself, on its own copy of the
+problem, for what the answer claims (:func:`certify`: finite, within every row, and optimal by the
+KKT conditions of the 2-D problem), within a time budget, and falls back to ``exact`` (whose
+answer is checked the same way), then to stopping.
 """
 
 from __future__ import annotations
@@ -42,12 +44,18 @@ __all__ = [
     "SlackQP",
     "SlackResult",
     "available_backends",
+    "certify",
     "check_answer",
     "make_backend",
 ]
 
 DEFAULT_BACKEND = "exact"
 ANSWER_TOLERANCE = 1e-7
+"""Largest row violation of an answer, relative to ``1 + |h_i|``."""
+KKT_TOLERANCE = 1e-6
+"""Largest stationarity residual ``‖(r − u) − Gᵀλ‖`` of an optimal answer, relative to
+``1 + ‖r‖`` [m/s]: an answer that passes is the optimum of a problem whose reference is that
+close to r (the projection is 1-Lipschitz in r)."""
 
 
 @dataclass(frozen=True)
@@ -441,3 +449,104 @@ def _worst_violation(G: NDArray[np.float64], h: NDArray[np.float64], x: float, y
             return math.nan
         worst = max(worst, v)
     return worst
+
+
+def certify(
+    u: NDArray[np.float64],
+    G: NDArray[np.float64],
+    h: NDArray[np.float64],
+    r: NDArray[np.float64],
+    tol: float = ANSWER_TOLERANCE,
+    kkt_tol: float = KKT_TOLERANCE,
+) -> str:
+    """Why u is not the optimum of ``min ½‖u − r‖² s.t. G u <= h``, or "" when it is.
+
+    The certificate is the KKT conditions of the 2-D problem, cheaper than solving again: u is
+    finite and within every row (:func:`check_answer`), and ``r − u`` is a non-negative
+    combination ``Σ λ_i G_i`` of the rows binding at u (within ``tol``) up to a residual of
+    ``kkt_tol (1 + ‖r‖)``.  In the plane two binding rows suffice (those nearest in angle to
+    ``r − u`` on either side), so the test is O(m).  NaN anywhere fails.
+
+    Args:
+        u: The answer (2,).
+        G: Rows (m, 2).
+        h: Bounds (m,).
+        r: The reference (2,).
+        tol: Largest row violation, relative to ``1 + |h_i|``; rows this close count as binding.
+        kkt_tol: Largest stationarity residual, relative to ``1 + ‖r‖`` [m/s].
+
+    Returns:
+        "" for a certified optimum, else the reason.
+    """
+    problem = check_answer(u, G, h, tol)
+    if problem:
+        return problem
+    r = np.asarray(r, dtype=float).reshape(-1)
+    if r.shape != (2,) or not (math.isfinite(r[0]) and math.isfinite(r[1])):
+        return "non-finite reference"
+    u = np.asarray(u, dtype=float).reshape(2)
+    residual = _kkt_residual(
+        np.ascontiguousarray(G, dtype=float),
+        np.ascontiguousarray(h, dtype=float),
+        float(r[0]),
+        float(r[1]),
+        float(u[0]),
+        float(u[1]),
+        tol,
+    )
+    if not residual <= kkt_tol * (1.0 + math.hypot(r[0], r[1])):
+        return f"not optimal (KKT residual {residual:.3g})"
+    return ""
+
+
+@njit(cache=True)
+def _kkt_residual(
+    G: NDArray[np.float64],
+    h: NDArray[np.float64],
+    rx: float,
+    ry: float,
+    x: float,
+    y: float,
+    tol: float,
+) -> float:
+    """The least ‖(r − u) − Σ λ_i G_i‖ over λ >= 0 on the rows binding at u."""
+    sx = rx - x
+    sy = ry - y
+    ns = math.hypot(sx, sy)
+    if ns == 0.0:
+        return 0.0
+    # the binding normals nearest in angle to s on either side
+    pos = np.inf
+    neg = -np.inf
+    ip = -1
+    ineg = -1
+    for i in range(h.shape[0]):
+        gx, gy = G[i, 0], G[i, 1]
+        if not (gx * x + gy * y - h[i] >= -tol * (1.0 + abs(h[i]))):
+            continue
+        if gx == 0.0 and gy == 0.0:
+            continue
+        phi = math.atan2(sx * gy - sy * gx, sx * gx + sy * gy)
+        if phi >= 0.0 and phi < pos:
+            pos, ip = phi, i
+        if phi <= 0.0 and phi > neg:
+            neg, ineg = phi, i
+    best = ns  # λ = 0
+    for i in (ip, ineg):
+        if i < 0:
+            continue
+        gx, gy = G[i, 0], G[i, 1]
+        gg = gx * gx + gy * gy
+        if not gg > 0.0:
+            continue
+        lam = max(0.0, (sx * gx + sy * gy) / gg)
+        best = min(best, math.hypot(sx - lam * gx, sy - lam * gy))
+    if ip >= 0 and ineg >= 0 and ip != ineg and pos - neg <= math.pi:
+        ax, ay, bx, by = G[ip, 0], G[ip, 1], G[ineg, 0], G[ineg, 1]
+        det = ax * by - ay * bx
+        if det != 0.0:
+            a = (sx * by - sy * bx) / det
+            b = (ax * sy - ay * sx) / det
+            if a >= 0.0 and b >= 0.0:
+                best = min(best, math.hypot(sx - a * ax - b * bx, sy - a * ay - b * by))
+    return best

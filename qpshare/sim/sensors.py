@@ -185,7 +185,7 @@ class Laser:
             t,
         )
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
-        return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max)
+        return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max, stamp=t)
 
 
 def _mount(
@@ -291,4 +291,5 @@ class IRSensors:
             (sx, sy, th),
             self.range_min,
             self.range_max,
+            stamp=t,
         )

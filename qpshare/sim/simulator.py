@@ -217,6 +217,9 @@ class Simulator:
         self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
         if self.memory is not None:
             self.memory.clear()
+        reset = getattr(self.coordinator, "reset", None)
+        if callable(reset):
+            reset()  # a backend benched in the last episode gets another chance
         self.done = False
         self.reason = ""
         return self.observation()
@@ -289,9 +292,12 @@ class Simulator:
             gradient=gradient,
             goal_speed=speed,
             returns=returns,
+            scans=(laser, ir),
+            scan_returns=False,  # returns holds them already
             nu_prev=self.state.nu,
             dt=self.dt,
             time=self.time,
+            stick_stamp=self.time,
             agents=() if self.agents is None else self.agents(self.time),
         )
         decision = self.coordinator.decide(tick)
