@@ -14,6 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from qpshare.errors import InputError
+
 __all__ = ["ChairParams", "ChairState", "J", "J_inv", "apply_limits", "integrate"]
 
 
@@ -169,17 +171,32 @@ def apply_limits(
 ) -> NDArray[np.float64]:
     """What the motor controller executes: ν clipped to the speed and acceleration limits.
 
+    A command that is not finite is a stop: (0, 0), reached within the acceleration limits (from
+    rest when the previous ν is not finite either).
+
     Args:
         nu: Commanded (v, ω).
         previous: (v, ω) of the previous tick.
         params: The chair.
-        dt: Tick [s].
+        dt: Tick [s], positive.
 
     Returns:
-        The executed (v, ω).
+        The executed (v, ω), finite and within the chair's limits.
+
+    Raises:
+        InputError: dt is not a positive number, or nu or previous is not a 2-vector.
     """
-    v, w = np.asarray(nu, dtype=float).reshape(2)
-    pv, pw = np.asarray(previous, dtype=float).reshape(2)
+    if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
+        raise InputError(f"dt: expected a positive number of seconds, got {dt!r}")
+    try:
+        v, w = np.asarray(nu, dtype=float).reshape(2)
+        pv, pw = np.asarray(previous, dtype=float).reshape(2)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"nu, previous: expected two (v, ω) pairs ({exc})") from None
+    if not (math.isfinite(pv) and math.isfinite(pw)):
+        pv = pw = 0.0
+    if not (math.isfinite(v) and math.isfinite(w)):
+        v = w = 0.0
     v = min(max(v, pv - params.a_max * dt), pv + params.a_max * dt)
     w = min(max(w, pw - params.alpha_max * dt), pw + params.alpha_max * dt)
     v = min(max(v, -params.v_max), params.v_max)

@@ -104,6 +104,13 @@ def unknown_rows(tick: Tick) -> HalfSpaces | None:
     return HalfSpaces(n, np.zeros(len(n)), ("unknown",) * len(n))
 
 
+def _join(first: str, then: str) -> str:
+    """Two fallback reports as one."""
+    if not first or first == then:
+        return then
+    return f"{first}; {then}" if then else first
+
+
 def _finite2(u: NDArray[np.float64]) -> bool:
     return math.isfinite(u[0]) and math.isfinite(u[1])
 
@@ -492,7 +499,7 @@ class QPCoordinator:
                 relaxed = (*relaxed, kind)
                 current = rows.select(keep)
                 res, used, fb = self._solve_soft(current, problem.u_ref)
-                fallback = fallback or fb
+                fallback = _join(fallback, fb)
                 if res.status == "optimal":
                     break
             else:
@@ -506,7 +513,7 @@ class QPCoordinator:
             res2, used2, fb2 = self._solve_soft(without, problem.u_ref)
             if res2.status == "optimal" and _weighted_slack(without, res2.u) < gave_way:
                 res, used, current = res2, used2, without
-                fallback = fallback or fb2
+                fallback = _join(fallback, fb2)
                 relaxed = (*relaxed, "goal")
         u = res.u
         soft = current.soft
