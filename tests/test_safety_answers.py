@@ -77,7 +77,9 @@ def _ticks(n: int, seed: int) -> list[Tick]:
 
 def _hard_ok(qp: QPCoordinator, tick: Tick, d: Decision) -> bool:
     rows = qp.build(tick).rows
-    keep = ~np.isin(np.asarray(rows.labels), d.solver.relaxed) if len(rows) else []
+    if not len(rows):
+        return True
+    keep = ~np.isin(np.asarray(rows.labels), d.solver.relaxed)
     return not check_answer(d.u, rows.G[keep], rows.h[keep])
 
 
@@ -110,7 +112,11 @@ def test_each_backend_fault_gives_the_exact_answer_and_is_reported(fault: str) -
 def test_a_backend_that_keeps_overrunning_is_benched_for_the_episode() -> None:
     slow = Faulty("too slow", delay=0.004)
     qp = QPCoordinator(stop_rule="none", backend=slow, time_budget=0.002, max_overruns=3)
-    ticks = [t for t in _ticks(60, 8) if QPCoordinator(stop_rule="none").decide(t).solver.backend == "exact"]
+    ticks = [
+        t
+        for t in _ticks(60, 8)
+        if QPCoordinator(stop_rule="none").decide(t).solver.backend == "exact"
+    ]
     fallbacks = [qp.decide(t).solver.fallback for t in ticks[:6]]
     assert all("over budget" in f for f in fallbacks[:3])
     assert all("benched" in f for f in fallbacks[3:]) and qp.benched

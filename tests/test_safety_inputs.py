@@ -98,7 +98,7 @@ def test_a_scan_carries_a_stamp_and_keeps_sensor_values_for_the_tick_builder() -
     _scan(origin=(math.nan, 0.0, 0.0))
     _scan(ranges=np.full(11, math.nan), stamp=math.nan)
     with pytest.raises(TypeError):
-        Scan(A, np.ones(11), (0.0, 0.0, 0.0), 0.05, 8.0, 1.0)  # type: ignore[misc]
+        Scan(A, np.ones(11), (0.0, 0.0, 0.0), 0.05, 8.0, 1.0)  # type: ignore[call-arg]
 
 
 VALUE_FAULTS: list[tuple[dict[str, Any], str]] = [

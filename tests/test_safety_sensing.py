@@ -41,15 +41,24 @@ def _wall_scan(clearance: float = 0.4, stamp: float = T) -> Scan:
 def _ir_scan(ranges: float = math.inf, stamp: float = T) -> Scan:
     sx = -CHAIR.d
     r = np.full(len(IR.bearings), ranges)
-    return Scan(
-        np.asarray(IR.bearings), r, (sx, 0.0, 0.0), IR.range_min, IR.range_max, stamp=stamp
-    )
+    return Scan(np.asarray(IR.bearings), r, (sx, 0.0, 0.0), IR.range_min, IR.range_max, stamp=stamp)
 
 
-def _with(scan: Scan, ranges: Any = None, **kw: Any) -> Scan:
+def _with(
+    scan: Scan,
+    ranges: Any = None,
+    origin: tuple[float, float, float] | None = None,
+    stamp: float | None = None,
+) -> Scan:
     r = scan.ranges if ranges is None else np.broadcast_to(ranges, scan.ranges.shape).copy()
-    fields = {"origin": scan.origin, "stamp": scan.stamp} | kw
-    return Scan(scan.angles, r, fields["origin"], scan.range_min, scan.range_max, stamp=fields["stamp"])
+    return Scan(
+        scan.angles,
+        r,
+        scan.origin if origin is None else origin,
+        scan.range_min,
+        scan.range_max,
+        stamp=scan.stamp if stamp is None else stamp,
+    )
 
 
 def _tick(scans: Any, stick: tuple[float, float] | None = (1.0, 0.0), **kw: Any) -> Tick:
@@ -108,7 +117,7 @@ def test_a_dead_laser_with_a_wall_ahead_stops_every_coordinator(name: str, dead:
 def test_stale_or_frozen_inputs_stop_the_chair(name: str) -> None:
     c = _coordinator(name)
     fresh = [_wall_scan(), _ir_scan()]
-    cases = {
+    cases: dict[str, dict[str, Any]] = {
         "scan_stale": {"scans": [_wall_scan(stamp=T - SCAN_TIMEOUT - 0.01), _ir_scan()]},
         "stick_stale": {"scans": fresh, "stick_stamp": T - STICK_TIMEOUT - 0.01},
         "pose_invalid": {"scans": fresh, "q": (math.nan, 0.0)},
@@ -138,9 +147,7 @@ def test_a_frozen_stick_stops_the_chair_once_its_timeout_has_passed() -> None:
     modes = []
     for k in range(20):
         t = 0.05 * k
-        tick = _tick(
-            [_with(_wall_scan(3.0), stamp=t), _ir_scan(stamp=t)], time=t, stick_stamp=0.0
-        )
+        tick = _tick([_with(_wall_scan(3.0), stamp=t), _ir_scan(stamp=t)], time=t, stick_stamp=0.0)
         modes.append(qp.decide(tick).mode)
     assert modes[: int(STICK_TIMEOUT / 0.05)] == [Mode.MANUAL] * int(STICK_TIMEOUT / 0.05)
     assert modes[-5:] == [Mode.FAULT] * 5

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from qpshare.control.chair import ChairParams, J_inv
@@ -44,6 +45,7 @@ from qpshare.control.constraints import (
     angle_between,
 )
 from qpshare.control.solvers import (
+    ANSWER_TOLERANCE,
     DEFAULT_BACKEND,
     Backend,
     ExactBackend,
@@ -109,6 +111,30 @@ def _join(first: str, then: str) -> str:
     if not first or first == then:
         return then
     return f"{first}; {then}" if then else first
+
+
+def _unsafe(rows: HalfSpaces, u: NDArray[np.float64]) -> str:
+    """Why u is not finite and within every hard row, or ""."""
+    if not (u.shape == (2,) and math.isfinite(u[0]) and math.isfinite(u[1])):
+        return "non-finite answer"
+    if not len(rows):
+        return ""
+    worst = _worst_hard_violation(rows.G, rows.h, rows.weight, float(u[0]), float(u[1]))
+    return "" if worst <= ANSWER_TOLERANCE else f"violates a row by {worst:.3g}"
+
+
+@njit(cache=True)
+def _worst_hard_violation(
+    G: NDArray[np.float64], h: NDArray[np.float64], weight: NDArray[np.float64], x: float, y: float
+) -> float:
+    worst = 0.0
+    for i in range(h.shape[0]):
+        if weight[i] < np.inf:
+            continue
+        v = (G[i, 0] * x + G[i, 1] * y - h[i]) / (1.0 + abs(h[i]))
+        if not v <= worst:  # NaN as well
+            worst = v if not math.isnan(v) else np.inf
+    return worst
 
 
 def _finite2(u: NDArray[np.float64]) -> bool:
@@ -517,12 +543,7 @@ class QPCoordinator:
                 relaxed = (*relaxed, "goal")
         u = res.u
         soft = current.soft
-        hard = ~soft if soft.any() else None
-        unsafe = (
-            check_answer(u, current.G, current.h)
-            if hard is None
-            else check_answer(u, current.G[hard], current.h[hard])
-        )
+        unsafe = _unsafe(current, u)
         if unsafe:  # never expected: every path above checked its answer
             info = SolverInfo(used, unsafe, time.perf_counter() - t0, "stop", relaxed)
             return _stop(tick, self.chair, info, len(rows))

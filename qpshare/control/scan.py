@@ -80,38 +80,45 @@ class Scan:
     stamp: float = field(default=0.0, kw_only=True)
 
     def __post_init__(self) -> None:
-        angles = _beams(self.angles, "Scan.angles")
-        ranges = _beams(self.ranges, "Scan.ranges")
+        # a scan is made every tick: the common case (float64 arrays, float fields) is fast
+        angles, ranges = self.angles, self.ranges
+        if not (type(angles) is np.ndarray and angles.dtype == np.float64 and angles.ndim == 1):
+            object.__setattr__(self, "angles", angles := _beams(angles, "Scan.angles"))
+        if not (type(ranges) is np.ndarray and ranges.dtype == np.float64 and ranges.ndim == 1):
+            object.__setattr__(self, "ranges", ranges := _beams(ranges, "Scan.ranges"))
         if angles.shape != ranges.shape:
             raise InputError(
                 f"Scan: {angles.shape[0]} angles but {ranges.shape[0]} ranges (one angle per beam)"
             )
-        if angles is not self.angles:
-            object.__setattr__(self, "angles", angles)
-        if ranges is not self.ranges:
-            object.__setattr__(self, "ranges", ranges)
         if not _finite(angles):
             raise InputError("Scan.angles: every angle must be a finite number")
-        origin = self.origin
-        plain = type(origin) is tuple and len(origin) == 3
-        if not (plain and all(type(v) is float for v in origin)):
+        o = self.origin
+        if not (
+            type(o) is tuple
+            and len(o) == 3
+            and type(o[0]) is float
+            and type(o[1]) is float
+            and type(o[2]) is float
+        ):
             try:
-                values = tuple(_real(v, "Scan.origin") for v in origin)
+                values = tuple(_real(v, "Scan.origin") for v in o)
             except TypeError:
                 values = ()
             if len(values) != 3:
-                raise InputError(f"Scan.origin: expected (x, y, heading), got {origin!r}")
+                raise InputError(f"Scan.origin: expected (x, y, heading), got {o!r}")
             object.__setattr__(self, "origin", values)
-        lo = _real(self.range_min, "Scan.range_min")
-        hi = _real(self.range_max, "Scan.range_max")
-        if not (math.isfinite(lo) and 0.0 <= lo < hi) or math.isnan(hi):
+        lo, hi = self.range_min, self.range_max
+        if type(lo) is not float:
+            object.__setattr__(self, "range_min", lo := _real(lo, "Scan.range_min"))
+        if type(hi) is not float:
+            object.__setattr__(self, "range_max", hi := _real(hi, "Scan.range_max"))
+        if not (0.0 <= lo < hi and lo < math.inf):  # NaN fails too
             raise InputError(
                 f"Scan.range_min, Scan.range_max: expected 0 <= range_min < range_max, "
                 f"got {self.range_min!r}, {self.range_max!r}"
             )
-        object.__setattr__(self, "range_min", lo)
-        object.__setattr__(self, "range_max", hi)
-        object.__setattr__(self, "stamp", _real(self.stamp, "Scan.stamp"))
+        if type(self.stamp) is not float:
+            object.__setattr__(self, "stamp", _real(self.stamp, "Scan.stamp"))
 
     def points(self) -> NDArray[np.float64]:
         """World points (k, 2) of the returns, the finite ranges in [range_min, range_max) [m]."""

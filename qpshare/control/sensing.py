@@ -151,7 +151,7 @@ def read_scans(
                 flags.append("scan_stale")
             continue
         x, y, heading = scan.origin
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(heading)):
+        if not (math.isfinite(x - qx) and math.isfinite(y - qy) and math.isfinite(heading)):
             if "scan_failed" not in flags:
                 flags.append("scan_failed")
             continue
@@ -237,6 +237,19 @@ def _sector_normals(
     are its rows.  An arc of π or more forbids every direction (three rows: u = 0).
     """
     dist = math.hypot(sx, sy)
+    if dist >= far:
+        # a sensor beyond reach (not on the chair): forbid every direction when the sector can
+        # reach the disc at all
+        half = math.asin(min(1.0, far / dist))
+        centre = math.atan2(-sy, -sx)
+        gap = abs(_wrap(centre - (lo + 0.5 * width)))
+        if gap > half + 0.5 * width:
+            return k
+        for j in range(3):
+            a = centre + j * (2.0 * math.pi / 3.0)
+            out[k, 0], out[k, 1] = math.cos(a), math.sin(a)
+            k += 1
+        return k
     px = np.empty(6)
     py = np.empty(6)
     n = 0
@@ -244,7 +257,7 @@ def _sector_normals(
         a = lo + f * width
         ex, ey = math.cos(a), math.sin(a)
         t_near = _exit(sx, sy, ex, ey, radius)
-        t_far = _exit(sx, sy, ex, ey, far) if dist < far else dist + far
+        t_far = _exit(sx, sy, ex, ey, far)
         px[n], py[n] = sx + t_near * ex, sy + t_near * ey
         px[n + 1], py[n + 1] = sx + t_far * ex, sy + t_far * ey
         n += 2

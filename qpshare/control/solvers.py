@@ -478,22 +478,22 @@ def certify(
     Returns:
         "" for a certified optimum, else the reason.
     """
-    problem = check_answer(u, G, h, tol)
-    if problem:
-        return problem
+    u = np.asarray(u, dtype=float).reshape(-1)
+    if u.shape != (2,) or not (math.isfinite(u[0]) and math.isfinite(u[1])):
+        return "non-finite answer"
     r = np.asarray(r, dtype=float).reshape(-1)
     if r.shape != (2,) or not (math.isfinite(r[0]) and math.isfinite(r[1])):
         return "non-finite reference"
-    u = np.asarray(u, dtype=float).reshape(2)
-    residual = _kkt_residual(
-        np.ascontiguousarray(G, dtype=float),
-        np.ascontiguousarray(h, dtype=float),
-        float(r[0]),
-        float(r[1]),
-        float(u[0]),
-        float(u[1]),
-        tol,
-    )
+    x, y = float(u[0]), float(u[1])
+    G = np.ascontiguousarray(G, dtype=float)
+    h = np.ascontiguousarray(h, dtype=float)
+    if G.ndim != 2 or G.shape[1:] != (2,) or h.shape != (G.shape[0],):
+        return f"malformed rows: G {G.shape}, h {h.shape}"
+    if len(h):
+        worst = _worst_violation(G, h, x, y)
+        if not worst <= tol:
+            return f"violates a row by {worst:.3g}"
+    residual = _kkt_residual(G, h, float(r[0]), float(r[1]), x, y, tol)
     if not residual <= kkt_tol * (1.0 + math.hypot(r[0], r[1])):
         return f"not optimal (KKT residual {residual:.3g})"
     return ""
