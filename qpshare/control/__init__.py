@@ -22,7 +22,9 @@ _NAMES = {
     "build_tick": ".tick",
     "ChairParams": ".chair",
     "ChairState": ".chair",
+    "certify": ".solvers",
     "check_answer": ".solvers",
+    "fault_decision": ".tick",
     "Constraint": ".constraints",
     "Coordinator": ".coordinators",
     "CorridorCentering": ".behaviours",
@@ -47,7 +49,9 @@ _NAMES = {
     "QPProblem": ".coordinators",
     "QPResult": ".solvers",
     "ReturnMemory": ".memory",
+    "read_scans": ".sensing",
     "Scan": ".scan",
+    "SensorPolicy": ".sensing",
     "SlackQP": ".solvers",
     "SlackResult": ".solvers",
     "SolverInfo": ".tick",
@@ -55,6 +59,7 @@ _NAMES = {
     "stick_to_velocity": ".tick",
     "SymbolicConstraint": ".symbolic",
     "Tick": ".tick",
+    "unknown_rows": ".coordinators",
     "Walls": ".behaviours",
 }
 
@@ -86,6 +91,7 @@ __all__ = [
     "QPResult",
     "ReturnMemory",
     "Scan",
+    "SensorPolicy",
     "SlackQP",
     "SlackResult",
     "SolverInfo",
@@ -98,12 +104,16 @@ __all__ = [
     "available_backends",
     "barrier_rows",
     "build_tick",
+    "certify",
     "check_answer",
+    "fault_decision",
     "fit_walls",
     "integrate",
     "make_backend",
     "nu_band",
+    "read_scans",
     "stick_to_velocity",
+    "unknown_rows",
 ]
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
@@ -130,9 +140,16 @@ if TYPE_CHECKING:
         barrier_rows,
         nu_band,
     )
-    from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator, QPProblem
+    from qpshare.control.coordinators import (
+        Coordinator,
+        PaperCoordinator,
+        QPCoordinator,
+        QPProblem,
+        unknown_rows,
+    )
     from qpshare.control.memory import ReturnMemory
     from qpshare.control.scan import Scan
+    from qpshare.control.sensing import SensorPolicy, read_scans
     from qpshare.control.solvers import (
         DEFAULT_BACKEND,
         Backend,
@@ -140,6 +157,7 @@ if TYPE_CHECKING:
         SlackQP,
         SlackResult,
         available_backends,
+        certify,
         check_answer,
         make_backend,
     )
@@ -151,5 +169,6 @@ if TYPE_CHECKING:
         SolverInfo,
         Tick,
         build_tick,
+        fault_decision,
         stick_to_velocity,
     )

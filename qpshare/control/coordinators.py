@@ -226,6 +226,7 @@ class PaperCoordinator:
             u_bar = tick.u_h.copy()
             mode = Mode.MANUAL
         grad, clearance = ObstacleConstraint(self.chair, self.delta).active(tick)
+        grad_g = None
         if len(clearance) and np.any(u_bar):
             grad_g = grad[int(np.argmin(clearance))]
             gamma = angle_between(u_bar, -grad_g)
@@ -239,7 +240,13 @@ class PaperCoordinator:
         n_rows = 0
         unknown = unknown_rows(tick)
         if unknown is not None and check_answer(u_bar, unknown.G, unknown.h, tol=0.0):
-            # the safety layer's rows: the nearest command that keeps out of unseen space
+            # the safety layer's rows: the nearest command that keeps out of unseen space, and
+            # that closes on "the obstacle" no faster than Fig. 6's command did
+            if grad_g is not None:
+                closing = max(0.0, float(grad_g @ u_bar))
+                unknown = HalfSpaces.stack(
+                    [unknown, HalfSpaces(grad_g.reshape(1, 2), np.array([closing]), ("obstacle",))]
+                )
             n_rows = len(unknown)
             res = self._exact.solve(unknown.G, unknown.h, u_bar)
             ok = res.status == "optimal" and not certify(res.u, unknown.G, unknown.h, u_bar)
