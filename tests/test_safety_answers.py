@@ -127,18 +127,18 @@ def test_a_backend_that_keeps_overrunning_is_benched_for_the_episode() -> None:
     assert not qp.benched
     assert "over budget" in qp.decide(ticks[7]).solver.fallback and slow.calls == calls + 1
     # a fast answer in between resets the count: one overrun now and then is not benched
-    flaky = QPCoordinator(stop_rule="none", backend=Faulty("too slow", 0.004), time_budget=0.002)
+    flaky = QPCoordinator(stop_rule="none", backend=Faulty("too slow", 0.02), time_budget=0.01)
     fast = Faulty("nan")
     for i, t in enumerate(ticks[:12]):
-        flaky._backend = flaky.backend if i % 2 == 0 else fast  # type: ignore[assignment]
+        flaky._guard.backend = flaky.backend if i % 2 == 0 else fast  # type: ignore[assignment]
         flaky.decide(t)
     assert not flaky.benched
 
 
 def test_the_budget_holds_for_a_whole_decision() -> None:
     """A decision that asks the backend twice (relaxing a row) counts both calls."""
-    slow = Faulty("too slow", delay=0.0015)
-    qp = QPCoordinator(stop_rule="none", speed_limits=True, backend=slow, time_budget=0.002)
+    slow = Faulty("too slow", delay=0.03)
+    qp = QPCoordinator(stop_rule="none", speed_limits=True, backend=slow, time_budget=0.045)
     chair = qp.chair
     tick = Tick(
         np.zeros(2),
@@ -147,6 +147,7 @@ def test_the_budget_holds_for_a_whole_decision() -> None:
         obstacles=np.array([[chair.radius + 0.2, 0.0]]),
         nu_prev=np.array([0.8, 0.0]),
     )
+    QPCoordinator(stop_rule="none", speed_limits=True).decide(tick)  # compiled code loaded
     d = qp.decide(tick)
     assert d.solver.relaxed == ("acceleration",)
     assert "over budget" in d.solver.fallback

@@ -273,3 +273,41 @@ def test_apply_limits_turns_a_non_finite_command_into_a_stop() -> None:
     # a QP decision on a fault is a stop too
     d = QPCoordinator().decide(_tick([_with(_wall_scan(), np.nan)]))
     np.testing.assert_array_equal(apply_limits(d.nu, (0.0, 0.0), CHAIR, dt), 0.0)
+
+
+def test_unknown_rows_cover_every_point_of_the_blind_sector_within_reach() -> None:
+    """Brute force: every direction from q into a blind wedge is forbidden by its rows."""
+    from qpshare.control.sensing import _sector_normals
+
+    rng = np.random.default_rng(5)
+    radius, far = CHAIR.radius, CHAIR.radius + 0.5
+    checked = 0
+    for _ in range(300):
+        dist = rng.uniform(0.0, 0.34)
+        bearing = rng.uniform(-math.pi, math.pi)
+        sx, sy = dist * math.cos(bearing), dist * math.sin(bearing)
+        lo = rng.uniform(-math.pi, math.pi)
+        width = rng.uniform(0.005, 0.9 * math.pi)
+        out = np.empty((3, 2))
+        k = _sector_normals(out, 0, sx, sy, lo, width, radius, far)
+        normals = out[:k]
+        # points of the wedge between the disc and the reach circle
+        a = lo + width * rng.random(4000)
+        t = rng.uniform(0.0, far + dist, 4000)
+        px, py = sx + t * np.cos(a), sy + t * np.sin(a)
+        d = np.hypot(px, py)
+        inside = (d >= radius) & (d <= far)
+        dirs = np.stack([px[inside], py[inside]], axis=1) / d[inside, None]
+        # every u the rows allow has u·dir <= 0 for every such direction: test on the
+        # extreme allowed directions (the edges of the cone {u : n·u <= 0})
+        if k == 3:
+            continue  # every direction forbidden
+        n1, n2 = normals
+        edges = [np.array([-n1[1], n1[0]]), np.array([n1[1], -n1[0]])]
+        edges += [np.array([-n2[1], n2[0]]), np.array([n2[1], -n2[0]])]
+        allowed = [e for e in edges if np.all(normals @ e <= 1e-12)]
+        assert allowed
+        for e in allowed:
+            assert np.all(dirs @ e <= 1e-9)
+        checked += 1
+    assert checked > 200

@@ -29,9 +29,9 @@ from dataclasses import dataclass, field
 from typing import Literal, Protocol
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
+from qpshare.control.certificate import worst_hard_violation
 from qpshare.control.chair import ChairParams, J_inv
 from qpshare.control.constraints import (
     DEFAULT_C_MIN,
@@ -44,6 +44,7 @@ from qpshare.control.constraints import (
     SpeedLimits,
     angle_between,
 )
+from qpshare.control.guard import GuardedSolver
 from qpshare.control.solvers import (
     ANSWER_TOLERANCE,
     DEFAULT_BACKEND,
@@ -119,22 +120,8 @@ def _unsafe(rows: HalfSpaces, u: NDArray[np.float64]) -> str:
         return "non-finite answer"
     if not len(rows):
         return ""
-    worst = _worst_hard_violation(rows.G, rows.h, rows.weight, float(u[0]), float(u[1]))
+    worst = worst_hard_violation(rows.G, rows.h, rows.weight, float(u[0]), float(u[1]))
     return "" if worst <= ANSWER_TOLERANCE else f"violates a row by {worst:.3g}"
-
-
-@njit(cache=True)
-def _worst_hard_violation(
-    G: NDArray[np.float64], h: NDArray[np.float64], weight: NDArray[np.float64], x: float, y: float
-) -> float:
-    worst = 0.0
-    for i in range(h.shape[0]):
-        if weight[i] < np.inf:
-            continue
-        v = (G[i, 0] * x + G[i, 1] * y - h[i]) / (1.0 + abs(h[i]))
-        if not v <= worst:  # NaN as well
-            worst = v if not math.isnan(v) else np.inf
-    return worst
 
 
 def _finite2(u: NDArray[np.float64]) -> bool:
@@ -202,7 +189,7 @@ class PaperCoordinator:
         t0 = time.perf_counter()
         if tick.faults:
             return fault_decision(tick, "heuristic")
-        info = SolverInfo("heuristic")
+        info = SolverInfo("heuristic", "heuristic")
         if "return_inside" in tick.flags:
             return _stop(tick, self.chair, info)
         u_bar = _ZERO.copy()
@@ -259,7 +246,8 @@ class PaperCoordinator:
             info = SolverInfo("heuristic", "non-finite answer", time.perf_counter() - t0, "stop")
             return _stop(tick, self.chair, info)
         nu = J_inv(tick.theta, self.chair.d) @ u_bar
-        info = SolverInfo("heuristic", time=time.perf_counter() - t0)
+        # Fig. 6 solves nothing: its status does not claim an optimum
+        info = SolverInfo("heuristic", "heuristic", time.perf_counter() - t0)
         return Decision(u_bar, nu, mode, tuple(active), n_rows, info, tick.flags)
 
 
@@ -334,12 +322,8 @@ class QPCoordinator:
             raise InputError(f"time_budget: expected a positive time [s], got {self.time_budget}")
         if not self.max_overruns >= 1:
             raise InputError(f"max_overruns: expected at least 1, got {self.max_overruns}")
-        self._backend = (
-            make_backend(self.backend) if isinstance(self.backend, str) else self.backend
-        )
-        self._exact = ExactBackend()
-        # the compiled exact solver is trusted: no copies, no clock
-        self._trusted = type(self._backend) is ExactBackend
+        backend = make_backend(self.backend) if isinstance(self.backend, str) else self.backend
+        self._guard = GuardedSolver(backend, self.time_budget, self.max_overruns)
         self._slack = SlackQP()
         self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
@@ -350,15 +334,12 @@ class QPCoordinator:
 
     def reset(self) -> None:
         """Start an episode: the backend is no longer benched."""
-        self._overruns = 0
-        self._benched = ""
-        self._spent = 0.0
-        self._over = False
+        self._guard.reset()
 
     @property
     def benched(self) -> str:
         """Why the backend is benched for the episode, or "" when it is not."""
-        return self._benched
+        return self._guard.benched
 
     def build(self, tick: Tick) -> QPProblem:
         """The QP of a tick, for inspection or for solving elsewhere."""
@@ -394,72 +375,12 @@ class QPCoordinator:
             stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
         return QPProblem(u_ref, rows, base, stop)
 
-    def _exact_solve(
-        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
-    ) -> tuple[QPResult, str]:
-        """The exact solver's answer and "" when certified, else a result that is not optimal."""
-        try:
-            res = self._exact.solve(G, h, r)
-        except Exception as exc:  # never expected; the chair stops rather than crash
-            return QPResult(_ZERO.copy(), "error"), f"exact solver: {type(exc).__name__}: {exc}"
-        if res.status != "optimal":
-            return res, res.status
-        problem = certify(res.u, G, h, r)
-        if problem:
-            return QPResult(_ZERO.copy(), "uncertified"), problem
-        return res, ""
-
     def _solve(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the backend, check, fall back to exact: (result, backend used, fallback)."""
         G, h = rows.G, rows.h
         if not len(rows) or not check_answer(r, G, h, tol=0.0):
             return QPResult(r.copy(), "optimal"), "trivial", ""
-        if self._trusted:
-            res, problem = self._exact_solve(G, h, r)
-            ok = not problem or res.status == "infeasible"
-            return res, "exact", "" if ok else f"exact ({problem})"
-        if self._benched:
-            problem = self._benched
-        elif self.time_budget is not None and self._spent > self.time_budget:
-            problem = "over budget"
-        else:
-            answer = self._ask_backend(G, h, r)
-            if isinstance(answer, QPResult):
-                return answer, self._backend.name, ""
-            problem = answer
-        res, _ = self._exact_solve(G, h, r)  # not optimal unless certified
-        return res, "exact", f"exact ({problem})"
-
-    def _ask_backend(
-        self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
-    ) -> QPResult | str:
-        """The backend's certified answer, or why there is none."""
-        Gc, hc, rc = G.copy(), h.copy(), r.copy()
-        t0 = time.perf_counter()
-        try:
-            res: object = self._backend.solve(Gc, hc, rc)
-        except Exception as exc:  # a backend may fail in any way; the exact solver stands in
-            res = exc
-        elapsed = time.perf_counter() - t0
-        self._spent += elapsed
-        if isinstance(res, Exception):
-            return f"{type(res).__name__}: {res}"
-        if self.time_budget is not None and self._spent > self.time_budget:
-            self._over = True
-            return f"over budget: {1e3 * self._spent:.3g} ms > {1e3 * self.time_budget:.3g} ms"
-        if not isinstance(res, QPResult):
-            return f"returned {type(res).__name__}, not a QPResult"
-        if not (np.array_equal(Gc, G) and np.array_equal(hc, h) and np.array_equal(rc, r)):
-            return "mutated its inputs"
-        if res.status != "optimal":
-            return str(res.status)
-        try:
-            problem = certify(res.u, G, h, r)
-        except Exception as exc:  # a malformed answer (wrong shape or type)
-            problem = f"malformed answer: {type(exc).__name__}"
-        if problem:
-            return problem
-        return QPResult(np.array(res.u, dtype=float).reshape(2), "optimal")
+        return self._guard.solve(G, h, r)
 
     def _solve_soft(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the behaviours' rows given a slack where they must give way.
@@ -497,25 +418,19 @@ class QPCoordinator:
     def decide(self, tick: Tick) -> Decision:
         """The command for one tick."""
         if tick.faults:
-            return fault_decision(tick, self._backend.name)
-        self._spent = 0.0
-        self._over = False
+            return fault_decision(tick, self._guard.backend.name)
+        self._guard.start_decision()
         try:
             return self._decide(tick)
         finally:
-            if self._over:
-                self._overruns += 1
-                if self._overruns >= self.max_overruns and not self._benched:
-                    self._benched = f"benched: over budget in {self._overruns} decisions in a row"
-            else:
-                self._overruns = 0
+            self._guard.end_decision()
 
     def _decide(self, tick: Tick) -> Decision:
         t0 = time.perf_counter()
         problem = self.build(tick)
         rows = problem.rows
         if problem.stop:
-            info = SolverInfo(self._backend.name, "stop rule", time.perf_counter() - t0)
+            info = SolverInfo(self._guard.backend.name, "stop rule", time.perf_counter() - t0)
             return _stop(tick, self.chair, info, len(rows))
         relaxed: tuple[str, ...] = ()
         current = rows

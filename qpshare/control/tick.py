@@ -229,7 +229,9 @@ class SolverInfo:
 
     Attributes:
         backend: Name of the backend that produced the answer ("heuristic" for Fig. 6).
-        status: "optimal", "infeasible", or what went wrong.
+        status: "optimal" (certified: finite, within every hard row, and the optimum),
+            "heuristic" (Fig. 6, which claims no optimum), "fault", "stop rule", "infeasible",
+            or what went wrong.
         time: Wall-clock time spent solving [s].
         fallback: The fallback used ("", "exact" or "stop").
         relaxed: Rows dropped to regain feasibility (e.g. "acceleration").
