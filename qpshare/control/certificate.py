@@ -140,7 +140,8 @@ def _kkt_residual(
         gx, gy = G[i, 0], G[i, 1]
         if not (gx * x + gy * y - h[i] >= -tol * (1.0 + abs(h[i]))):
             continue
-        if gx == 0.0 and gy == 0.0:
+        if abs(gx) + abs(gy) < 1e-30:
+            # a row this short is vacuous at the solvers' tolerance (a denormal goal row)
             continue
         phi = math.atan2(sx * gy - sy * gx, sx * gx + sy * gy)
         if phi >= 0.0 and phi < pos:

@@ -428,6 +428,8 @@ def build_tick(
         if speed > chair.v_max:
             flags.append("goal_speed_clipped")
             speed = chair.v_max
+        elif speed < 1e-9:  # as 0: a goal row of denormal length has no meaningful scale
+            speed = 0.0
     grad = None
     if gradient is not None:
         g = _vec(gradient, "gradient")
