@@ -12,6 +12,7 @@ hooks:
   - docs/readme_hook.py
 nav:
   - Guide: index.md
+  - Safety and faults: safety.md
   - Replaying recordings: replay.md
   - Driving it yourself, and learning with it: drive.md
   - Studies on Dask: study.md
@@ -21,6 +22,7 @@ nav:
       - Planning: api/planning.md
       - Simulation: api/sim.md
       - Applications: api/apps.md
+      - Environment: api/envs.md
 plugins:
   - search
   - mkdocstrings:

@@ -24,6 +24,7 @@ _NAMES = {
     "Decision": "qpshare.control.tick",
     "Episode": "qpshare.sim.simulator",
     "GoalError": "qpshare.errors",
+    "InputError": "qpshare.errors",
     "MapError": "qpshare.errors",
     "Mode": "qpshare.control.tick",
     "NavigationFunction": "qpshare.planning.navigation",
@@ -38,7 +39,7 @@ _NAMES = {
     "SolverError": "qpshare.errors",
     "Tick": "qpshare.control.tick",
     "World": "qpshare.sim.world",
-    "build_tick": "qpshare.control.tick",
+    "build_tick": "qpshare.control.builder",
     "builtin_map": "qpshare.planning.builtin_maps",
     "load_map": "qpshare.planning.grid",
     "load_scenario": "qpshare.sim.scenarios",
@@ -49,6 +50,7 @@ __all__ = [
     "Decision",
     "Episode",
     "GoalError",
+    "InputError",
     "MapError",
     "Mode",
     "NavigationFunction",
@@ -72,12 +74,14 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
+    from qpshare.control.builder import build_tick
     from qpshare.control.chair import ChairParams
     from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
     from qpshare.control.scan import Scan
-    from qpshare.control.tick import Decision, Mode, Tick, build_tick
+    from qpshare.control.tick import Decision, Mode, Tick
     from qpshare.errors import (
         GoalError,
+        InputError,
         MapError,
         QPShareError,
         RecordingError,

@@ -41,3 +41,12 @@ class RecordingError(QPShareError, ValueError):
         self.what = what
         where = self.path if line is None else f"{self.path}:{line}"
         super().__init__(f"{where}: {what}")
+
+
+class InputError(QPShareError, ValueError):
+    """A programming error in what the control layer was handed: a wrong type or shape.
+
+    The message names the argument.  Value faults of sensors and estimators (a NaN range, an
+    infinite pose) are not programming errors: the tick builder turns them into a safe decision
+    with a flag instead (see :mod:`qpshare.control.tick`).
+    """

@@ -16,12 +16,13 @@ from qpshare.control.behaviours import (
     Formation,
     fit_walls,
 )
+from qpshare.control.builder import build_tick
 from qpshare.control.chair import ChairParams
 from qpshare.control.constraints import HalfSpaces
 from qpshare.control.coordinators import QPCoordinator
 from qpshare.control.solvers import SlackQP, make_backend
 from qpshare.control.symbolic import SymbolicConstraint
-from qpshare.control.tick import Agent, Mode, Tick, build_tick
+from qpshare.control.tick import Agent, Mode, Tick
 from qpshare.planning.builtin_maps import corridor_doorway
 from qpshare.sim.sensors import Laser
 from qpshare.sim.world import World

@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from qpshare.apps.bench import random_tick
+from qpshare.control.builder import build_tick
 from qpshare.control.chair import ChairParams, J_inv
 from qpshare.control.constraints import GoalConstraint, HalfSpaces, ObstacleConstraint
 from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
 from qpshare.control.solvers import QPResult
-from qpshare.control.tick import Mode, Tick, build_tick
+from qpshare.control.tick import Mode, Tick
 from qpshare.reference import qp2_brute_force
 
 CHAIR = ChairParams()

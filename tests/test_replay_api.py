@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
+from qpshare.control.builder import build_tick
 from qpshare.control.chair import ChairParams, J, axle_from_sensor
 from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
 from qpshare.control.scan import Scan
-from qpshare.control.tick import Mode, build_tick
+from qpshare.control.tick import Mode
 
 RAW = [math.nan, math.inf, -math.inf, 81.91, 60.0, 50.0, 49.99, 0.0, -1.0, 0.005, 0.01, 1.5]
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from qpshare.control.builder import build_tick
 from qpshare.control.chair import ChairParams, integrate
 from qpshare.control.constraints import ObstacleConstraint
-from qpshare.control.tick import build_tick
 
 CHAIR = ChairParams()
 DT = 0.05

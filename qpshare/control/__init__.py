@@ -19,10 +19,12 @@ _NAMES = {
     "Backend": ".solvers",
     "barrier_rows": ".constraints",
     "BarrierBehaviour": ".barrier",
-    "build_tick": ".tick",
+    "build_tick": ".builder",
     "ChairParams": ".chair",
     "ChairState": ".chair",
+    "certify": ".solvers",
     "check_answer": ".solvers",
+    "fault_decision": ".tick",
     "Constraint": ".constraints",
     "Coordinator": ".coordinators",
     "CorridorCentering": ".behaviours",
@@ -48,14 +50,17 @@ _NAMES = {
     "QPProblem": ".coordinators",
     "QPResult": ".solvers",
     "ReturnMemory": ".memory",
+    "read_scans": ".sensing",
     "Scan": ".scan",
+    "SensorPolicy": ".sensing",
     "SlackQP": ".solvers",
     "SlackResult": ".solvers",
     "SolverInfo": ".tick",
     "SpeedLimits": ".constraints",
-    "stick_to_velocity": ".tick",
+    "stick_to_velocity": ".builder",
     "SymbolicConstraint": ".symbolic",
     "Tick": ".tick",
+    "unknown_rows": ".coordinators",
     "Walls": ".behaviours",
 }
 
@@ -88,6 +93,7 @@ __all__ = [
     "QPResult",
     "ReturnMemory",
     "Scan",
+    "SensorPolicy",
     "SlackQP",
     "SlackResult",
     "SolverInfo",
@@ -100,12 +106,16 @@ __all__ = [
     "available_backends",
     "barrier_rows",
     "build_tick",
+    "certify",
     "check_answer",
+    "fault_decision",
     "fit_walls",
     "integrate",
     "make_backend",
     "nu_band",
+    "read_scans",
     "stick_to_velocity",
+    "unknown_rows",
 ]
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
@@ -118,6 +128,7 @@ if TYPE_CHECKING:
         Walls,
         fit_walls,
     )
+    from qpshare.control.builder import build_tick, stick_to_velocity
     from qpshare.control.chair import ChairParams, ChairState, J, J_inv, apply_limits, integrate
     from qpshare.control.constraints import (
         DEFAULT_C_MIN,
@@ -132,10 +143,17 @@ if TYPE_CHECKING:
         barrier_rows,
         nu_band,
     )
-    from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator, QPProblem
+    from qpshare.control.coordinators import (
+        Coordinator,
+        PaperCoordinator,
+        QPCoordinator,
+        QPProblem,
+        unknown_rows,
+    )
     from qpshare.control.coordinators_passthrough import PassThroughCoordinator
     from qpshare.control.memory import ReturnMemory
     from qpshare.control.scan import Scan
+    from qpshare.control.sensing import SensorPolicy, read_scans
     from qpshare.control.solvers import (
         DEFAULT_BACKEND,
         Backend,
@@ -143,16 +161,9 @@ if TYPE_CHECKING:
         SlackQP,
         SlackResult,
         available_backends,
+        certify,
         check_answer,
         make_backend,
     )
     from qpshare.control.symbolic import SymbolicConstraint
-    from qpshare.control.tick import (
-        Agent,
-        Decision,
-        Mode,
-        SolverInfo,
-        Tick,
-        build_tick,
-        stick_to_velocity,
-    )
+    from qpshare.control.tick import Agent, Decision, Mode, SolverInfo, Tick, fault_decision

@@ -1,37 +1,71 @@
 """What a range sensor hands over: one sweep as REP 117 ranges, in the world frame.
 
 This is the type a real laser driver's message becomes before the control layer uses it (the
-simulated sensors in :mod:`qpshare.sim.sensors` produce it too).  Ranges follow REP 117:
-``+inf`` means no return within range, ``-inf`` an object closer than the minimum range, ``nan``
-an invalid reading (a dropout).  A driver's raw readings become REP 117 through
-:meth:`Scan.from_readings`; a finite reading outside [``range_min``, ``range_max``] that still
-reaches a Scan shows nothing (it is no measurement), so a "no return" reading of 0.0 is never
-an obstacle inside the chair.
+simulated sensors in :mod:`qpshare.sim.sensors` produce it too).  Ranges follow REP 117 exactly:
+
+==============================  ===============================================================
+range                           meaning
+==============================  ===============================================================
+finite, in [range_min,          a return: an obstacle at that range
+range_max)
+``+inf``                        no return within range: the beam saw free space to range_max
+``-inf``                        an object closer than range_min (placed at range_min)
+``nan``                         an invalid reading (a dropout): unknown, not free
+any other finite value          invalid too (sensor_msgs/LaserScan: values outside
+                                [range_min, range_max] are to be discarded); a reading of
+                                exactly range_max is what a saturated or stuck driver sends
+==============================  ===============================================================
+
+A driver's raw readings become REP 117 through :meth:`Scan.from_readings`, so a "no
+return" reading of 0.0 is never an obstacle inside the chair.  How the control layer reads a
+scan (returns, unknown sectors, failed or stale sensors) is
+:mod:`qpshare.control.sensing`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
+from qpshare.control.inputs import real
+from qpshare.errors import InputError
+
 __all__ = ["Scan"]
+
+
+def _beams(value: object, name: str) -> NDArray[np.float64]:
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 1:
+        return value
+    try:
+        out = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name}: expected an array of numbers ({exc})") from None
+    if out.ndim != 1:
+        raise InputError(f"{name}: expected a 1-D array, got shape {out.shape}")
+    return out
 
 
 @dataclass(frozen=True)
 class Scan:
     """One sweep of a range sensor.
 
+    Construction checks what a programmer controls and raises
+    :class:`~qpshare.errors.InputError` naming the field: the arrays' shapes, finite angles, and
+    ``0 <= range_min < range_max``.  What a sensor or an estimator controls is not checked here
+    (NaN ranges, a non-finite origin or stamp): the tick builder reads those as faults.
+
     Attributes:
-        angles: Beam angles relative to the sensor's heading (n,) [rad].
+        angles: Beam angles relative to the sensor's heading (n,) [rad], in scan order.
         ranges: Ranges (n,) [m], with the REP 117 values ``+inf``, ``-inf`` and ``nan``.
         origin: World pose of the sensor (x [m], y [m], heading [rad]).
         range_min: Minimum range [m].
         range_max: Maximum range [m].
+        stamp: When the sweep was taken [s], on the clock of the tick's ``time`` (keyword).
     """
 
     angles: NDArray[np.float64]
@@ -39,23 +73,64 @@ class Scan:
     origin: tuple[float, float, float]
     range_min: float
     range_max: float
+    stamp: float = field(default=0.0, kw_only=True)
+
+    def __post_init__(self) -> None:
+        # a scan is made every tick: the common case (float64 arrays, float fields) is fast
+        angles, ranges = self.angles, self.ranges
+        if not (type(angles) is np.ndarray and angles.dtype == np.float64 and angles.ndim == 1):
+            object.__setattr__(self, "angles", angles := _beams(angles, "Scan.angles"))
+        if not (type(ranges) is np.ndarray and ranges.dtype == np.float64 and ranges.ndim == 1):
+            object.__setattr__(self, "ranges", ranges := _beams(ranges, "Scan.ranges"))
+        if angles.shape != ranges.shape:
+            raise InputError(
+                f"Scan: {angles.shape[0]} angles but {ranges.shape[0]} ranges (one angle per beam)"
+            )
+        if not _finite(angles):
+            raise InputError("Scan.angles: every angle must be a finite number")
+        o = self.origin
+        if not (
+            type(o) is tuple
+            and len(o) == 3
+            and type(o[0]) is float
+            and type(o[1]) is float
+            and type(o[2]) is float
+        ):
+            try:
+                values = tuple(real(v, "Scan.origin") for v in o)
+            except TypeError:
+                values = ()
+            if len(values) != 3:
+                raise InputError(f"Scan.origin: expected (x, y, heading), got {o!r}")
+            object.__setattr__(self, "origin", values)
+        lo, hi = self.range_min, self.range_max
+        if type(lo) is not float:
+            object.__setattr__(self, "range_min", lo := real(lo, "Scan.range_min"))
+        if type(hi) is not float:
+            object.__setattr__(self, "range_max", hi := real(hi, "Scan.range_max"))
+        if not (0.0 <= lo < hi and lo < math.inf):  # NaN fails too
+            raise InputError(
+                f"Scan.range_min, Scan.range_max: expected 0 <= range_min < range_max, "
+                f"got {self.range_min!r}, {self.range_max!r}"
+            )
+        if type(self.stamp) is not float:
+            object.__setattr__(self, "stamp", real(self.stamp, "Scan.stamp"))
 
     def points(self) -> NDArray[np.float64]:
-        """World points (k, 2) [m] of the finite returns from range_min to range_max."""
+        """World points (k, 2) of the returns, the finite ranges in [range_min, range_max) [m]."""
         r = self.ranges
-        ok = np.isfinite(r) & (r >= self.range_min) & (r <= self.range_max) & (r > 0.0)
+        ok = np.isfinite(r) & (r >= self.range_min) & (r < self.range_max) & (r > 0.0)
         a = self.angles[ok] + self.origin[2]
-        r = self.ranges[ok]
+        r = r[ok]
         return np.stack([self.origin[0] + r * np.cos(a), self.origin[1] + r * np.sin(a)], axis=1)
 
     def obstacle_points(self) -> NDArray[np.float64]:
         """World points (k, 2) of every return that shows an obstacle [m].
 
-        Finite returns within [range_min, range_max], and ``-inf`` returns (too close to
-        measure) placed at the minimum range, which is the conservative reading for collision
-        avoidance.  ``nan`` and ``+inf`` show nothing, and neither does a finite reading outside
-        [range_min, range_max] or of 0 or less, which no REP 117 driver hands over (see
-        :meth:`from_readings`).
+        The returns of :meth:`points`, and ``-inf`` returns (too close to measure) placed at the
+        minimum range, which is the conservative reading for collision avoidance.  ``nan``,
+        ``+inf`` and invalid finite ranges show nothing here (for what the control layer makes
+        of invalid beams, see :mod:`qpshare.control.sensing`).
         """
         x, y, heading = self.origin
         return _obstacle_points(
@@ -136,6 +211,14 @@ class Scan:
 
 
 @njit(cache=True)
+def _finite(values: NDArray[np.float64]) -> bool:
+    acc = 0.0
+    for i in range(values.shape[0]):
+        acc += values[i] * 0.0  # NaN for a NaN or an infinity
+    return math.isfinite(acc)
+
+
+@njit(cache=True)
 def _obstacle_points(
     ranges: NDArray[np.float64],
     angles: NDArray[np.float64],
@@ -151,7 +234,7 @@ def _obstacle_points(
         r = ranges[i]
         if r == -np.inf:
             r = range_min
-        elif not (math.isfinite(r) and range_min <= r <= range_max and r > 0.0):
+        elif not (range_min <= r < range_max and r > 0.0):  # nan, +inf, invalid finite ranges
             continue
         a = angles[i] + heading
         out[k, 0] = x + r * math.cos(a)

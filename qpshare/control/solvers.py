@@ -12,14 +12,15 @@ name                   what it is
                        at its default settings
 =====================  ========================================================================
 
-A backend only solves; the coordinator checks every answer itself (see
-:func:`check_answer`) and falls back to ``exact``, then to stopping.
+A backend only solves; the coordinator checks every answer itself, on its own copy of the
+problem, for what the answer claims (:func:`certify`: finite, within every row, and optimal by the
+KKT conditions of the 2-D problem), within a time budget, and falls back to ``exact`` (whose
+answer is checked the same way), then to stopping.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import sys
 import warnings
@@ -28,26 +29,28 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 from scipy import sparse
 
 from qpshare.control import _qp2
+from qpshare.control.certificate import ANSWER_TOLERANCE, KKT_TOLERANCE, certify, check_answer
 from qpshare.errors import SolverError
 
 __all__ = [
+    "ANSWER_TOLERANCE",
     "DEFAULT_BACKEND",
+    "KKT_TOLERANCE",
     "Backend",
     "QPResult",
     "SlackQP",
     "SlackResult",
     "available_backends",
+    "certify",
     "check_answer",
     "make_backend",
 ]
 
 DEFAULT_BACKEND = "exact"
-ANSWER_TOLERANCE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -403,41 +406,3 @@ def make_backend(name: str) -> Backend:
         return _FACTORIES[name]()
     except ImportError as exc:
         raise SolverError(f"backend '{name}' is not installed: {exc}") from exc
-
-
-def check_answer(
-    u: NDArray[np.float64],
-    G: NDArray[np.float64],
-    h: NDArray[np.float64],
-    tol: float = ANSWER_TOLERANCE,
-) -> str:
-    """Why an answer cannot be used, or "" when it can.
-
-    Args:
-        u: The answer.
-        G: Rows (m, 2).
-        h: Bounds (m,).
-        tol: Largest violation allowed, relative to ``1 + |h_i|``.
-
-    Returns:
-        "" when u is finite and satisfies every row within tol, else a reason.
-    """
-    u = np.asarray(u, dtype=float).reshape(-1)
-    if u.shape != (2,) or not (math.isfinite(u[0]) and math.isfinite(u[1])):
-        return "non-finite answer"
-    if len(h):
-        worst = _worst_violation(G, h, float(u[0]), float(u[1]))
-        if worst > tol or math.isnan(worst):
-            return f"violates a row by {worst:.3g}"
-    return ""
-
-
-@njit(cache=True)
-def _worst_violation(G: NDArray[np.float64], h: NDArray[np.float64], x: float, y: float) -> float:
-    worst = -np.inf
-    for i in range(h.shape[0]):
-        v = (G[i, 0] * x + G[i, 1] * y - h[i]) / (1.0 + abs(h[i]))
-        if math.isnan(v):
-            return math.nan
-        worst = max(worst, v)
-    return worst

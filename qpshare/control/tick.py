@@ -1,38 +1,30 @@
-"""One control tick: what it knows, what a coordinator answers, and the tick builder.
+"""One control tick: what it knows and what a coordinator answers.
 
-:class:`Tick` holds the inputs, :class:`Decision` the answer, and :func:`build_tick` turns raw
-inputs into a clean Tick.
+:class:`Tick` holds the inputs and :class:`Decision` the answer;
+:func:`~qpshare.control.builder.build_tick` turns raw inputs into a clean Tick.
 
 The coordinators see a Tick and nothing else, so the same code runs behind the simulator or a
-real chair.  The builder is where bad input is caught, each case with one documented reaction:
-
-=============================================  ==============================================
-input                                          reaction
-=============================================  ==============================================
-joystick NaN or infinite                       no user input this tick (``stick_invalid``)
-joystick outside [-1, 1]²                      clipped to the square (``stick_clipped``)
-the user's (v, ω) or u NaN or infinite         no user input this tick (``user_invalid``)
-gradient NaN or infinite                       no goal this tick (``gradient_invalid``)
-gradient of zero length (at the goal)          no goal this tick (``at_goal``)
-a return NaN or infinite                       that return is dropped (``returns_dropped``)
-a return inside the chair's disc               the chair stops (``return_inside``)
-a tracked agent's state NaN or infinite        that agent is unknown this tick
-                                               (``agents_dropped``): its behaviours do not apply
-=============================================  ==============================================
+real chair.  The builder is where bad input is caught, each case with one documented reaction
+(the table in :mod:`qpshare.control.builder`).
+A *value fault* (a sensor or an estimator handing over NaN, infinity or an old reading) gives a
+tick with a flag, never an exception; a *fault* flag (:data:`~qpshare.control.sensing.FAULT_FLAGS`)
+stops the chair with :attr:`Mode.FAULT`.  A *programming error* (a wrong type or shape, N×3
+returns, a negative ``dt``, a non-finite ``goal_speed``) raises
+:class:`~qpshare.errors.InputError` naming the argument.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
-from numba import njit
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
-from qpshare.control.chair import ChairParams, J
+from qpshare.control.inputs import points, vec2
+from qpshare.control.sensing import FAULT_FLAGS
+from qpshare.errors import InputError
 
 __all__ = [
     "Agent",
@@ -40,8 +32,7 @@ __all__ = [
     "Mode",
     "SolverInfo",
     "Tick",
-    "build_tick",
-    "stick_to_velocity",
+    "fault_decision",
 ]
 
 
@@ -59,15 +50,9 @@ class Mode(StrEnum):
     LIMITED = "limited"
     """The user's command was changed by the chair's speed or acceleration limits and nothing
     else (the planner's velocity meeting the limits stays ``autonomous``)."""
-
-
-def _vec(value: ArrayLike | None, name: str) -> NDArray[np.float64] | None:
-    if value is None:
-        return None
-    out = np.asarray(value, dtype=float).reshape(-1)
-    if out.shape != (2,):
-        raise ValueError(f"{name}: expected a 2-vector, got shape {np.shape(value)}")
-    return out
+    FAULT = "fault"
+    """Stopped because an input failed (a stale or dead sensor, a lost pose): the reason is in
+    the decision's ``flags``."""
 
 
 @dataclass(frozen=True)
@@ -92,7 +77,7 @@ class Agent:
 
     def __post_init__(self) -> None:
         for attr in ("position", "velocity"):
-            v = _vec(getattr(self, attr), f"Agent.{attr}")
+            v = vec2(getattr(self, attr), f"Agent.{attr}")
             object.__setattr__(self, attr, v)
 
     @property
@@ -122,6 +107,8 @@ class Tick:
         time: Time of the tick [s].
         flags: Input problems the tick builder handled (see the module table).
         agents: Tracked agents (companions, other chairs) for the behaviours.
+        unknown: Unit normals n (k, 2) of sectors the sensors cannot see now: the chair must not
+            move toward them (rows ``n·u <= 0``, see :mod:`~qpshare.control.sensing`).
     """
 
     q: NDArray[np.float64]
@@ -134,19 +121,27 @@ class Tick:
     time: float = 0.0
     flags: tuple[str, ...] = ()
     agents: tuple[Agent, ...] = ()
+    unknown: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 2)))
 
     def __post_init__(self) -> None:
-        q = _vec(self.q, "q")
+        q = vec2(self.q, "q")
         assert q is not None
         object.__setattr__(self, "q", q)
-        object.__setattr__(self, "u_h", _vec(self.u_h, "u_h"))
-        object.__setattr__(self, "grad_phi", _vec(self.grad_phi, "grad_phi"))
-        obs = np.asarray(self.obstacles, dtype=float).reshape(-1, 2)
-        object.__setattr__(self, "obstacles", obs)
-        nu = _vec(self.nu_prev, "nu_prev")
+        object.__setattr__(self, "u_h", vec2(self.u_h, "u_h"))
+        object.__setattr__(self, "grad_phi", vec2(self.grad_phi, "grad_phi"))
+        object.__setattr__(self, "obstacles", points(self.obstacles, "obstacles"))
+        object.__setattr__(self, "unknown", points(self.unknown, "unknown"))
+        nu = vec2(self.nu_prev, "nu_prev")
         object.__setattr__(self, "nu_prev", np.zeros(2) if nu is None else nu)
-        if not (np.all(np.isfinite(q)) and math.isfinite(self.theta)):
-            raise ValueError("Tick: q and theta must be finite (the pose estimate failed)")
+        if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(self.theta)):
+            raise InputError("Tick: q and theta must be finite (build_tick flags a failed pose)")
+
+    @property
+    def faults(self) -> tuple[str, ...]:
+        """The flags that stop the chair (:data:`~qpshare.control.sensing.FAULT_FLAGS`)."""
+        if not self.flags:
+            return ()
+        return tuple(f for f in self.flags if f in FAULT_FLAGS)
 
     def agent(self, name: str) -> Agent | None:
         """The tracked agent of that name, or None when it is not known this tick."""
@@ -167,7 +162,9 @@ class SolverInfo:
 
     Attributes:
         backend: Name of the backend that produced the answer ("heuristic" for Fig. 6).
-        status: "optimal", "infeasible", or what went wrong.
+        status: "optimal" (certified: finite, within every hard row, and the optimum),
+            "heuristic" (Fig. 6, which claims no optimum), "fault", "stop rule", "infeasible",
+            or what went wrong.
         time: Wall-clock time spent solving [s].
         fallback: The fallback used ("", "exact" or "stop").
         relaxed: Rows dropped to regain feasibility (e.g. "acceleration").
@@ -206,133 +203,16 @@ class Decision:
     slack: dict[str, float] = field(default_factory=dict)
 
 
-@njit(cache=True)
-def _clean_returns(
-    pts: NDArray[np.float64], qx: float, qy: float
-) -> tuple[NDArray[np.float64], bool, float]:
-    """The finite returns, whether any was dropped, and the distance of the nearest to q."""
-    out = np.empty_like(pts)
-    k = 0
-    nearest = np.inf
-    for i in range(pts.shape[0]):
-        x, y = pts[i, 0], pts[i, 1]
-        if math.isfinite(x) and math.isfinite(y):
-            out[k, 0] = x
-            out[k, 1] = y
-            k += 1
-            nearest = min(nearest, math.hypot(x - qx, y - qy))
-    return out[:k].copy(), k < pts.shape[0], nearest
-
-
-def stick_to_velocity(stick: ArrayLike, theta: float, v_max: float) -> NDArray[np.float64]:
-    """The velocity of q a stick deflection asks for: ``u_h = v_max R(θ) j``.
+def fault_decision(tick: Tick, backend: str) -> Decision:
+    """The decision of a tick with a fault: stop, :attr:`Mode.FAULT`, the reason in ``flags``.
 
     Args:
-        stick: (forward, left) in [-1, 1]².
-        theta: Heading [rad].
-        v_max: Speed at full deflection [m/s].
+        tick: The tick (``tick.faults`` is not empty).
+        backend: Name of the coordinator's backend, for the decision's solver info.
 
     Returns:
-        u_h (2,) [m/s] in the world frame.
+        The stop.
     """
-    f, left = np.asarray(stick, dtype=float).reshape(2)
-    c, s = math.cos(theta), math.sin(theta)
-    return v_max * np.array([c * f - s * left, s * f + c * left])
-
-
-def build_tick(
-    *,
-    q: ArrayLike,
-    theta: float,
-    chair: ChairParams,
-    stick: ArrayLike | None = None,
-    gradient: ArrayLike | None = None,
-    goal_speed: float | None = None,
-    returns: ArrayLike | None = None,
-    nu_prev: ArrayLike = (0.0, 0.0),
-    dt: float = 0.05,
-    time: float = 0.0,
-    agents: Sequence[Agent] = (),
-    user_nu: tuple[float, float] | None = None,
-    user_u: ArrayLike | None = None,
-) -> Tick:
-    """Build a clean Tick from raw inputs, handling bad values as the module table says.
-
-    Args:
-        q: Controlled point [m].
-        theta: Heading [rad].
-        chair: The chair (v_max scales the stick; radius for returns inside the disc).
-        stick: Joystick (forward, left), or None at rest.
-        gradient: ∇φ(q) of the navigation function, or None without a goal.
-        goal_speed: Planner speed [m/s]: ``-grad_phi`` has this length; ``chair.v_max`` by
-            default.
-        returns: Sensed obstacle points (k, 2) [m].
-        nu_prev: (v, ω) of the previous tick.
-        dt: Tick length [s].
-        time: Time [s].
-        agents: Tracked agents; those with a non-finite state are dropped.
-        user_nu: The user's command as (v [m/s], ω [rad/s]) instead of a stick (a recorded
-            ``cmd_vel``): u_h = J(θ) ν, not clipped to a stick or to the chair's limits (a
-            coordinator with limit rows applies those).
-        user_u: The user's command as a velocity of q (2,) [m/s] instead of a stick.
-
-    Returns:
-        The tick; ``flags`` lists what was handled.
-
-    Raises:
-        ValueError: More than one of ``stick``, ``user_nu`` and ``user_u`` is given.
-    """
-    flags: list[str] = []
-    q_arr = np.asarray(q, dtype=float).reshape(2)
-    u_h = None
-    if stick is not None:
-        j = np.asarray(stick, dtype=float).reshape(2)
-        if not np.all(np.isfinite(j)):
-            flags.append("stick_invalid")
-        else:
-            if np.any(np.abs(j) > 1.0):
-                flags.append("stick_clipped")
-                j = np.clip(j, -1.0, 1.0)
-            u_h = stick_to_velocity(j, theta, chair.v_max)
-    if user_nu is not None or user_u is not None:
-        if (stick is not None) + (user_nu is not None) + (user_u is not None) > 1:
-            raise ValueError("build_tick: give one of stick, user_nu and user_u")
-        w = np.asarray(user_nu if user_nu is not None else user_u, dtype=float).reshape(2)
-        if not np.all(np.isfinite(w)):
-            flags.append("user_invalid")
-        else:
-            u_h = J(float(theta), chair.d) @ w if user_nu is not None else w
-    grad = None
-    if gradient is not None:
-        g = np.asarray(gradient, dtype=float).reshape(2)
-        n = float(np.hypot(g[0], g[1]))
-        if not np.all(np.isfinite(g)):
-            flags.append("gradient_invalid")
-        elif n == 0.0:
-            flags.append("at_goal")
-        else:
-            speed = chair.v_max if goal_speed is None else float(goal_speed)
-            grad = g * (speed / n)
-    pts = np.zeros((0, 2)) if returns is None else np.asarray(returns, dtype=float).reshape(-1, 2)
-    pts, dropped, nearest = _clean_returns(
-        np.ascontiguousarray(pts), float(q_arr[0]), float(q_arr[1])
-    )
-    if dropped:
-        flags.append("returns_dropped")
-    if nearest < chair.radius:
-        flags.append("return_inside")
-    known = tuple(a for a in agents if a.finite)
-    if len(known) < len(agents):
-        flags.append("agents_dropped")
-    return Tick(
-        q_arr,
-        float(theta),
-        u_h,
-        grad,
-        pts,
-        np.asarray(nu_prev, float),
-        dt,
-        time,
-        tuple(flags),
-        known,
+    return Decision(
+        np.zeros(2), np.zeros(2), Mode.FAULT, (), 0, SolverInfo(backend, "fault"), tick.flags
     )

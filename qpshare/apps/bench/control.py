@@ -158,7 +158,7 @@ def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
     qp = inner if isinstance(inner, QPCoordinator) else QPCoordinator()
     build = time_call_each(qp.build, ticks)
     decide = time_call_each(qp.decide, ticks)
-    from qpshare.control.tick import build_tick
+    from qpshare.control.builder import build_tick
 
     def rebuild(t: Tick) -> object:
         return build_tick(

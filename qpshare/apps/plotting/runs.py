@@ -39,6 +39,7 @@ MODE_COLOURS = {
     "stopped": "tab:brown",
     "behaviour": "tab:cyan",
     "limited": "tab:blue",
+    "fault": "magenta",
 }
 
 

@@ -36,9 +36,10 @@ from numpy.typing import NDArray
 from qpshare.apps.replay.geometry import Geometry, parse_geometry
 from qpshare.apps.replay.reader import read_recording
 from qpshare.apps.replay.recording import Recording
+from qpshare.control.builder import build_tick
 from qpshare.control.chair import ChairParams, J_inv, axle_from_sensor
 from qpshare.control.coordinators import Coordinator
-from qpshare.control.tick import Decision, Mode, build_tick
+from qpshare.control.tick import Decision, Mode
 from qpshare.errors import QPShareError
 
 __all__ = ["COLUMNS", "MOVING", "ReplayResult", "make_replay_coordinator", "replay"]
