@@ -6,11 +6,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from qpshare import GoalError, NavigationFunction, OccupancyGrid, load_map
 from qpshare.apps.bench import random_rect_grid
 from qpshare.planning.builtin_maps import builtin_map
+from qpshare.planning.navigation import DEFAULT_MARGIN
 from qpshare.reference import csgraph_distances
 
 NEIGHBOURS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
@@ -20,6 +21,58 @@ def _random_grid(rng: np.random.Generator) -> OccupancyGrid:
     rows, cols = rng.integers(4, 40, 2)
     occ = rng.random((rows, cols)) < rng.uniform(0.0, 0.35)
     return OccupancyGrid(occ, resolution=float(rng.uniform(0.02, 0.2)))
+
+
+def box_distance_brute_force(blocked: np.ndarray, resolution: float) -> np.ndarray:
+    """Distance from every cell centre to the nearest blocked cell's square, over all pairs [m]."""
+    cells = np.argwhere(blocked)
+    rows, cols = np.indices(blocked.shape)
+    if len(cells) == 0:
+        return np.full(blocked.shape, np.inf)
+    dr = np.maximum(np.abs(rows[..., None] - cells[:, 0]) - 0.5, 0.0)
+    dc = np.maximum(np.abs(cols[..., None] - cells[:, 1]) - 0.5, 0.0)
+    out: np.ndarray = np.sqrt((dr**2 + dc**2).min(axis=-1)) * resolution
+    return out
+
+
+def path_box_clearance(grid: OccupancyGrid, path: np.ndarray) -> np.ndarray:
+    """Exact distance from every point of a path to the nearest blocked cell's square [m]."""
+    cells = np.argwhere(grid.blocked())
+    tree = cKDTree(grid.cell_to_world(cells))
+    nearest, _ = tree.query(path)
+    g = grid.world_to_grid(path)
+    out = np.empty(len(path))
+    for i in range(len(path)):
+        near = cells[tree.query_ball_point(path[i], nearest[i] + grid.resolution)]
+        dc = np.maximum(np.abs(g[i, 0] - (near[:, 1] + 0.5)) - 0.5, 0.0)
+        dr = np.maximum(np.abs(g[i, 1] - (near[:, 0] + 0.5)) - 0.5, 0.0)
+        out[i] = np.sqrt(dc**2 + dr**2).min() * grid.resolution
+    return out
+
+
+def test_box_distance_is_the_brute_force_distance_to_the_nearest_square() -> None:
+    rng = np.random.default_rng(9)
+    for _ in range(200):
+        rows, cols = rng.integers(1, 30, 2)
+        occ = rng.random((rows, cols)) < rng.uniform(0.0, 0.3)
+        grid = OccupancyGrid(occ, resolution=float(rng.uniform(0.02, 0.2)))
+        np.testing.assert_allclose(
+            grid.distance_to_boxes(),
+            box_distance_brute_force(occ, grid.resolution),
+            rtol=1e-12,
+            atol=1e-12,
+        )
+
+
+def test_a_door_ten_centimetres_wider_than_the_chair_stays_open() -> None:
+    occ = np.zeros((60, 40), dtype=bool)
+    occ[:, 20] = True
+    occ[22:38, 20] = False  # 16 cells of 5 cm: a 0.8 m door for a 0.7 m chair
+    grid = OccupancyGrid(occ, resolution=0.05)
+    nav = NavigationFunction(grid, (1.75, 1.5), robot_radius=0.35, margin=DEFAULT_MARGIN)
+    nav.check_reachable((0.25, 1.5))
+    with pytest.raises(GoalError):
+        NavigationFunction(grid, (1.75, 1.5), robot_radius=0.35, margin=0.03, start=(0.25, 1.5))
 
 
 def _random_free_cell(free: np.ndarray, rng: np.random.Generator) -> tuple[int, int] | None:
@@ -55,7 +108,7 @@ def test_phi_with_clearance_cost_matches_csgraph_with_the_same_costs() -> None:
         weight, reach_d = float(rng.uniform(0.5, 5)), float(rng.uniform(0.05, 1.0))
         if not grid.occupied.any():
             continue
-        dist = ndimage.distance_transform_edt(~grid.occupied) * grid.resolution
+        dist = box_distance_brute_force(grid.occupied, grid.resolution)
         blocked = dist <= radius + 1e-12
         goal = _random_free_cell(~blocked, rng)
         if goal is None:
@@ -105,19 +158,24 @@ def test_values_are_finite_everywhere_and_higher_off_the_plan() -> None:
 def test_following_the_gradient_reaches_the_goal_on_real_maps(real_map: Path) -> None:
     grid = load_map(real_map)
     rng = np.random.default_rng(zlib.crc32(real_map.parent.name.encode()))
-    goal = _random_free_cell(grid.inflate(0.35).free, rng)
+    margin = DEFAULT_MARGIN
+    goal = _random_free_cell(grid.distance_to_boxes() > 0.35 + margin + 1e-9, rng)
     assert goal is not None
-    nav = NavigationFunction(grid, grid.cell_to_world(goal), robot_radius=0.35)
+    nav = NavigationFunction(grid, grid.cell_to_world(goal), robot_radius=0.35, margin=margin)
     cells = np.argwhere(nav.reachable)
     picks = cells[rng.integers(len(cells), size=50)]
-    starts = grid.cell_to_world(picks) + rng.uniform(-0.49, 0.49, (50, 2)) * grid.resolution
-    for start in starts:
+    starts = grid.cell_to_world(picks)
+    for k, start in enumerate(starts):
+        if k % 2:  # every other start off its cell centre, near a square not on the plan
+            start = start + rng.uniform(-0.49, 0.49, 2) * grid.resolution
         path = nav.descend(start, max_steps=400_000)
         assert tuple(grid.world_to_cell(path[-1])) == goal, f"stuck from {start} at {path[-1]}"
+        if k % 2 == 0:  # from a cell of the plan, the disc and the margin fit all the way
+            assert path_box_clearance(grid, path).min() >= 0.35 + margin - 1e-9
         # phi falls along the way; a start on a ridge between two routes may climb a hair first
         climb = np.diff(nav.value(path))
         assert np.all(climb < 0.25 * grid.resolution)
-        assert np.mean(climb < 0.0) > 0.99
+        assert len(climb) == 0 or np.mean(climb < 0.0) > 0.99
 
 
 def test_following_the_gradient_leads_out_of_obstacles() -> None:

@@ -31,13 +31,16 @@ def _descent(
     gx = 0.0
     gy = 0.0
     own = reach[r, c]
+    inner = own
     for k in range(8):
         rr = r + _DR[k]
         cc = c + _DC[k]
         if rr < 0 or rr >= rows or cc < 0 or cc >= cols:
+            inner = False
             continue
         if own:
             if not reach[rr, cc]:
+                inner = False
                 continue
             if _DR[k] != 0 and _DC[k] != 0 and not (reach[r, cc] and reach[rr, c]):
                 continue
@@ -53,8 +56,12 @@ def _descent(
             gx *= unit / norm
             gy *= unit / norm
         return gx, gy
-    # On the plan, prefer the central difference, which is not limited to eight directions,
-    # wherever it is a descent direction within 60 degrees of the steepest discrete one.
+    # Inside the plan, prefer the central difference, which is not limited to eight directions,
+    # wherever it is a descent direction within 60 degrees of the steepest discrete one.  On the
+    # plan's rim keep the discrete step to a reachable neighbour, which cuts no corner: a
+    # central difference there would lead the chair off the plan toward the wall it skirts.
+    if not inner:
+        return gx, gy
     cx = _difference(phi, reach, r, c, 0, 1)
     cy = _difference(phi, reach, r, c, 1, 0)
     dot = cx * gx + cy * gy

@@ -231,6 +231,22 @@ class OccupancyGrid:
         sq = _edt.squared_edt(self.blocked(unknown_as_obstacle))
         return np.sqrt(sq) * self._resolution
 
+    def distance_to_boxes(self, unknown_as_obstacle: bool = True) -> NDArray[np.float64]:
+        """Exact distance from every cell centre to the nearest point of an obstacle cell [m].
+
+        An obstacle cell is its whole square, as the world treats it; the distance is measured to
+        the square's nearest edge or corner, not to its centre.
+
+        Args:
+            unknown_as_obstacle: Count unknown cells as obstacles.
+
+        Returns:
+            Float array ``[row, col]``: 0 on obstacle cells, ``inf`` everywhere when the grid has
+            no obstacle.
+        """
+        sq = _edt.squared_box_edt(self.blocked(unknown_as_obstacle))
+        return np.sqrt(sq) * self._resolution
+
     def inflate(self, radius: float, unknown_as_obstacle: bool = True) -> OccupancyGrid:
         """Grow the obstacles by a radius (Euclidean, between cell centres).
 

@@ -1,7 +1,10 @@
 """The deliberative layer: an approximate navigation function by dynamic programming on a grid.
 
-φ is the cost-to-go to the goal on the grid whose obstacles are grown by the chair's radius, the
-cost per metre of path being 1 plus an optional clearance term.  Two metrics are offered: the
+φ is the cost-to-go to the goal on the grid whose obstacles are grown by the chair's radius plus a
+clearance margin, the cost per metre of path being 1 plus an optional clearance term.  The growth
+is measured exactly from every cell centre to the nearest point of an occupied cell's square, the
+body the world gives an occupied cell, so a cell is free exactly when the chair's disc plus the
+margin fits there (:func:`~qpshare.planning._edt.squared_box_edt`).  Two metrics are offered: the
 default ``"eikonal"`` solves ``|∇φ| = cost`` by fast marching, whose level sets are close to
 Euclidean circles, so −∇φ points straight at the goal in open space; ``"8-connected"`` is exact
 Dijkstra on the 8-connected grid (a diagonal step may not cut the corner of a grown obstacle, an
@@ -34,7 +37,15 @@ from qpshare.errors import GoalError
 from qpshare.planning import _field, _wavefront
 from qpshare.planning.grid import OccupancyGrid
 
-__all__ = ["NavigationFunction"]
+__all__ = ["DEFAULT_MARGIN", "NavigationFunction"]
+
+DEFAULT_MARGIN = 0.02
+"""Clearance [m] the plan keeps beyond the chair's radius from every occupied square: at least
+the obstacle rows' barrier clearance ``c_min`` (``qpshare.control.constraints.DEFAULT_C_MIN``), so
+the plan never leads where the rows forbid, and small enough that a door 10 cm wider than the
+chair stays open on a 5 cm grid (its two middle cell centres have 2.5 cm to spare).  Range noise
+does not shrink the plan's passages: returns explained by the static map are replaced by its
+exact geometry (:class:`~qpshare.planning.costmap.Costmap`)."""
 
 
 class NavigationFunction:
@@ -43,7 +54,9 @@ class NavigationFunction:
     Args:
         grid: The nominal map.
         goal: Goal position (x, y) [m].
-        robot_radius: Radius ρ by which obstacles are grown [m].
+        robot_radius: Radius ρ of the chair's disc [m].
+        margin: Clearance kept beyond ρ [m]; a cell is blocked when its centre lies within
+            ``robot_radius + margin`` of an occupied square.
         clearance_weight: Extra cost per metre of path at zero clearance; 0 makes φ the path
             length.
         clearance_distance: Clearance [m] beyond which the clearance cost vanishes; the cost
@@ -64,6 +77,7 @@ class NavigationFunction:
         goal: tuple[float, float] | ArrayLike,
         *,
         robot_radius: float = 0.0,
+        margin: float = 0.0,
         clearance_weight: float = 0.0,
         clearance_distance: float = 1.0,
         unknown_as_obstacle: bool = True,
@@ -74,6 +88,7 @@ class NavigationFunction:
             raise ValueError(f"metric: expected 'eikonal' or '8-connected', got {metric!r}")
         for name, value in (
             ("robot_radius", robot_radius),
+            ("margin", margin),
             ("clearance_weight", clearance_weight),
             ("clearance_distance", clearance_distance),
         ):
@@ -85,25 +100,29 @@ class NavigationFunction:
         self._grid = grid
         self._goal = (float(goal_xy[0]), float(goal_xy[1]))
         self._radius = float(robot_radius)
+        self._margin = float(margin)
         res = grid.resolution
 
         goal_cell = grid.world_to_cell(goal_xy)
         if not grid.contains(goal_cell):
             raise GoalError(f"goal {self._goal} lies outside the map")
-        distance = grid.distance_to_obstacles(unknown_as_obstacle)
-        blocked = distance <= self._radius + 1e-9 * res
+        distance = grid.distance_to_boxes(unknown_as_obstacle)
+        distance.setflags(write=False)
+        self._distance = distance
+        grow = self._radius + self._margin
+        blocked = distance <= grow + 1e-9 * res
         gr, gc = int(goal_cell[0]), int(goal_cell[1])
         if blocked[gr, gc]:
             raise GoalError(
                 f"goal {self._goal} lies inside an obstacle grown by the robot radius "
-                f"{self._radius} m"
+                f"{self._radius} m and the margin {self._margin} m"
             )
         self._blocked = blocked
         self._goal_cell = (gr, gc)
 
         cost = np.ones(grid.shape)
         if clearance_weight > 0.0 and clearance_distance > 0.0:
-            clearance = np.maximum(distance - self._radius, 0.0)
+            clearance = np.maximum(distance - grow, 0.0)
             cost += clearance_weight * np.clip(1.0 - clearance / clearance_distance, 0.0, 1.0)
         _rows, cols = grid.shape
         phi = np.full(grid.shape, np.inf)
@@ -145,6 +164,16 @@ class NavigationFunction:
         return self._radius
 
     @property
+    def margin(self) -> float:
+        """Clearance kept beyond the robot radius [m]."""
+        return self._margin
+
+    @property
+    def distance(self) -> NDArray[np.float64]:
+        """Distance from every cell centre to the nearest occupied square [m]; read-only."""
+        return self._distance
+
+    @property
     def values(self) -> NDArray[np.float64]:
         """φ at every cell centre [m of weighted path]; read-only, finite everywhere."""
         return self._phi
@@ -156,7 +185,7 @@ class NavigationFunction:
 
     @property
     def blocked(self) -> NDArray[np.bool_]:
-        """Cells inside obstacles grown by the robot radius."""
+        """Cells within the robot radius plus the margin of an occupied square."""
         return self._blocked
 
     @property

@@ -20,7 +20,7 @@ from qpshare.control.chair import ChairParams, ChairState
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.grid import OccupancyGrid, load_map
-from qpshare.planning.navigation import NavigationFunction
+from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
 from qpshare.sim.scenarios.fields import Fields
 from qpshare.sim.scenarios.parts import (
     COORDINATORS,
@@ -123,6 +123,7 @@ class Scenario:
                 self.grid,
                 self.goal,
                 robot_radius=self.chair.radius,
+                margin=DEFAULT_MARGIN,
                 start=q0,
                 clearance_weight=self.clearance_weight,
                 clearance_distance=self.clearance_distance,
