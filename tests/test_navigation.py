@@ -26,7 +26,8 @@ def _random_grid(rng: np.random.Generator) -> OccupancyGrid:
 def box_distance_brute_force(blocked: np.ndarray, resolution: float) -> np.ndarray:
     """Distance from every cell centre to the nearest blocked cell's square, over all pairs [m]."""
     cells = np.argwhere(blocked)
-    rows, cols = np.indices(blocked.shape)
+    index = np.indices(blocked.shape)
+    rows, cols = index[0], index[1]
     if len(cells) == 0:
         return np.full(blocked.shape, np.inf)
     dr = np.maximum(np.abs(rows[..., None] - cells[:, 0]) - 0.5, 0.0)
