@@ -23,7 +23,7 @@ def test_navfn_on_a_real_map(real_map: Path, tmp_path: Path) -> None:
     from qpshare import load_map
 
     grid = load_map(real_map)
-    free = np.argwhere(grid.inflate(0.35).free)
+    free = np.argwhere(grid.distance_to_boxes() > 0.35 + 1e-9)
     goal = grid.cell_to_world(free[len(free) // 2])
     out = tmp_path / "real.png"
     assert (

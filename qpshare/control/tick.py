@@ -55,6 +55,7 @@ class Mode(StrEnum):
     OBSTACLE_PROJECTED = "obstacle_projected"
     STOPPED = "stopped"
     BEHAVIOUR = "behaviour"
+    NO_PATH = "no_path"
 
 
 def _vec(value: ArrayLike | None, name: str) -> NDArray[np.float64] | None:

@@ -13,7 +13,7 @@ import json
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +27,7 @@ from qpshare.control.memory import ReturnMemory
 from qpshare.control.scan import Scan
 from qpshare.control.tick import Agent, Decision, Mode, Tick, build_tick
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.planning.replan import Replanner
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.users import Autonomous, Observation, User
 from qpshare.sim.world import World
@@ -62,6 +63,7 @@ LOG_COLUMNS = (
 )
 TIMING_COLUMNS = ("t_sense", "t_gradient", "t_decide")
 MODES = tuple(m.value for m in Mode)
+_NO_GOAL = (Mode.IDLE, Mode.MANUAL)
 
 
 @dataclass
@@ -158,6 +160,8 @@ class Simulator:
             seconds; None never does.
         agents: What the chair's tracker knows of other agents (companions, other chairs) at a
             time, for the behaviours; None tracks nothing.
+        planner: The mapping layer and replanned navigation function; when given it replaces
+            ``memory`` and ``nav`` supplies only the goal and the metrics.
     """
 
     world: World
@@ -177,6 +181,7 @@ class Simulator:
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
     stall_time: float | None = None
     agents: Callable[[float], Sequence[Agent]] | None = None
+    planner: Replanner | None = None
 
     def __post_init__(self) -> None:
         self.last_scan: Scan | None = None
@@ -217,6 +222,8 @@ class Simulator:
         self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
         if self.memory is not None:
             self.memory.clear()
+        if self.planner is not None:
+            self.planner.reset()
         self.done = False
         self.reason = ""
         return self.observation()
@@ -269,14 +276,20 @@ class Simulator:
         ir = self.ir.scan(self.world, pose, self.time, self._rng_sensors)
         returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
         q = self.q
-        if self.memory is not None:
+        if self.planner is not None:
+            self.planner.update((laser, ir), q, self.time)
+            returns = self.planner.obstacle_points(q)
+        elif self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)
         t1 = time.perf_counter()
         gradient = None
         phi = math.nan
         speed = self.goal_speed or self.chair.v_max
-        if self.nav is not None:
+        if self.planner is not None:
+            phi, gradient = self.planner.evaluate(q)
+        elif self.nav is not None:
             phi, gradient = self.nav.evaluate_point(float(q[0]), float(q[1]))
+        if gradient is not None:
             speed = speed * min(1.0, max(0.15, phi / self.slow_radius))
         t2 = time.perf_counter()
         obs = Observation(self.time, pose, q, _descent_direction(gradient))
@@ -295,6 +308,8 @@ class Simulator:
             agents=() if self.agents is None else self.agents(self.time),
         )
         decision = self.coordinator.decide(tick)
+        if self.planner is not None and self.planner.no_path and decision.mode in _NO_GOAL:
+            decision = replace(decision, mode=Mode.NO_PATH)
         t3 = time.perf_counter()
         self.last_scan, self.last_tick, self.last_decision = laser, tick, decision
         nu = apply_limits(decision.nu, self.state.nu, self.chair, self.dt)

@@ -19,8 +19,10 @@ import yaml
 from qpshare.control.chair import ChairParams, ChairState
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
+from qpshare.planning.costmap import Costmap
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+from qpshare.planning.replan import Replanner
 from qpshare.sim.scenarios.fields import Fields
 from qpshare.sim.scenarios.parts import (
     COORDINATORS,
@@ -28,6 +30,7 @@ from qpshare.sim.scenarios.parts import (
     make_obstacle,
     make_user,
     resolve_shared_map,
+    uses_map,
 )
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import Simulator
@@ -149,11 +152,23 @@ class Scenario:
         world = World(self.grid, [] if plan_only else self.obstacles)
         user = Autonomous() if plan_only else make_user(Fields(self.user_spec, where, "user"))
         coordinator = make_coordinator(self.coordinator_spec, self.chair, where)
+        nav = self.navigation()
+        planner = None
+        if nav is not None and uses_map(self.coordinator_spec):
+            costmap = Costmap(self.grid, noise_std=max(self.laser.noise_std, self.ir.noise_std))
+            planner = Replanner(
+                self.grid,
+                nav.goal,
+                robot_radius=nav.robot_radius,
+                margin=nav.margin,
+                costmap=costmap,
+                nav=nav,
+            )
         return Simulator(
             world,
             coordinator,
             self.start,
-            self.navigation(),
+            nav,
             user,
             self.chair,
             self.laser,
@@ -162,6 +177,7 @@ class Scenario:
             self.duration,
             self.goal_tolerance,
             self.goal_speed,
+            planner=planner,
         )
 
 

@@ -24,7 +24,14 @@ from qpshare.sim.users import (
 )
 from qpshare.sim.world import Circle, ConstantVelocity, Motion, Polygon, Static, Waypoints
 
-__all__ = ["COORDINATORS", "make_coordinator", "make_obstacle", "make_user", "resolve_shared_map"]
+__all__ = [
+    "COORDINATORS",
+    "make_coordinator",
+    "make_obstacle",
+    "make_user",
+    "resolve_shared_map",
+    "uses_map",
+]
 
 _CHECKOUT = Path(__file__).resolve().parents[3]
 
@@ -33,11 +40,27 @@ COORDINATORS: dict[str, dict[str, Any]] = {
     "qp-paper": {"type": "qp", "stop_rule": "paper"},
     "qp-limits": {"type": "qp", "stop_rule": "paper", "speed_limits": True},
     "qp-barrier": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5},
-    "qp": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5, "speed_limits": True},
+    "qp-nomap": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5, "speed_limits": True},
+    "paper+map": {"type": "paper", "map": True},
+    "qp+map": {
+        "type": "qp",
+        "stop_rule": "none",
+        "barrier_gain": 1.5,
+        "speed_limits": True,
+        "map": True,
+    },
 }
 """Named coordinator settings: the paper's heuristic; the QP with the paper's rows (its special
 case); the same with the chair's speed and acceleration limits as rows; the QP with barrier rows;
-and the default ``qp``, barrier rows and the chair's limits together."""
+``qp-nomap``, barrier rows and the chair's limits together; and ``paper+map`` and ``qp+map``, the
+paper's heuristic and ``qp-nomap`` on the mapping layer with replanning
+(:class:`~qpshare.planning.replan.Replanner`).  The default ``qp`` is ``qp+map``."""
+COORDINATORS["qp"] = dict(COORDINATORS["qp+map"])
+
+
+def uses_map(spec: dict[str, Any]) -> bool:
+    """Whether a coordinator mapping asks for the mapping layer and replanning (``map: true``)."""
+    return bool(spec.get("map", False))
 
 
 def resolve_shared_map(rel: str) -> Path:
@@ -174,7 +197,8 @@ def make_coordinator(
 
     Args:
         spec: ``type`` ("paper" or "qp") and the coordinator's keyword arguments; the limits are
-            in degrees (``phi_limit_deg``, ``gamma_limit_deg``).
+            in degrees (``phi_limit_deg``, ``gamma_limit_deg``); ``map`` (see :func:`uses_map`)
+            is for the simulator.
         chair: The chair.
         where: File name for error messages.
 
@@ -186,7 +210,8 @@ def make_coordinator(
     """
     f = Fields(spec, where, "coordinator")
     kind = f.string("type", "qp", ("paper", "qp"))
-    paper_keys = {"type", "delta", "phi_limit_deg", "gamma_limit_deg"}
+    paper_keys = {"type", "delta", "phi_limit_deg", "gamma_limit_deg", "map"}
+    f.boolean("map", False)
     qp_keys = paper_keys | {"stop_rule", "speed_limits", "barrier_gain", "c_min", "backend"}
     f.known(paper_keys if kind == "paper" else qp_keys)
     kw: dict[str, Any] = {"delta": f.number("delta", 0.5, positive=True), "chair": chair}

@@ -1,0 +1,224 @@
+"""Compiled kernels of the obstacle layer (numba): ray tracing, evidence, nearest squares.
+
+Cell units on C-contiguous arrays; a grid point (x, y) is (column, row) with cell (r, c) spanning
+[c, c+1) x [r, r+1), as in :meth:`~qpshare.planning.grid.OccupancyGrid.world_to_grid`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+
+@njit(cache=True)
+def _decayed(
+    evidence: NDArray[np.float32], stamp: NDArray[np.float64], i: int, t: float, rate: float
+) -> float:
+    """The cell's log-odds now: positive evidence fades toward 0 at ``rate`` per second."""
+    e = float(evidence[i])
+    if e > 0.0 and rate > 0.0:
+        e *= math.exp(-rate * (t - stamp[i]))
+    return e
+
+
+@njit(cache=True)
+def _box_distance(static: NDArray[np.bool_], x: float, y: float, reach: int) -> float:
+    # Distance [cells] from a grid point to the nearest static occupied square within `reach`.
+    rows, cols = static.shape
+    c0 = int(math.floor(x))
+    r0 = int(math.floor(y))
+    best = np.inf
+    for r in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
+        for c in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
+            if static[r, c]:
+                dx = max(c - x, 0.0, x - c - 1.0)
+                dy = max(r - y, 0.0, y - r - 1.0)
+                best = min(best, math.hypot(dx, dy))
+    return best
+
+
+@njit(cache=True)
+def integrate_scan(
+    static: NDArray[np.bool_],
+    evidence: NDArray[np.float32],
+    stamp: NDArray[np.float64],
+    ox: float,
+    oy: float,
+    ends_x: NDArray[np.float64],
+    ends_y: NDArray[np.float64],
+    hit: NDArray[np.bool_],
+    t: float,
+    rate: float,
+    l_hit: float,
+    l_miss: float,
+    l_min: float,
+    l_max: float,
+    threshold: float,
+    explain: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+    """Clear every cell a beam crosses and mark the cell of every unexplained return.
+
+    Each beam runs from the sensor at (ox, oy) to its end point; the cells it crosses before the
+    end lose ``l_miss`` of log-odds, and when ``hit`` the end cell gains ``l_hit`` unless the
+    return lies within ``explain`` of a static occupied square (then it is the known wall, seen
+    with noise, and the layer learns nothing from it).  Static occupied cells never change.
+
+    Args:
+        static: Static occupied (and unknown) cells (rows, cols).
+        evidence: Log-odds of the layer, flat (rows * cols,), updated in place.
+        stamp: Time of each cell's last update, flat [s], updated in place.
+        ox: Sensor x [cells].
+        oy: Sensor y [cells].
+        ends_x: Beam end x (n,) [cells].
+        ends_y: Beam end y (n,) [cells].
+        hit: Whether the beam ended on an obstacle (n,); a beam without a return clears only.
+        t: Time now [s].
+        rate: Decay rate of positive evidence [1/s].
+        l_hit: Log-odds added by a return.
+        l_miss: Log-odds removed by a beam passing through.
+        l_min: Lower clamp of the log-odds.
+        l_max: Upper clamp of the log-odds.
+        threshold: Log-odds at and above which a cell counts as occupied.
+        explain: Distance to the static map within which a return is the known wall [cells].
+
+    Returns:
+        (flat indices of cells that became occupied, of cells that stopped being occupied,
+        per beam whether its return was unexplained by the static map); the index arrays are
+        ``[-1]`` when more cells changed than the kernel keeps track of.
+    """
+    rows, cols = static.shape
+    n = ends_x.shape[0]
+    cap = 8 * n + 64
+    became = np.empty(cap, dtype=np.int64)
+    n_became = 0
+    left = np.empty(cap, dtype=np.int64)
+    n_left = 0
+    unexplained = np.zeros(n, dtype=np.bool_)
+    reach = int(math.ceil(explain)) + 1
+    for b in range(n):
+        ex = ends_x[b]
+        ey = ends_y[b]
+        end_c = int(math.floor(ex))
+        end_r = int(math.floor(ey))
+        mark = hit[b] and _box_distance(static, ex, ey, reach) > explain
+        unexplained[b] = mark
+        # Amanatides & Woo: walk the cells the segment crosses, in order.
+        c = int(math.floor(ox))
+        r = int(math.floor(oy))
+        dx = ex - ox
+        dy = ey - oy
+        step_c = 1 if dx > 0 else -1
+        step_r = 1 if dy > 0 else -1
+        t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
+        t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
+        t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
+        t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
+        guard = abs(end_c - c) + abs(end_r - r) + 2
+        while guard > 0:
+            guard -= 1
+            last = c == end_c and r == end_r
+            if 0 <= r < rows and 0 <= c < cols and not static[r, c]:
+                i = r * cols + c
+                before = _decayed(evidence, stamp, i, t, rate)
+                if last and mark:
+                    after = min(before + l_hit, l_max)
+                elif last and hit[b]:
+                    after = before
+                else:
+                    after = max(before - l_miss, l_min)
+                evidence[i] = after
+                stamp[i] = t
+                if before < threshold <= after:
+                    if n_became < cap:
+                        became[n_became] = i
+                    n_became += 1
+                elif after < threshold <= before:
+                    if n_left < cap:
+                        left[n_left] = i
+                    n_left += 1
+            if last:
+                break
+            if t_c < t_r:
+                if t_c > 1.0:
+                    break
+                t_c += t_dc
+                c += step_c
+            else:
+                if t_r > 1.0:
+                    break
+                t_r += t_dr
+                r += step_r
+    if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell touched
+        return np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int64), unexplained
+    return became[:n_became].copy(), left[:n_left].copy(), unexplained
+
+
+@njit(cache=True)
+def occupied_now(
+    evidence: NDArray[np.float32],
+    stamp: NDArray[np.float64],
+    t: float,
+    rate: float,
+    threshold: float,
+) -> NDArray[np.bool_]:
+    """Cells whose decayed log-odds are at or above the threshold, flat (rows * cols,)."""
+    out = np.zeros(evidence.shape, dtype=np.bool_)
+    for i in range(evidence.size):
+        if evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold:
+            out[i] = True
+    return out
+
+
+@njit(cache=True)
+def nearest_squares(
+    rim: NDArray[np.bool_],
+    evidence: NDArray[np.float32],
+    stamp: NDArray[np.float64],
+    t: float,
+    rate: float,
+    threshold: float,
+    x: float,
+    y: float,
+    reach: float,
+) -> NDArray[np.float64]:
+    """Nearest points of the static rim squares and the layer's occupied squares near a point.
+
+    Args:
+        rim: Static occupied cells with a free 4-neighbour (rows, cols); the others are never
+            the nearest point of an obstacle from free space.
+        evidence: Log-odds of the layer, flat (rows * cols,).
+        stamp: Time of each cell's last update, flat [s].
+        t: Time now [s].
+        rate: Decay rate [1/s].
+        threshold: Occupied log-odds.
+        x: Grid x of the point [cells].
+        y: Grid y of the point [cells].
+        reach: Distance within which squares count [cells].
+
+    Returns:
+        Grid points (k, 2), one per square within reach: the square's point nearest (x, y).
+    """
+    rows, cols = rim.shape
+    k = int(math.ceil(reach)) + 1
+    c0 = int(math.floor(x))
+    r0 = int(math.floor(y))
+    out = np.empty(((2 * k + 1) * (2 * k + 1), 2))
+    m = 0
+    for r in range(max(r0 - k, 0), min(r0 + k + 1, rows)):
+        for c in range(max(c0 - k, 0), min(c0 + k + 1, cols)):
+            if not rim[r, c]:
+                i = r * cols + c
+                if evidence[i] < threshold:
+                    continue
+                if _decayed(evidence, stamp, i, t, rate) < threshold:
+                    continue
+            px = min(max(x, float(c)), c + 1.0)
+            py = min(max(y, float(r)), r + 1.0)
+            if math.hypot(px - x, py - y) <= reach:
+                out[m, 0] = px
+                out[m, 1] = py
+                m += 1
+    return out[:m].copy()

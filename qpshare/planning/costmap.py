@@ -1,0 +1,222 @@
+"""The mapping module of the paper's Fig. 1: an obstacle layer over the static map.
+
+The layer keeps log-odds of occupancy per cell of the static grid.  Every beam of a scan lowers
+the log-odds of the cells it crosses (ray-tracing clearing, as in nav2's obstacle layer) and,
+when it ends on a return, raises the log-odds of the end cell; a cell is occupied while its
+log-odds are at or above a threshold, so one noisy return does not make a wall and one missed
+beam does not erase one.  Positive evidence also fades with time (a half-life), so a person who
+stood beside the chair and walked out of the sensors' view is forgotten rather than burnt into
+the map.  Static cells never change: a return within a few standard deviations of the range
+noise of a static occupied square is that known wall seen with noise, and teaches the layer
+nothing.
+
+:meth:`Costmap.obstacle_points` gives what the obstacle rows are made of: the current returns
+that the static map does not explain, and the exact nearest point of every static rim square and
+every occupied layer square near the chair.  Near known walls the rows so see the wall's true
+geometry whatever the noise (a door 10 cm wider than the chair stays passable under 2 cm of
+range noise), a wall stays a wall when a sensor dies, and the blind spots beside and behind the
+chair are covered by what the layer learnt.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from qpshare.control.scan import Scan
+from qpshare.planning import _costmap_kernels as _k
+from qpshare.planning.grid import OccupancyGrid
+
+__all__ = ["Costmap"]
+
+
+class Costmap:
+    """An obstacle layer of log-odds over a static grid, fed by scans.
+
+    Args:
+        grid: The static map (its unknown cells count as occupied and never change).
+        noise_std: Standard deviation of the sensors' range noise [m].
+        explain_sigmas: A return within this many ``noise_std`` (and at least half a cell) of a
+            static occupied square is that square.
+        l_hit: Log-odds a return adds to its cell.
+        l_miss: Log-odds a beam crossing a cell removes.
+        threshold: Log-odds at and above which a cell is occupied (two returns with the defaults).
+        l_max: Upper clamp (how much evidence a cell can store).
+        l_min: Lower clamp.
+        half_life: Time in which positive evidence halves [s]; ``inf`` never forgets.
+
+    Raises:
+        ValueError: A parameter is out of range.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        *,
+        noise_std: float = 0.01,
+        explain_sigmas: float = 3.0,
+        l_hit: float = 0.85,
+        l_miss: float = 0.4,
+        threshold: float = 1.2,
+        l_max: float = 3.5,
+        l_min: float = -2.0,
+        half_life: float = 15.0,
+    ) -> None:
+        for name, value in (
+            ("noise_std", noise_std),
+            ("explain_sigmas", explain_sigmas),
+            ("l_hit", l_hit),
+            ("l_miss", l_miss),
+            ("threshold", threshold),
+        ):
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name}: expected a finite non-negative number, got {value!r}")
+        if not (l_min <= 0.0 < threshold <= l_max):
+            raise ValueError("expected l_min <= 0 < threshold <= l_max")
+        if not half_life > 0.0:
+            raise ValueError(f"half_life: expected a positive number of seconds, got {half_life!r}")
+        self._grid = grid
+        self._static = np.ascontiguousarray(grid.blocked(True))
+        padded = np.pad(self._static, 1, constant_values=True)
+        inner = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
+        self._rim = np.ascontiguousarray(self._static & ~inner)
+        self._explain = max(explain_sigmas * noise_std / grid.resolution, 0.5)
+        self._params = (float(l_hit), float(l_miss), float(l_min), float(l_max))
+        self._threshold = float(threshold)
+        self._rate = 0.0 if math.isinf(half_life) else math.log(2.0) / float(half_life)
+        self._evidence = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.float32)
+        self._stamp = np.zeros(grid.shape[0] * grid.shape[1])
+        self._time = 0.0
+        self._returns = np.zeros((0, 2))
+        self._became: list[NDArray[np.int64]] = []
+        self._left: list[NDArray[np.int64]] = []
+
+    @property
+    def grid(self) -> OccupancyGrid:
+        """The static map."""
+        return self._grid
+
+    @property
+    def static(self) -> NDArray[np.bool_]:
+        """Static occupied and unknown cells."""
+        return self._static
+
+    @property
+    def time(self) -> float:
+        """Time of the last update [s]."""
+        return self._time
+
+    @property
+    def returns(self) -> NDArray[np.float64]:
+        """The returns of the last update that the static map does not explain (k, 2) [m]."""
+        return self._returns
+
+    def clear(self) -> None:
+        """Forget everything the layer learnt."""
+        self._evidence[:] = 0.0
+        self._stamp[:] = 0.0
+        self._time = 0.0
+        self._returns = np.zeros((0, 2))
+        self._became.clear()
+        self._left.clear()
+
+    def update(self, scans: Sequence[Scan], time: float) -> None:
+        """Integrate scans taken at one instant.
+
+        ``+inf`` ranges clear up to the sensor's maximum range, ``-inf`` ones mark a return at
+        the minimum range, ``nan`` ones are ignored.
+
+        Args:
+            scans: The scans (laser, IR).
+            time: Time of the scans [s]; not earlier than the last update.
+
+        Raises:
+            ValueError: The time runs backwards.
+        """
+        if not time >= self._time:
+            raise ValueError(f"time: expected >= {self._time} s, got {time!r}")
+        self._time = float(time)
+        grid = self._grid
+        kept: list[NDArray[np.float64]] = []
+        l_hit, l_miss, l_min, l_max = self._params
+        for scan in scans:
+            r = np.asarray(scan.ranges, dtype=float)
+            use = ~np.isnan(r)
+            hit = np.isfinite(r) | (r == -np.inf)
+            length = np.where(np.isfinite(r), r, np.where(r < 0, scan.range_min, scan.range_max))
+            x, y, heading = scan.origin
+            a = scan.angles[use] + heading
+            ends = np.stack([x + length[use] * np.cos(a), y + length[use] * np.sin(a)], axis=1)
+            g = np.ascontiguousarray(grid.world_to_grid(ends))
+            o = grid.world_to_grid(np.array([x, y]))
+            became, left, unexplained = _k.integrate_scan(
+                self._static,
+                self._evidence,
+                self._stamp,
+                float(o[0]),
+                float(o[1]),
+                np.ascontiguousarray(g[:, 0]),
+                np.ascontiguousarray(g[:, 1]),
+                np.ascontiguousarray(hit[use]),
+                self._time,
+                self._rate,
+                l_hit,
+                l_miss,
+                l_min,
+                l_max,
+                self._threshold,
+                self._explain,
+            )
+            kept.append(ends[unexplained])
+            if len(became):
+                self._became.append(became)
+            if len(left):
+                self._left.append(left)
+        self._returns = np.vstack(kept) if kept else np.zeros((0, 2))
+
+    def occupied(self) -> NDArray[np.bool_]:
+        """Cells the layer holds occupied now (never a static cell)."""
+        flat = _k.occupied_now(self._evidence, self._stamp, self._time, self._rate, self._threshold)
+        return flat.reshape(self._grid.shape)
+
+    def take_changes(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """Flat indices of the cells that became occupied and that were cleared since last asked.
+
+        Fading evidence is not reported here; :meth:`occupied` sees it.
+        """
+        became = np.concatenate(self._became) if self._became else np.zeros(0, dtype=np.int64)
+        left = np.concatenate(self._left) if self._left else np.zeros(0, dtype=np.int64)
+        self._became.clear()
+        self._left.clear()
+        return became, left
+
+    def obstacle_points(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
+        """The points the obstacle rows are made of, near the controlled point.
+
+        Args:
+            q: The controlled point [m].
+            reach: Distance from q within which squares count [m] (the chair's radius plus the
+                activation distance suffices).
+
+        Returns:
+            World points (k, 2) [m]: the unexplained returns of the last update, then the
+            nearest point of every static rim square and occupied layer square within reach.
+        """
+        grid = self._grid
+        p = np.asarray(q, dtype=float).reshape(2)
+        gx, gy = grid.point_to_grid(float(p[0]), float(p[1]))
+        near = _k.nearest_squares(
+            self._rim,
+            self._evidence,
+            self._stamp,
+            self._time,
+            self._rate,
+            self._threshold,
+            gx,
+            gy,
+            reach / grid.resolution,
+        )
+        return np.vstack([self._returns, grid.grid_to_world(near)])

@@ -1,0 +1,232 @@
+"""The deliberative layer that listens to the sensors: a navigation function that is replanned.
+
+A :class:`Replanner` owns the obstacle layer (:class:`~qpshare.planning.costmap.Costmap`) and the
+navigation function.  Each tick the simulator (or a chair) hands it the scans; it feeds the layer
+and recomputes φ on the static grid plus the layer's occupied cells when
+
+* a layer cell changed where it matters to the plan: it became occupied within the robot radius
+  plus the margin of a reachable cell, or a cell the last plan treated as occupied was cleared,
+  within ``watch`` of the chair; or
+* the chair has made no progress on φ (less than ``progress``) for ``stall_time``; or
+* there was no path and ``retry`` has passed (things may have moved away),
+
+at most once per ``min_interval``.  When the goal cannot be reached from the chair on the
+replanned grid, :attr:`Replanner.no_path` is set and :meth:`Replanner.evaluate` gives no
+gradient, so the chair stops pulling toward the goal and the user can still drive.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from qpshare.control.scan import Scan
+from qpshare.errors import GoalError
+from qpshare.planning.costmap import Costmap
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+
+__all__ = ["Replanner"]
+
+
+class Replanner:
+    """A navigation function on the static grid plus a sensed obstacle layer, replanned on change.
+
+    Args:
+        grid: The static map.
+        goal: Goal position (x, y) [m].
+        robot_radius: The chair's radius [m].
+        margin: Clearance kept beyond the radius [m].
+        costmap: The obstacle layer; a fresh one over ``grid`` by default.
+        nav: The navigation function of the static grid, if already built.
+        reach: Distance from q within which static and layer squares become obstacle points [m].
+        watch: Layer changes within this distance of q can trigger a replan [m].
+        stall_time: No progress on φ for this long triggers a replan [s].
+        progress: Decrease of φ that counts as progress [m].
+        min_interval: Least time between two replans [s].
+        retry: Time between attempts while there is no path [s].
+        clearance_weight: As for :class:`~qpshare.planning.navigation.NavigationFunction`.
+        clearance_distance: As for :class:`~qpshare.planning.navigation.NavigationFunction`.
+
+    Raises:
+        GoalError: The goal is outside the map or inside a grown obstacle of the static map.
+    """
+
+    def __init__(
+        self,
+        grid: OccupancyGrid,
+        goal: tuple[float, float] | ArrayLike,
+        *,
+        robot_radius: float,
+        margin: float = DEFAULT_MARGIN,
+        costmap: Costmap | None = None,
+        nav: NavigationFunction | None = None,
+        reach: float = 0.9,
+        watch: float = 3.0,
+        stall_time: float = 4.0,
+        progress: float = 0.1,
+        min_interval: float = 1.0,
+        retry: float = 3.0,
+        clearance_weight: float = 0.0,
+        clearance_distance: float = 1.0,
+    ) -> None:
+        self._grid = grid
+        self._kw = {
+            "robot_radius": float(robot_radius),
+            "margin": float(margin),
+            "clearance_weight": float(clearance_weight),
+            "clearance_distance": float(clearance_distance),
+        }
+        self._static_nav = nav or NavigationFunction(grid, goal, **self._kw)  # type: ignore[arg-type]
+        self._goal = self._static_nav.goal
+        self.costmap = costmap if costmap is not None else Costmap(grid)
+        self.reach = float(reach)
+        self.watch = float(watch)
+        self.stall_time = float(stall_time)
+        self.progress = float(progress)
+        self.min_interval = float(min_interval)
+        self.retry = float(retry)
+        grow = self._kw["robot_radius"] + self._kw["margin"]
+        self._grow_cells = int(math.ceil(grow / grid.resolution))
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the static plan with an empty layer (a new episode)."""
+        self.costmap.clear()
+        self._nav: NavigationFunction | None = self._static_nav
+        self._planned = np.zeros(self._grid.shape, dtype=bool)
+        self._last_replan = -math.inf
+        self._best = (math.inf, 0.0)
+        self._pending = False
+        self.no_path = False
+        self.replans = 0
+        self.replan_times: list[float] = []
+
+    @property
+    def nav(self) -> NavigationFunction | None:
+        """The navigation function in use; None when no path remains."""
+        return self._nav
+
+    @property
+    def goal(self) -> tuple[float, float]:
+        """Goal position (x, y) [m]."""
+        return self._goal
+
+    def update(self, scans: Sequence[Scan], q: ArrayLike, time: float) -> bool:
+        """Feed the layer with this tick's scans and replan when needed.
+
+        Args:
+            scans: The scans of this tick.
+            q: The controlled point [m].
+            time: Time [s].
+
+        Returns:
+            Whether φ was recomputed this tick.
+        """
+        p = np.asarray(q, dtype=float).reshape(2)
+        self.costmap.update(scans, time)
+        became, left = self.costmap.take_changes()
+        if self._matters(became, left, p):
+            self._pending = True
+        phi = math.nan
+        if self._nav is not None:
+            phi = float(self._nav.evaluate_point(float(p[0]), float(p[1]))[0])
+            best, since = self._best
+            if phi < best - self.progress:
+                self._best = (phi, time)
+            elif time - since >= self.stall_time:
+                self._pending = True
+        elif time - self._last_replan >= self.retry:
+            self._pending = True
+        if self._pending and time - self._last_replan >= self.min_interval:
+            self.replan(p, time)
+            return True
+        return False
+
+    def _matters(
+        self, became: NDArray[np.int64], left: NDArray[np.int64], q: NDArray[np.float64]
+    ) -> bool:
+        """Whether a layer change near the chair touches the plan."""
+        if (len(became) and became[0] < 0) or (len(left) and left[0] < 0):
+            return True
+        grid = self._grid
+        rows, cols = grid.shape
+        k = self._grow_cells
+        reach = self._nav.reachable if self._nav is not None else None
+        for cells, cleared in ((became, False), (left, True)):
+            if not len(cells):
+                continue
+            rc = np.stack([cells // cols, cells % cols], axis=1)
+            near = np.hypot(*(grid.cell_to_world(rc) - q).T) <= self.watch
+            for r, c in rc[near]:
+                if cleared:
+                    if self._planned[r, c]:
+                        return True
+                elif (
+                    reach is None
+                    or reach[
+                        max(r - k, 0) : min(r + k + 1, rows), max(c - k, 0) : min(c + k + 1, cols)
+                    ].any()
+                ):
+                    return True
+        return False
+
+    def replan(self, q: ArrayLike, time: float) -> None:
+        """Recompute φ on the static grid plus the layer's occupied cells now.
+
+        Args:
+            q: The controlled point [m].
+            time: Time [s].
+        """
+        t0 = _time.perf_counter()
+        p = np.asarray(q, dtype=float).reshape(2)
+        layer = self.costmap.occupied()
+        self._planned = layer
+        self._last_replan = time
+        self._pending = False
+        self.replans += 1
+        grid = self._grid
+        merged = OccupancyGrid(
+            grid.occupied | layer,
+            resolution=grid.resolution,
+            origin=grid.origin,
+            unknown=grid.unknown & ~layer,
+        )
+        try:
+            nav: NavigationFunction | None = NavigationFunction(merged, self._goal, **self._kw)  # type: ignore[arg-type]
+        except GoalError:
+            nav = None
+        if nav is not None and not self._reaches(nav, p):
+            nav = None
+        self._nav = nav
+        self.no_path = nav is None
+        if nav is not None:
+            self._best = (float(nav.evaluate_point(float(p[0]), float(p[1]))[0]), time)
+        self.replan_times.append(_time.perf_counter() - t0)
+
+    def _reaches(self, nav: NavigationFunction, q: NDArray[np.float64]) -> bool:
+        """Whether q is on the plan or within the grown margin of a reachable cell."""
+        grid = self._grid
+        r, c = (int(v) for v in grid.world_to_cell(q))
+        rows, cols = grid.shape
+        k = self._grow_cells + 1
+        window = nav.reachable[
+            max(r - k, 0) : min(r + k + 1, rows), max(c - k, 0) : min(c + k + 1, cols)
+        ]
+        return bool(window.any())
+
+    def evaluate(self, q: ArrayLike) -> tuple[float, NDArray[np.float64] | None]:
+        """φ and ∇φ at q, or (nan, None) when no path remains."""
+        if self._nav is None:
+            return math.nan, None
+        p = np.asarray(q, dtype=float).reshape(2)
+        phi, grad = self._nav.evaluate_point(float(p[0]), float(p[1]))
+        return phi, grad
+
+    def obstacle_points(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The points of the obstacle rows near q (see :meth:`Costmap.obstacle_points`)."""
+        return self.costmap.obstacle_points(q, self.reach)

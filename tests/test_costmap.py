@@ -1,0 +1,186 @@
+"""The mapping layer, replanning, and the door the planner and the rows agree on."""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from qpshare import OccupancyGrid, load_map
+from qpshare.control.chair import ChairParams, ChairState
+from qpshare.control.scan import Scan
+from qpshare.control.tick import Mode
+from qpshare.planning.builtin_maps import builtin_map
+from qpshare.planning.costmap import Costmap
+from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+from qpshare.planning.replan import Replanner
+from qpshare.sim.scenarios.parts import COORDINATORS, make_coordinator
+from qpshare.sim.sensors import IRSensors, Laser
+from qpshare.sim.simulator import Simulator
+from qpshare.sim.world import Circle, World
+
+
+def _scans(world: World, pose: tuple[float, float, float], t: float, rng: np.random.Generator):  # type: ignore[no-untyped-def]
+    return [Laser(noise_std=0.01).scan(world, pose, t, rng)]
+
+
+def test_returns_mark_ray_tracing_clears_and_known_walls_stay_out_of_the_layer() -> None:
+    grid = builtin_map("paper_room")
+    world = World(grid, [Circle((4.0, 4.0), 0.3)])
+    costmap = Costmap(grid, noise_std=0.01)
+    rng = np.random.default_rng(0)
+    pose = (2.0, 4.0, 0.0)
+    for k in range(6):
+        costmap.update(_scans(world, pose, 0.05 * k, rng), 0.05 * k)
+    occ = costmap.occupied()
+    assert occ.any()
+    assert not (occ & grid.blocked()).any()
+    # every occupied cell lies within a cell of the circle's surface (exact geometry)
+    centres = grid.cell_to_world(np.argwhere(occ))
+    assert np.all(np.abs(np.hypot(*(centres - (4.0, 4.0)).T) - 0.3) <= grid.resolution)
+    # the returns of the walls are explained by the static map; only the circle's are kept
+    assert np.all(np.abs(np.hypot(*(costmap.returns - (4.0, 4.0)).T) - 0.3) < 0.05)
+    # the circle walks away: beams through its cells clear them
+    empty = World(grid, [])
+    for k in range(10):
+        costmap.update(_scans(empty, pose, 1.0 + 0.05 * k, rng), 1.0 + 0.05 * k)
+    assert not costmap.occupied().any()
+
+
+def test_one_noisy_return_does_not_make_a_wall_and_evidence_fades() -> None:
+    grid = OccupancyGrid(np.zeros((40, 40), dtype=bool), resolution=0.05)
+    world = World(grid, [Circle((1.5, 1.0), 0.1)])
+    costmap = Costmap(grid, noise_std=0.0, half_life=2.0)
+    pose = (0.5, 1.01, 0.0)
+    one = Scan(np.zeros(1), np.array([0.92]), pose, 0.05, 8.0)  # a single return at (1.42, 1.01)
+    costmap.update([one], 0.0)
+    assert not costmap.occupied().any()  # one return is not enough evidence
+    costmap.update([one], 0.05)
+    assert costmap.occupied()[20, 28]
+    costmap.update(_scans(world, pose, 0.1, np.random.default_rng(1)), 0.1)
+    assert costmap.occupied().any()
+    costmap.update([], 20.0)  # unseen for ten half-lives: forgotten, not burnt in
+    assert not costmap.occupied().any()
+
+
+def test_obstacle_points_are_the_nearest_points_of_the_static_squares() -> None:
+    grid = builtin_map("paper_room")
+    costmap = Costmap(grid)
+    q = np.array([0.62, 4.0])
+    pts = costmap.obstacle_points(q, 0.9)
+    assert len(pts)
+    occ = np.argwhere(grid.blocked())
+    lo = grid.cell_to_world(occ) - grid.resolution / 2
+    hi = lo + grid.resolution
+    nearest = np.clip(q, lo, hi)
+    d = np.hypot(*(nearest - q).T)
+    assert np.isclose(np.hypot(*(pts - q).T).min(), d.min())
+    assert np.isclose(
+        np.sum(d <= 0.9), len(pts), rtol=0.0, atol=np.sum((d <= 0.9) & ~_rim(grid)[tuple(occ.T)])
+    )
+
+
+def _rim(grid: OccupancyGrid) -> np.ndarray:
+    b = np.pad(grid.blocked(), 1, constant_values=True)
+    inner = b[:-2, 1:-1] & b[2:, 1:-1] & b[1:-1, :-2] & b[1:-1, 2:]
+    out: np.ndarray = grid.blocked() & ~inner
+    return out
+
+
+def _door_grid(width_cells: int) -> OccupancyGrid:
+    occ = np.zeros((120, 120), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 60] = True
+    occ[60 - width_cells // 2 : 60 - width_cells // 2 + width_cells, 60] = False
+    return OccupancyGrid(occ, resolution=0.05)
+
+
+def _sim(grid: OccupancyGrid, world: World, name: str, start, goal, noise: float) -> Simulator:  # type: ignore[no-untyped-def]
+    chair = ChairParams()
+    q0 = ChairState(*start).q(chair.d)
+    nav = NavigationFunction(grid, goal, robot_radius=chair.radius, margin=DEFAULT_MARGIN, start=q0)
+    planner = None
+    if COORDINATORS[name].get("map"):
+        planner = Replanner(
+            grid, goal, robot_radius=chair.radius, costmap=Costmap(grid, noise_std=noise), nav=nav
+        )
+    return Simulator(
+        world,
+        make_coordinator(COORDINATORS[name], chair),
+        start,
+        nav,
+        laser=Laser(noise_std=noise),
+        ir=IRSensors(noise_std=noise),
+        stall_time=10.0,
+        duration=40.0,
+        planner=planner,
+    )
+
+
+def test_a_door_ten_centimetres_wider_than_the_chair_passes_under_2_cm_of_noise() -> None:
+    grid = _door_grid(16)  # 0.8 m for the 0.7 m disc
+    y = 3.0
+    for name in ("qp", "paper+map"):
+        sim = _sim(grid, World(grid, []), name, (1.2, y + 0.1, 0.0), (5.0, y), 0.02)
+        for seed in range(3):
+            ep = sim.run(seed)
+            assert ep.metrics["reason"] == "goal", (name, seed, ep.metrics)
+            assert ep.metrics["min_clearance"] > 0.0
+
+
+def test_the_chair_replans_around_an_obstacle_that_blocks_its_plan() -> None:
+    occ = np.zeros((80, 160), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 80] = True
+    occ[8:28, 80] = False  # two doors: the short way through y = 0.9 m, the long one
+    occ[52:72, 80] = False
+    grid = OccupancyGrid(occ, resolution=0.05)
+    blocker = Circle((4.0, 3.1), 0.45)  # sits in the upper door, on the plan
+    world = World(grid, [blocker])
+    sim = _sim(grid, world, "qp", (1.0, 3.1, 0.0), (7.0, 3.1), 0.01)
+    ep = sim.run(0)
+    assert ep.metrics["reason"] == "goal", ep.metrics
+    assert sim.planner is not None and sim.planner.replans >= 1
+    # the nominal plan alone stalls in front of the blocker
+    nomap = _sim(grid, world, "qp-nomap", (1.0, 3.1, 0.0), (7.0, 3.1), 0.01)
+    assert nomap.run(0).metrics["reason"] != "goal"
+
+
+def test_without_a_path_the_decision_says_so_and_the_chair_stops_pulling() -> None:
+    occ = np.zeros((60, 120), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[:, 60] = True
+    occ[20:40, 60] = False  # the only door
+    grid = OccupancyGrid(occ, resolution=0.05)
+    world = World(grid, [Circle((3.0, 1.5), 0.6)])  # closes it
+    sim = _sim(grid, world, "qp", (1.0, 1.5, 0.0), (5.0, 1.5), 0.01)
+    sim.reset(0)
+    for _ in range(200):
+        sim.step()
+        if sim.done:
+            break
+    assert sim.planner is not None and sim.planner.no_path
+    assert sim.last_decision is not None and sim.last_decision.mode is Mode.NO_PATH
+    assert np.allclose(sim.last_decision.u, 0.0)
+
+
+def test_qp_reaches_the_goal_on_every_shared_map(real_map: Path) -> None:
+    grid = load_map(real_map)
+    rng = np.random.default_rng(zlib.crc32(real_map.parent.name.encode()))
+    chair = ChairParams()
+    free = np.argwhere(grid.distance_to_boxes() > chair.radius + DEFAULT_MARGIN + 0.3)
+    done = 0
+    while done < 2:
+        a, b = grid.cell_to_world(free[rng.integers(len(free), size=2)])
+        if not 3.0 < np.hypot(*(a - b)) < 8.0:
+            continue
+        start = (float(a[0]) - chair.d, float(a[1]), 0.0)
+        try:
+            sim = _sim(grid, World(grid, []), "qp", start, (float(b[0]), float(b[1])), 0.01)
+        except Exception:  # the planner does not accept the pair (another component)
+            continue
+        sim.duration = 80.0
+        ep = sim.run(int(rng.integers(1 << 30)))
+        assert ep.metrics["reason"] == "goal", (start, b, ep.metrics)
+        done += 1
