@@ -35,12 +35,9 @@ __all__ = [
 ]
 
 DEFAULT_SLACK_WEIGHT = 1000.0
-DEFAULT_C_MIN = 0.02
-"""Clearance the barrier rows keep [m].  It must be below the room a door leaves: a 0.7 m chair
-has 0.05 m a side in a 0.8 m door, and a barrier that keeps all of it lets the chair approach the
-two jambs ahead only asymptotically, so it never passes.  Range noise is kept out of the rows near
-known walls by the mapping layer (:class:`~qpshare.planning.costmap.Costmap`), which gives the
-static map's exact squares instead of the noisy returns they explain."""
+DEFAULT_C_MIN = 0.05
+"""Clearance the barrier rows keep [m]: a 0.7 m chair has 0.1 m a side in a 0.9 m door, and a
+barrier that keeps all of it makes the door look too narrow under 1 cm of range noise."""
 
 
 @njit(cache=True)

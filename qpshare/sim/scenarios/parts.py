@@ -11,6 +11,7 @@ from qpshare.control.chair import ChairParams
 from qpshare.control.constraints import DEFAULT_C_MIN
 from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator
 from qpshare.errors import MapError, ScenarioError, SolverError
+from qpshare.planning.navigation import DEFAULT_MARGIN
 from qpshare.sim.scenarios.fields import Fields
 from qpshare.sim.users import (
     Autonomous,
@@ -47,6 +48,7 @@ COORDINATORS: dict[str, dict[str, Any]] = {
         "stop_rule": "none",
         "barrier_gain": 1.5,
         "speed_limits": True,
+        "c_min": DEFAULT_MARGIN,
         "map": True,
     },
 }
@@ -54,7 +56,11 @@ COORDINATORS: dict[str, dict[str, Any]] = {
 case); the same with the chair's speed and acceleration limits as rows; the QP with barrier rows;
 ``qp-nomap``, barrier rows and the chair's limits together; and ``paper+map`` and ``qp+map``, the
 paper's heuristic and ``qp-nomap`` on the mapping layer with replanning
-(:class:`~qpshare.planning.replan.Replanner`).  The default ``qp`` is ``qp+map``."""
+(:class:`~qpshare.planning.replan.Replanner`).  ``qp+map`` keeps the plan's margin as its
+barrier clearance ``c_min`` (0.02 m): with the default 0.05 m a 0.8 m door, 0.05 m a side for the
+0.7 m chair, is approached only asymptotically and never passed; the layer keeps range noise out
+of the rows near known walls, which is what the larger ``c_min`` guarded against.  The default
+``qp`` is ``qp+map``."""
 COORDINATORS["qp"] = dict(COORDINATORS["qp+map"])
 
 
