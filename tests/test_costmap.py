@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qpshare import OccupancyGrid, load_map
+from qpshare import GoalError, OccupancyGrid, load_map
 from qpshare.control.chair import ChairParams, ChairState
 from qpshare.control.scan import Scan
 from qpshare.control.tick import Mode
@@ -184,3 +184,35 @@ def test_qp_reaches_the_goal_on_every_shared_map(real_map: Path) -> None:
         ep = sim.run(int(rng.integers(1 << 30)))
         assert ep.metrics["reason"] == "goal", (start, b, ep.metrics)
         done += 1
+
+
+def test_repairing_phi_after_new_obstacles_equals_a_rebuild() -> None:
+    rng = np.random.default_rng(21)
+    checked = 0
+    for _ in range(40):
+        rows, cols = rng.integers(20, 60, 2)
+        occ = rng.random((rows, cols)) < rng.uniform(0.0, 0.08)
+        grid = OccupancyGrid(occ, resolution=0.1)
+        free = np.argwhere(grid.distance_to_boxes() > 0.3)
+        if len(free) < 2:
+            continue
+        goal = grid.cell_to_world(free[rng.integers(len(free))])
+        nav = NavigationFunction(grid, goal, robot_radius=0.2, margin=0.02)
+        extra = np.zeros_like(occ)
+        r, c = rng.integers(0, rows), rng.integers(0, cols)
+        extra[max(r - 2, 0) : r + 2, max(c - 2, 0) : c + 2] = True
+        merged = OccupancyGrid(occ | extra, resolution=0.1)
+        try:
+            ref = NavigationFunction(merged, goal, robot_radius=0.2, margin=0.02)
+        except GoalError:
+            continue
+        out = nav.with_obstacles(extra)
+        np.testing.assert_array_equal(out.blocked, ref.blocked)
+        np.testing.assert_array_equal(out.reachable, ref.reachable)
+        np.testing.assert_allclose(
+            out.values[ref.reachable], ref.values[ref.reachable], rtol=1e-9, atol=1e-9
+        )
+        # off the plan the field still leads out: every blocked cell descends to the goal
+        assert np.all(np.isfinite(out.values))
+        checked += 1
+    assert checked > 20

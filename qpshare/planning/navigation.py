@@ -28,13 +28,14 @@ there are any, so the penalty does not leak onto the plan.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.errors import GoalError
-from qpshare.planning import _field, _wavefront
+from qpshare.planning import _edt, _field, _repair, _wavefront
 from qpshare.planning.grid import OccupancyGrid
 
 __all__ = ["DEFAULT_MARGIN", "NavigationFunction"]
@@ -106,6 +107,7 @@ class NavigationFunction:
         goal_cell = grid.world_to_cell(goal_xy)
         if not grid.contains(goal_cell):
             raise GoalError(f"goal {self._goal} lies outside the map")
+        self._occupied = grid.blocked(unknown_as_obstacle)
         distance = grid.distance_to_boxes(unknown_as_obstacle)
         distance.setflags(write=False)
         self._distance = distance
@@ -133,6 +135,9 @@ class NavigationFunction:
         else:
             _wavefront.dijkstra(~blocked, cost, phi, source, False)
         self.metric = metric
+        self._clearance = (float(clearance_weight), float(clearance_distance))
+        self._cost = cost
+        self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
         reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
         self._phi_max = float(phi[reach].max()) * res
@@ -140,7 +145,7 @@ class NavigationFunction:
         # Cells off the plan: nearest reachable value plus a per-cell penalty above every value.
         outside = ~reach
         if outside.any():
-            frontier = reach & _touches(outside)
+            frontier = reach & _repair.touches(outside)
             penalty = np.full(grid.shape, self._phi_max / res + 1.0)
             _wavefront.dijkstra(outside, penalty, phi, np.flatnonzero(frontier), True)
         self._phi = phi * res
@@ -150,8 +155,101 @@ class NavigationFunction:
 
     @property
     def grid(self) -> OccupancyGrid:
-        """The nominal map the function was built on."""
+        """The nominal map the function was built on (its frame; see :attr:`occupied`)."""
         return self._grid
+
+    @property
+    def occupied(self) -> NDArray[np.bool_]:
+        """Cells treated as occupied squares: the map's, and any added by :meth:`with_obstacles`."""
+        return self._occupied
+
+    def with_obstacles(self, occupied: NDArray[np.bool_]) -> NavigationFunction:
+        """φ with more occupied cells, repaired rather than rebuilt; equal to a rebuild.
+
+        The distance to the squares is recomputed in a window around the new cells (it only
+        falls, and only there can it fall below the growth radius); the cells newly blocked and
+        every reachable cell whose value was computed from them (their upwind shadow,
+        :func:`~qpshare.planning._repair.shadow`) are marched again from the unchanged cells
+        around them, and the cells that can no longer reach the goal get the off-plan penalty.
+        The time is proportional to the shadow, not to the map.  With a clearance cost (which
+        depends on the distance far from the new cells) or the 8-connected metric this rebuilds.
+
+        Args:
+            occupied: Cells to treat as occupied from now on (rows, cols), in addition to the
+                current ones.
+
+        Returns:
+            A new navigation function; this one is unchanged.
+
+        Raises:
+            GoalError: The goal cell is blocked now.
+        """
+        grid = self._grid
+        occ = np.asarray(occupied, dtype=bool)
+        if occ.shape != grid.shape:
+            raise ValueError(f"occupied: expected shape {grid.shape}, got {occ.shape}")
+        added = occ & ~self._occupied
+        if not added.any():
+            return self
+        merged = self._occupied | added
+        if self._weighted or self.metric != "eikonal":
+            grown = OccupancyGrid(merged, resolution=grid.resolution, origin=grid.origin)
+            weight, reach_d = self._clearance
+            return NavigationFunction(
+                grown,
+                self._goal,
+                robot_radius=self._radius,
+                margin=self._margin,
+                clearance_weight=weight,
+                clearance_distance=reach_d,
+                metric=self.metric,
+            )
+        res = grid.resolution
+        grow = self._radius + self._margin
+        k = int(math.ceil(grow / res)) + 1
+        rows, cols = grid.shape
+        rr, cc = np.nonzero(added)
+        r0, r1 = max(int(rr.min()) - k, 0), min(int(rr.max()) + k + 1, rows)
+        c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
+        e0, e1 = max(r0 - k, 0), min(r1 + k, rows)
+        f0, f1 = max(c0 - k, 0), min(c1 + k, cols)
+        window = np.sqrt(_edt.squared_box_edt(np.ascontiguousarray(merged[e0:e1, f0:f1]))) * res
+        distance = self._distance.copy()
+        inner = distance[r0:r1, c0:c1]
+        np.minimum(inner, window[r0 - e0 : r1 - e0, c0 - f0 : c1 - f0], out=inner)
+        blocked = self._blocked.copy()
+        newly = (inner <= grow + 1e-9 * res) & ~blocked[r0:r1, c0:c1]
+        blocked[r0:r1, c0:c1] |= newly
+        if blocked[self._goal_cell]:
+            raise GoalError(f"goal {self._goal} is blocked by the new obstacles")
+        nr, nc = np.nonzero(newly)
+        seeds = (nr + r0) * cols + (nc + c0)
+        t = self._phi.copy()  # in metres: every cost below is scaled by the resolution
+        reach = self._reachable.copy()
+        seeds = seeds[reach.reshape(-1)[seeds]].astype(np.int64)
+        shade = _repair.shadow(t, reach, self._cost, seeds, res)
+        redo = np.concatenate([seeds, shade])
+        flat_t = t.reshape(-1)
+        flat_reach = reach.reshape(-1)
+        flat_reach[redo] = False
+        flat_t[redo] = np.inf
+        if len(shade):
+            _repair.march(t, reach, blocked, self._cost, shade, res)
+        done = np.isfinite(flat_t[redo])
+        lost = redo[~done]
+        flat_reach[redo] = done
+        out = copy.copy(self)
+        out._phi_max = max(self._phi_max, float(flat_t[redo[done]].max(initial=0.0)))
+        if len(lost):
+            _repair.penalise(t, lost, out._phi_max + res)
+        out._occupied = merged
+        distance.setflags(write=False)
+        out._distance = distance
+        out._blocked = blocked
+        out._reachable = reach
+        t.setflags(write=False)
+        out._phi = t
+        return out
 
     @property
     def goal(self) -> tuple[float, float]:
@@ -325,15 +423,3 @@ class NavigationFunction:
             self._grid.resolution,
         )
         return self._grid.grid_to_world(path)
-
-
-def _touches(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """Cells with an 8-neighbour in ``mask``."""
-    padded = np.pad(mask, 1)
-    out = np.zeros(mask.shape, dtype=bool)
-    rows, cols = mask.shape
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr or dc:
-                out |= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-    return out

@@ -190,14 +190,21 @@ class Replanner:
         self._pending = False
         self.replans += 1
         grid = self._grid
-        merged = OccupancyGrid(
-            grid.occupied | layer,
-            resolution=grid.resolution,
-            origin=grid.origin,
-            unknown=grid.unknown & ~layer,
-        )
+        nav: NavigationFunction | None = None
         try:
-            nav: NavigationFunction | None = NavigationFunction(merged, self._goal, **self._kw)  # type: ignore[arg-type]
+            if (
+                self._nav is not None
+                and not (self._nav.occupied & ~self.costmap.static & ~layer).any()
+            ):
+                nav = self._nav.with_obstacles(layer)  # only additions: repair the shadow
+            else:
+                merged = OccupancyGrid(
+                    grid.occupied | layer,
+                    resolution=grid.resolution,
+                    origin=grid.origin,
+                    unknown=grid.unknown & ~layer,
+                )
+                nav = NavigationFunction(merged, self._goal, **self._kw)  # type: ignore[arg-type]
         except GoalError:
             nav = None
         if nav is not None and not self._reaches(nav, p):

@@ -1,0 +1,169 @@
+"""Benchmark of replanning: repairing φ after one new obstacle near the plan, against a rebuild.
+
+:func:`bench_replan` loads a map (``nav2_warehouse`` by default, 1.68 Mcells), plans from a start
+to a goal, puts a disc of new occupied cells on the plan ahead of the start, and times, in the
+same run, :meth:`~qpshare.planning.navigation.NavigationFunction.with_obstacles` (the repair),
+a full rebuild of the navigation function on the changed grid, and scipy's csgraph Dijkstra on the
+changed grid grown by the same radius (graph construction included).  :func:`bench_build` times
+a full build on a random 2000 x 2000 grid.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csgraph
+
+from qpshare.apps.bench import random_rect_grid
+from qpshare.errors import GoalError
+from qpshare.planning.grid import OccupancyGrid, load_map
+from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+from qpshare.reference import grid_graph
+from qpshare.sim.scenarios import resolve_shared_map
+
+__all__ = ["ReplanBenchmark", "bench_build", "bench_replan", "time_call"]
+
+
+@dataclass(frozen=True)
+class ReplanBenchmark:
+    """Result of :func:`bench_replan`; times in seconds, one entry per change."""
+
+    map_name: str
+    cells: int
+    repair_times: list[float]
+    rebuild_times: list[float]
+    scipy_times: list[float]
+    shadow_cells: list[int]
+
+    def report(self) -> str:
+        """A few lines for the terminal."""
+        med = statistics.median
+        return (
+            f"replanning after one new obstacle on the plan, {self.map_name} "
+            f"({self.cells / 1e6:.2f} Mcells), {len(self.repair_times)} changes\n"
+            f"  repair (with_obstacles)   : median {med(self.repair_times) * 1e3:.1f} ms, "
+            f"max {max(self.repair_times) * 1e3:.1f} ms (target <= 30 ms)\n"
+            f"  full rebuild              : median {med(self.rebuild_times) * 1e3:.1f} ms\n"
+            f"  scipy csgraph 8-connected : median {med(self.scipy_times) * 1e3:.1f} ms "
+            f"(graph + Dijkstra)\n"
+            f"  cells marched again       : median {med(self.shadow_cells):.0f}"
+        )
+
+
+def _disc(shape: tuple[int, int], cell: np.ndarray, radius_cells: float) -> np.ndarray:
+    rows, cols = np.ogrid[: shape[0], : shape[1]]
+    out: np.ndarray = (rows - cell[0]) ** 2 + (cols - cell[1]) ** 2 <= radius_cells**2
+    return out
+
+
+def time_call(fn: Callable[[], object], repeats: int) -> list[float]:
+    """Wall-clock times of ``repeats`` calls [s]."""
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def bench_replan(
+    map_name: str = "nav2_warehouse/warehouse.yaml",
+    changes: int = 5,
+    obstacle_radius: float = 0.3,
+    ahead: float = 3.0,
+    seed: int = 0,
+) -> ReplanBenchmark:
+    """Time the repair of φ after one new obstacle near the plan against rebuilding it.
+
+    Args:
+        map_name: A map YAML file among the shared maps.
+        changes: Start/goal pairs, one new obstacle each.
+        obstacle_radius: Radius of the new obstacle [m].
+        ahead: Distance along the plan from the start at which it appears [m].
+        seed: Seed of the pairs.
+
+    Returns:
+        The measured times.
+    """
+    grid = load_map(resolve_shared_map(map_name))
+    rng = np.random.default_rng(seed)
+    radius = 0.35
+    grow = radius + DEFAULT_MARGIN
+    free = np.argwhere(grid.distance_to_boxes() > grow + 0.2)
+    repair: list[float] = []
+    rebuild: list[float] = []
+    scipy_t: list[float] = []
+    shadow: list[int] = []
+    while len(repair) < changes:
+        a, b = grid.cell_to_world(free[rng.integers(len(free), size=2)])
+        if np.hypot(*(a - b)) < 3.0 * ahead:
+            continue
+        nav = NavigationFunction(grid, b, robot_radius=radius, margin=DEFAULT_MARGIN)
+        if not nav.is_reachable(a):
+            continue
+        route = nav.descend(a, max_steps=400_000)
+        steps = np.cumsum(np.hypot(*np.diff(route, axis=0).T))
+        k = int(np.searchsorted(steps, ahead))
+        if k >= len(route) - 1:
+            continue
+        cell = grid.world_to_cell(route[k])
+        occ = _disc(grid.shape, cell, obstacle_radius / grid.resolution)
+        try:
+            times = _one_change(grid, nav, b, occ, radius)
+        except GoalError:  # the obstacle blocks the goal itself
+            continue
+        for store, value in zip((repair, rebuild, scipy_t, shadow), times, strict=True):
+            store.append(value)  # type: ignore[attr-defined]
+    return ReplanBenchmark(
+        map_name, grid.shape[0] * grid.shape[1], repair, rebuild, scipy_t, shadow
+    )
+
+
+def _one_change(
+    grid: OccupancyGrid,
+    nav: NavigationFunction,
+    goal: np.ndarray,
+    occ: np.ndarray,
+    radius: float,
+) -> tuple[float, float, float, int]:
+    """(repair, rebuild, scipy) times [s] and the number of values the repair changed."""
+    out = nav.with_obstacles(occ)
+    repair = min(time_call(lambda: nav.with_obstacles(occ), 3))
+    changed = OccupancyGrid(
+        grid.occupied | occ, resolution=grid.resolution, origin=grid.origin, unknown=grid.unknown
+    )
+    rebuild = min(
+        time_call(
+            lambda: NavigationFunction(changed, goal, robot_radius=radius, margin=DEFAULT_MARGIN),
+            2,
+        )
+    )
+    goal_cell = grid.world_to_cell(goal)
+    source = int(goal_cell[0] * grid.shape[1] + goal_cell[1])
+    blocked = out.blocked
+    scipy = min(
+        time_call(lambda: csgraph.dijkstra(grid_graph(blocked), directed=False, indices=source), 1)
+    )
+    return repair, rebuild, scipy, int(np.count_nonzero(out.values != nav.values))
+
+
+def bench_build(size: int = 2000, repeats: int = 3, seed: int = 0) -> list[float]:
+    """Times of full navigation-function builds on a random ``size`` x ``size`` grid [s]."""
+    rng = np.random.default_rng(seed)
+    grid = random_rect_grid(size, rng)
+    free = np.argwhere(grid.distance_to_boxes() > 0.4)
+    goal = grid.cell_to_world(free[rng.integers(len(free))])
+    NavigationFunction(grid, goal, robot_radius=0.35, margin=DEFAULT_MARGIN)
+    return time_call(
+        lambda: NavigationFunction(grid, goal, robot_radius=0.35, margin=DEFAULT_MARGIN), repeats
+    )
+
+
+if __name__ == "__main__":
+    print(bench_replan().report())
+    times = bench_build()
+    print(f"full build at 2000 x 2000: median {statistics.median(times):.3f} s (target <= 0.25 s)")
