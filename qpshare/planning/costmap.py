@@ -193,8 +193,8 @@ class Costmap:
         self._left.clear()
         return became, left
 
-    def obstacle_points(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
-        """The points the obstacle rows are made of, near the controlled point.
+    def squares(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
+        """The nearest point of every static rim square and occupied layer square near q.
 
         Args:
             q: The controlled point [m].
@@ -202,8 +202,7 @@ class Costmap:
                 activation distance suffices).
 
         Returns:
-            World points (k, 2) [m]: the unexplained returns of the last update, then the
-            nearest point of every static rim square and occupied layer square within reach.
+            World points (k, 2) [m].
         """
         grid = self._grid
         p = np.asarray(q, dtype=float).reshape(2)
@@ -219,4 +218,16 @@ class Costmap:
             gy,
             reach / grid.resolution,
         )
-        return np.vstack([self._returns, grid.grid_to_world(near)])
+        return grid.grid_to_world(near)
+
+    def obstacle_points(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
+        """The points the obstacle rows are made of near q: :attr:`returns` and :meth:`squares`.
+
+        Args:
+            q: The controlled point [m].
+            reach: As for :meth:`squares` [m].
+
+        Returns:
+            World points (k, 2) [m].
+        """
+        return np.vstack([self._returns, self.squares(q, reach)])

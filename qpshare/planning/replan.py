@@ -237,3 +237,7 @@ class Replanner:
     def obstacle_points(self, q: ArrayLike) -> NDArray[np.float64]:
         """The points of the obstacle rows near q (see :meth:`Costmap.obstacle_points`)."""
         return self.costmap.obstacle_points(q, self.reach)
+
+    def squares(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The static and layer squares near q (see :meth:`Costmap.squares`)."""
+        return self.costmap.squares(q, self.reach)

@@ -160,8 +160,9 @@ class Simulator:
             seconds; None never does.
         agents: What the chair's tracker knows of other agents (companions, other chairs) at a
             time, for the behaviours; None tracks nothing.
-        planner: The mapping layer and replanned navigation function; when given it replaces
-            ``memory`` and ``nav`` supplies only the goal and the metrics.
+        planner: The mapping layer and replanned navigation function; when given, the memory
+            keeps only the returns the static map does not explain, the static and layer
+            squares near the chair join them, and ``nav`` supplies only the goal and the metrics.
     """
 
     world: World
@@ -276,11 +277,13 @@ class Simulator:
         ir = self.ir.scan(self.world, pose, self.time, self._rng_sensors)
         returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
         q = self.q
-        if self.planner is not None:
+        if self.planner is not None:  # the memory keeps only what the static map does not explain
             self.planner.update((laser, ir), q, self.time)
-            returns = self.planner.obstacle_points(q)
-        elif self.memory is not None:
+            returns = self.planner.costmap.returns
+        if self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)
+        if self.planner is not None:
+            returns = np.vstack([returns, self.planner.squares(q)])
         t1 = time.perf_counter()
         gradient = None
         phi = math.nan
