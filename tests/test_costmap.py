@@ -6,6 +6,7 @@ import zlib
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from qpshare import GoalError, OccupancyGrid, load_map
 from qpshare.control.chair import ChairParams, ChairState
@@ -216,3 +217,19 @@ def test_repairing_phi_after_new_obstacles_equals_a_rebuild() -> None:
         assert np.all(np.isfinite(out.values))
         checked += 1
     assert checked > 20
+
+
+def test_bench_replan_times_the_repair_the_rebuild_and_scipy() -> None:
+    from qpshare.apps.bench_replan import bench_replan
+    from qpshare.errors import MapError
+    from qpshare.sim.scenarios import resolve_shared_map
+
+    try:
+        resolve_shared_map("aws_small_house/map.yaml")
+    except MapError:
+        pytest.skip("shared maps not available")
+
+    result = bench_replan("aws_small_house/map.yaml", changes=1, ahead=2.0)
+    assert len(result.repair_times) == len(result.rebuild_times) == len(result.scipy_times) == 1
+    assert result.shadow_cells[0] > 0
+    assert "repair" in result.report()

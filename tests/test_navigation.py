@@ -65,6 +65,26 @@ def test_box_distance_is_the_brute_force_distance_to_the_nearest_square() -> Non
         )
 
 
+def test_nearest_feature_is_scipys_feature_transform() -> None:
+    from scipy import ndimage
+
+    from qpshare.planning._edt import nearest_feature
+
+    rng = np.random.default_rng(8)
+    for _ in range(100):
+        rows, cols = rng.integers(1, 30, 2)
+        feat = rng.random((rows, cols)) < rng.uniform(0.01, 0.3)
+        if not feat.any():
+            continue
+        sq, index = nearest_feature(feat)
+        ref = ndimage.distance_transform_edt(~feat)
+        np.testing.assert_allclose(np.sqrt(sq), ref, rtol=1e-12, atol=1e-12)
+        r, c = np.divmod(index, cols)
+        assert feat[r, c].all()
+        rr, cc = np.indices(feat.shape)
+        np.testing.assert_allclose(np.hypot(rr - r, cc - c), ref, rtol=1e-12, atol=1e-12)
+
+
 def test_a_door_ten_centimetres_wider_than_the_chair_stays_open() -> None:
     occ = np.zeros((60, 40), dtype=bool)
     occ[:, 20] = True

@@ -165,3 +165,82 @@ def squared_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
         z = np.empty(cols + 1)
         _edt_1d(across[r], out[r], v, z)
     return out
+
+
+@njit(cache=True)
+def _nearest_1d(
+    f: NDArray[np.float64],
+    out: NDArray[np.float64],
+    arg: NDArray[np.int64],
+    v: NDArray[np.int64],
+    z: NDArray[np.float64],
+) -> None:
+    # The envelope of parabolas rooted at finite f, with the root each query point takes.
+    n = f.shape[0]
+    k = -1
+    for q in range(n):
+        if not math.isfinite(f[q]):
+            continue
+        fq = f[q] + q * q
+        while k >= 0:
+            p = v[k]
+            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+            if s <= z[k]:
+                k -= 1
+            else:
+                break
+        k += 1
+        v[k] = q
+        if k == 0:
+            z[k] = -np.inf
+        else:
+            p = v[k - 1]
+            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        z[k + 1] = np.inf
+    if k < 0:
+        for q in range(n):
+            out[q] = np.inf
+            arg[q] = -1
+        return
+    j = 0
+    for q in range(n):
+        while z[j + 1] < q:
+            j += 1
+        p = v[j]
+        out[q] = (q - p) * (q - p) + f[p]
+        arg[q] = p
+
+
+@njit(cache=True, parallel=True)
+def nearest_feature(features: NDArray[np.bool_]) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Exact squared distance between cell centres to the nearest True cell, and that cell.
+
+    Args:
+        features: Boolean array (rows, cols) with at least one True cell.
+
+    Returns:
+        (squared distance [cells²], flat index of the nearest True cell), both (rows, cols).
+    """
+    rows, cols = features.shape
+    first = np.empty((cols, rows))
+    row_of = np.empty((cols, rows), dtype=np.int64)
+    for c in prange(cols):
+        f = np.empty(rows)
+        v = np.empty(rows, dtype=np.int64)
+        z = np.empty(rows + 1)
+        for r in range(rows):
+            f[r] = 0.0 if features[r, c] else np.inf
+        _nearest_1d(f, first[c], row_of[c], v, z)
+    across = np.ascontiguousarray(first.T)
+    rows_t = np.ascontiguousarray(row_of.T)
+    out = np.empty((rows, cols))
+    index = np.empty((rows, cols), dtype=np.int64)
+    for r in prange(rows):
+        v = np.empty(cols, dtype=np.int64)
+        z = np.empty(cols + 1)
+        col = np.empty(cols, dtype=np.int64)
+        _nearest_1d(across[r], out[r], col, v, z)
+        for c in range(cols):
+            p = col[c]
+            index[r, c] = rows_t[r, p] * cols + p if p >= 0 else -1
+    return out, index

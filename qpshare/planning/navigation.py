@@ -142,12 +142,16 @@ class NavigationFunction:
         self._reachable = reach
         self._phi_max = float(phi[reach].max()) * res
 
-        # Cells off the plan: nearest reachable value plus a per-cell penalty above every value.
+        # Cells off the plan: the value of the nearest reachable cell plus a penalty per cell of
+        # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
+        # per cell, so with the penalty above twice every value each such cell has a lower
+        # neighbour, and the field leads out.
         outside = ~reach
         if outside.any():
-            frontier = reach & _repair.touches(outside)
-            penalty = np.full(grid.shape, self._phi_max / res + 1.0)
-            _wavefront.dijkstra(outside, penalty, phi, np.flatnonzero(frontier), True)
+            sq, nearest = _edt.nearest_feature(reach)
+            penalty = 2.0 * (self._phi_max / res + 1.0)
+            off = phi.reshape(-1)[nearest[outside]] + penalty * np.sqrt(sq[outside])
+            phi[outside] = off
         self._phi = phi * res
         self._phi.setflags(write=False)
         if start is not None:
