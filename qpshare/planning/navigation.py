@@ -41,12 +41,12 @@ from qpshare.planning.grid import OccupancyGrid
 __all__ = ["DEFAULT_MARGIN", "NavigationFunction"]
 
 DEFAULT_MARGIN = 0.02
-"""Clearance [m] the plan keeps beyond the chair's radius from every occupied square: the barrier
-clearance ``c_min`` of the coordinators on the mapping layer (``qp+map``), so the plan never
-leads where their rows forbid, and small enough that a door 10 cm wider than the
-chair stays open on a 5 cm grid (its two middle cell centres have 2.5 cm to spare).  Range noise
-does not shrink the plan's passages: returns explained by the static map are replaced by its
-exact geometry (:class:`~qpshare.planning.costmap.Costmap`)."""
+"""Clearance [m] the plan keeps beyond the chair's radius from every occupied square: more than
+the barrier clearance ``c_min`` of the coordinators on the mapping layer (``qp+map`` keeps half of
+it), so the plan never leads where their rows forbid, and small enough that a door 10 cm wider
+than the chair stays open on a 5 cm grid (its two middle cell centres have 2.5 cm to spare).
+Range noise does not shrink the plan's passages: returns explained by the static map are replaced
+by its exact geometry (:class:`~qpshare.planning.costmap.Costmap`)."""
 
 
 class NavigationFunction:

@@ -48,7 +48,7 @@ COORDINATORS: dict[str, dict[str, Any]] = {
         "stop_rule": "none",
         "barrier_gain": 1.5,
         "speed_limits": True,
-        "c_min": DEFAULT_MARGIN,
+        "c_min": DEFAULT_MARGIN / 2.0,
         "map": True,
     },
 }
@@ -56,9 +56,10 @@ COORDINATORS: dict[str, dict[str, Any]] = {
 case); the same with the chair's speed and acceleration limits as rows; the QP with barrier rows;
 ``qp-nomap``, barrier rows and the chair's limits together; and ``paper+map`` and ``qp+map``, the
 paper's heuristic and ``qp-nomap`` on the mapping layer with replanning
-(:class:`~qpshare.planning.replan.Replanner`).  ``qp+map`` keeps the plan's margin as its
-barrier clearance ``c_min`` (0.02 m): with the default 0.05 m a 0.8 m door, 0.05 m a side for the
-0.7 m chair, is approached only asymptotically and never passed; the layer keeps range noise out
+(:class:`~qpshare.planning.replan.Replanner`).  ``qp+map`` keeps half the plan's margin as its
+barrier clearance ``c_min`` (0.01 m): with the default 0.05 m a 0.8 m door, 0.05 m a side for the
+0.7 m chair, is approached only asymptotically and never passed, and a ``c_min`` equal to the
+margin does the same wherever the plan runs at exactly the margin; the layer keeps range noise out
 of the rows near known walls, which is what the larger ``c_min`` guarded against.  The default
 ``qp`` is ``qp+map``."""
 COORDINATORS["qp"] = dict(COORDINATORS["qp+map"])
