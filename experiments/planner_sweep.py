@@ -4,7 +4,8 @@ For each shared map, start/goal pairs drawn at random among the cells where the 
 the margin fits and that the planner accepts (the goal reachable from the start on the static
 map), 3 to 15 m apart.  Each pair is run with no unmodelled obstacle and with two circles near the
 plan (radius 0.3 m, on the nominal path at 35% and 65% of its length, offset sideways by up to
-0.3 m), by the autonomous user with ``stall_time`` 10 s and 1 cm range noise, under four
+0.3 m), by the autonomous user with ``stall_time`` 10 s, 1 cm range noise and a time limit of three
+times the plan's length at full speed (at least 120 s), under four
 coordinators: ``qp-nomap`` and ``paper`` (the nominal plan and the memory of returns, as before
 this change) and ``qp`` and ``paper+map`` (the mapping layer and replanning).  ``solvable`` says
 whether the goal is reachable by the disc in the true world (circles rasterised into the grid).
@@ -133,7 +134,7 @@ def run_episode(
         nav,
         laser=Laser(noise_std=0.01),
         ir=IRSensors(noise_std=0.01),
-        duration=120.0,
+        duration=max(120.0, 3.0 * float(nav.value(ChairState(*start).q(chair.d))) / chair.v_max),
         stall_time=10.0,
         planner=planner,
     )

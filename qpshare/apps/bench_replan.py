@@ -5,7 +5,8 @@ to a goal, puts a disc of new occupied cells on the plan ahead of the start, and
 same run, :meth:`~qpshare.planning.navigation.NavigationFunction.with_obstacles` (the repair),
 a full rebuild of the navigation function on the changed grid, and scipy's csgraph Dijkstra on the
 changed grid grown by the same radius (graph construction included).  :func:`bench_build` times
-a full build on a random 2000 x 2000 grid.
+a full build on a random 2000 x 2000 grid, :func:`bench_build_parts` its parts before and after
+the planner geometry change in the same run.
 """
 
 from __future__ import annotations
@@ -20,12 +21,13 @@ from scipy.sparse import csgraph
 
 from qpshare.apps.bench import random_rect_grid
 from qpshare.errors import GoalError
+from qpshare.planning import _edt, _repair, _wavefront
 from qpshare.planning.grid import OccupancyGrid, load_map
 from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
 from qpshare.reference import grid_graph
 from qpshare.sim.scenarios import resolve_shared_map
 
-__all__ = ["ReplanBenchmark", "bench_build", "bench_replan", "time_call"]
+__all__ = ["ReplanBenchmark", "bench_build", "bench_build_parts", "bench_replan", "time_call"]
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,55 @@ def bench_build(size: int = 2000, repeats: int = 3, seed: int = 0) -> list[float
     )
 
 
+def bench_build_parts(size: int = 2000, seed: int = 0) -> dict[str, float]:
+    """Median times [s] of the parts of a build, old and new, on the same grid in the same run.
+
+    ``edt_centres`` and ``penalty_dijkstra`` are what a build used before the planner geometry
+    change; ``edt_boxes`` and ``penalty_feature_transform`` what it uses now; ``eikonal`` is
+    common to both.
+    """
+    rng = np.random.default_rng(seed)
+    grid = random_rect_grid(size, rng)
+    blocked = np.ascontiguousarray(grid.blocked())
+    dist = np.sqrt(_edt.squared_box_edt(blocked)) * grid.resolution
+    passable = dist > 0.37
+    free = np.argwhere(passable)
+    goal = free[rng.integers(len(free))]
+    source = np.array([goal[0] * size + goal[1]], dtype=np.int64)
+    cost = np.ones(grid.shape)
+
+    def march() -> np.ndarray:
+        phi = np.full(grid.shape, np.inf)
+        phi[goal[0], goal[1]] = 0.0
+        _wavefront.eikonal(passable, cost, phi, source)
+        return phi
+
+    phi = march()
+    reach = np.isfinite(phi)
+    outside = ~reach
+    frontier = np.flatnonzero(reach & _repair.touches(outside))
+    penalty = np.full(grid.shape, float(phi[reach].max()) + 1.0)
+
+    def dijkstra() -> None:
+        _wavefront.dijkstra(outside, penalty, phi.copy(), frontier, True)
+
+    parts: dict[str, Callable[[], object]] = {
+        "edt_centres": lambda: _edt.squared_edt(blocked),
+        "edt_boxes": lambda: _edt.squared_box_edt(blocked),
+        "eikonal": march,
+        "penalty_dijkstra": dijkstra,
+        "penalty_feature_transform": lambda: _edt.nearest_feature(reach),
+    }
+    out = {}
+    for name, fn in parts.items():
+        fn()
+        out[name] = statistics.median(time_call(fn, 3))
+    return out
+
+
 if __name__ == "__main__":
     print(bench_replan().report())
     times = bench_build()
     print(f"full build at 2000 x 2000: median {statistics.median(times):.3f} s (target <= 0.25 s)")
+    for name, value in bench_build_parts().items():
+        print(f"  part {name:26s}: median {value:.3f} s")
