@@ -1,6 +1,8 @@
-"""The deliberative layer: occupancy grids and map files, the navigation function, built-in maps.
+"""The deliberative layer: grids and maps, the navigation function, mapping and replanning.
 
-Nothing here imports the simulator, the applications or matplotlib.
+Occupancy grids and map files, the navigation function, built-in maps, the mapping layer
+(:class:`Costmap`) and replanning (:class:`Replanner`).  Nothing here imports the simulator, the
+applications or matplotlib.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ _NAMES = {
     "builtin_map": ".builtin_maps",
     "BUILTIN_MAPS": ".builtin_maps",
     "classify_pixels": ".grid",
+    "Costmap": ".costmap",
+    "DEFAULT_MARGIN": ".navigation",
+    "Replanner": ".replan",
     "load_map": ".grid",
     "NavigationFunction": ".navigation",
     "OccupancyGrid": ".grid",
@@ -21,8 +26,11 @@ _NAMES = {
 
 __all__ = [
     "BUILTIN_MAPS",
+    "DEFAULT_MARGIN",
+    "Costmap",
     "NavigationFunction",
     "OccupancyGrid",
+    "Replanner",
     "builtin_map",
     "classify_pixels",
     "load_map",
@@ -32,5 +40,7 @@ __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
     from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map, rectangles_grid
+    from qpshare.planning.costmap import Costmap
     from qpshare.planning.grid import OccupancyGrid, classify_pixels, load_map
-    from qpshare.planning.navigation import NavigationFunction
+    from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+    from qpshare.planning.replan import Replanner
