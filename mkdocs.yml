@@ -13,6 +13,7 @@ hooks:
 nav:
   - Guide: index.md
   - Safety and faults: safety.md
+  - Getting the user through: planning.md
   - Replaying recordings: replay.md
   - Driving it yourself, and learning with it: drive.md
   - Studies on Dask: study.md

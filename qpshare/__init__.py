@@ -22,7 +22,7 @@ __version__ = "0.1.0"
 _NAMES = {
     "ChairParams": "qpshare.control.chair",
     "Decision": "qpshare.control.tick",
-    "Episode": "qpshare.sim.simulator",
+    "Episode": "qpshare.sim.episode",
     "GoalError": "qpshare.errors",
     "InputError": "qpshare.errors",
     "MapError": "qpshare.errors",
@@ -41,7 +41,7 @@ _NAMES = {
     "World": "qpshare.sim.world",
     "build_tick": "qpshare.control.builder",
     "builtin_map": "qpshare.planning.builtin_maps",
-    "load_map": "qpshare.planning.grid",
+    "load_map": "qpshare.planning.mapfile",
     "load_scenario": "qpshare.sim.scenarios",
 }
 
@@ -89,8 +89,10 @@ if TYPE_CHECKING:
         SolverError,
     )
     from qpshare.planning.builtin_maps import builtin_map
-    from qpshare.planning.grid import OccupancyGrid, load_map
+    from qpshare.planning.grid import OccupancyGrid
+    from qpshare.planning.mapfile import load_map
     from qpshare.planning.navigation import NavigationFunction
+    from qpshare.sim.episode import Episode
     from qpshare.sim.scenarios import load_scenario
-    from qpshare.sim.simulator import Episode, Simulator
+    from qpshare.sim.simulator import Simulator
     from qpshare.sim.world import World

@@ -13,7 +13,7 @@ import yaml
 from PIL import Image
 
 from qpshare.errors import MapError, QPShareError, ScenarioError
-from qpshare.planning.grid import MAX_CELLS, load_map
+from qpshare.planning.mapfile import MAX_CELLS, load_map
 from qpshare.sim.scenarios import HERE, load_scenario
 
 MAP_META: dict[str, Any] = {

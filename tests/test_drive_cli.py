@@ -12,7 +12,7 @@ import pytest
 from qpshare.apps.cli import main
 from qpshare.apps.mapinfo import map_info
 from qpshare.planning.builtin_maps import builtin_map
-from qpshare.planning.grid import load_map
+from qpshare.planning.mapfile import load_map
 from qpshare.planning.navigation import NavigationFunction
 
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")

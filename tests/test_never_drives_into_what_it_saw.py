@@ -38,7 +38,7 @@ class Wander:
 
 
 def _run(seed: int, memory: ReturnMemory, duration: float) -> dict[str, object]:
-    """Six unmodelled circles in the paper's room, the default ``qp``, a wandering user."""
+    """Six unmodelled circles in the paper's room, `qp` without the map, a wandering user."""
     rng = np.random.default_rng(seed)
     circles: list[Circle] = []
     while len(circles) < 6:
@@ -48,7 +48,7 @@ def _run(seed: int, memory: ReturnMemory, duration: float) -> dict[str, object]:
     chair = ChairParams()
     sim = Simulator(
         World(builtin_map("paper_room"), circles),
-        make_coordinator(COORDINATORS["qp"], chair),
+        make_coordinator(COORDINATORS["qp-nomap"], chair),
         (1.0, 4.0, 0.0),
         None,
         Wander(),

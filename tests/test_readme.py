@@ -54,11 +54,12 @@ def test_the_api_example_prints_what_qpshare_run_prints(
     monkeypatch.chdir(tmp_path)
     blocks = _section_code("The Python API")
     _, lines = _run(blocks, monkeypatch)
-    assert lines == ["goal 16.50 s 0.111 m"]
+    assert lines == ["goal 16.55 s 0.114 m"]
     assert _promised(blocks) == lines
-    from qpshare.sim.scenarios import load_scenario
+    from qpshare.sim.scenarios import COORDINATORS, load_scenario
 
-    m = load_scenario("paper_room").simulator().run(0).metrics  # the same run as a scenario
+    scenario = load_scenario("paper_room").with_coordinator(COORDINATORS["qp-nomap"])
+    m = scenario.simulator().run(0).metrics  # the same run as a scenario
     assert f"{m['reason']} {m['time']:.2f} s {m['min_clearance']:.3f} m" == lines[0]
     assert (tmp_path / "trajectory.csv").is_file()
 

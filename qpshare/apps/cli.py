@@ -17,7 +17,8 @@ from qpshare import __version__
 from qpshare.errors import QPShareError
 from qpshare.jsonio import write_json
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
-from qpshare.planning.grid import OccupancyGrid, load_map
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.mapfile import load_map
 
 if TYPE_CHECKING:
     from qpshare.sim.scenarios import Scenario
@@ -131,7 +132,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         label = args.coordinator
     else:
         spec = dict(scenario.coordinator_spec)
-        label = next((k for k, v in COORDINATORS.items() if v == spec), "scenario")
+        names = [k for k, v in COORDINATORS.items() if v == spec]  # "qp" is also "qp+map"
+        label = min(names, key=len) if names else "scenario"
     if args.backend is not None:
         if spec.get("type") != "qp":
             raise QPShareError("--backend applies to a QP coordinator only")

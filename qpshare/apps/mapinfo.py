@@ -159,7 +159,7 @@ def navfn_target(
 
     from qpshare.errors import GoalError
     from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
-    from qpshare.planning.grid import load_map
+    from qpshare.planning.mapfile import load_map
     from qpshare.sim.scenarios import BUILTIN_SCENARIOS, load_scenario
 
     key = name or "paper_room"

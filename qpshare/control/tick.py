@@ -53,6 +53,9 @@ class Mode(StrEnum):
     FAULT = "fault"
     """Stopped because an input failed (a stale or dead sensor, a lost pose): the reason is in
     the decision's ``flags``."""
+    NO_PATH = "no_path"
+    """No path to the goal remains on the map and its mapping layer: the chair stops pulling
+    toward the goal; the user can still drive."""
 
 
 @dataclass(frozen=True)

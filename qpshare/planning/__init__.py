@@ -1,6 +1,8 @@
-"""The deliberative layer: occupancy grids and map files, the navigation function, built-in maps.
+"""The deliberative layer: grids and maps, the navigation function, mapping and replanning.
 
-Nothing here imports the simulator, the applications or matplotlib.
+Occupancy grids and map files, the navigation function, built-in maps, the mapping layer
+(:class:`Costmap`) and replanning (:class:`Replanner`).  Nothing here imports the simulator, the
+applications or matplotlib.
 """
 
 from __future__ import annotations
@@ -12,8 +14,11 @@ from qpshare._exports import lazy_exports
 _NAMES = {
     "builtin_map": ".builtin_maps",
     "BUILTIN_MAPS": ".builtin_maps",
-    "classify_pixels": ".grid",
-    "load_map": ".grid",
+    "classify_pixels": ".mapfile",
+    "Costmap": ".costmap",
+    "DEFAULT_MARGIN": ".navigation",
+    "Replanner": ".replan",
+    "load_map": ".mapfile",
     "NavigationFunction": ".navigation",
     "OccupancyGrid": ".grid",
     "rectangles_grid": ".builtin_maps",
@@ -21,8 +26,11 @@ _NAMES = {
 
 __all__ = [
     "BUILTIN_MAPS",
+    "DEFAULT_MARGIN",
+    "Costmap",
     "NavigationFunction",
     "OccupancyGrid",
+    "Replanner",
     "builtin_map",
     "classify_pixels",
     "load_map",
@@ -32,5 +40,8 @@ __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
     from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map, rectangles_grid
-    from qpshare.planning.grid import OccupancyGrid, classify_pixels, load_map
-    from qpshare.planning.navigation import NavigationFunction
+    from qpshare.planning.costmap import Costmap
+    from qpshare.planning.grid import OccupancyGrid
+    from qpshare.planning.mapfile import classify_pixels, load_map
+    from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+    from qpshare.planning.replan import Replanner

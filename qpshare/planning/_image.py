@@ -62,7 +62,7 @@ def read_pixels(image_path: Path, where: Path) -> tuple[NDArray[np.uint8], bool]
         opened_.close()
         raise MapError(
             f"{where}: field 'image': {image_path} declares {width} x {height} cells; at most "
-            f"{MAX_CELLS} are read (qpshare.planning.grid.MAX_CELLS)"
+            f"{MAX_CELLS} are read (qpshare.planning.mapfile.MAX_CELLS)"
         )
     try:
         with opened_ as opened:

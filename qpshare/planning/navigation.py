@@ -1,7 +1,10 @@
 """The deliberative layer: an approximate navigation function by dynamic programming on a grid.
 
-φ is the cost-to-go to the goal on the grid whose obstacles are grown by the chair's radius, the
-cost per metre of path being 1 plus an optional clearance term.  Two metrics are offered: the
+φ is the cost-to-go to the goal on the grid whose obstacles are grown by the chair's radius plus a
+clearance margin, the cost per metre of path being 1 plus an optional clearance term.  The growth
+is measured exactly from every cell centre to the nearest point of an occupied cell's square, the
+body the world gives an occupied cell, so a cell is free exactly when the chair's disc plus the
+margin fits there (:func:`~qpshare.planning._edt.squared_box_edt`).  Two metrics are offered: the
 default ``"eikonal"`` solves ``|∇φ| = cost`` by fast marching, whose level sets are close to
 Euclidean circles, so −∇φ points straight at the goal in open space; ``"8-connected"`` is exact
 Dijkstra on the 8-connected grid (a diagonal step may not cut the corner of a grown obstacle, an
@@ -25,16 +28,25 @@ there are any, so the penalty does not leak onto the plan.
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.errors import GoalError
-from qpshare.planning import _field, _wavefront
+from qpshare.planning import _edt, _field, _repair, _wavefront
 from qpshare.planning.grid import OccupancyGrid
 
-__all__ = ["NavigationFunction"]
+__all__ = ["DEFAULT_MARGIN", "NavigationFunction"]
+
+DEFAULT_MARGIN = 0.02
+"""Clearance [m] the plan keeps beyond the chair's radius from every occupied square: more than
+the barrier clearance ``c_min`` of the coordinators on the mapping layer (``qp+map`` keeps half of
+it), so the plan never leads where their rows forbid, and small enough that a door 10 cm wider
+than the chair stays open on a 5 cm grid (its two middle cell centres have 2.5 cm to spare).
+Range noise does not shrink the plan's passages: returns explained by the static map are replaced
+by its exact geometry (:class:`~qpshare.planning.costmap.Costmap`)."""
 
 
 class NavigationFunction:
@@ -43,7 +55,9 @@ class NavigationFunction:
     Args:
         grid: The nominal map.
         goal: Goal position (x, y) [m].
-        robot_radius: Radius ρ by which obstacles are grown [m].
+        robot_radius: Radius ρ of the chair's disc [m].
+        margin: Clearance kept beyond ρ [m]; a cell is blocked when its centre lies within
+            ``robot_radius + margin`` of an occupied square.
         clearance_weight: Extra cost per metre of path at zero clearance; 0 makes φ the path
             length.
         clearance_distance: Clearance [m] beyond which the clearance cost vanishes; the cost
@@ -64,6 +78,7 @@ class NavigationFunction:
         goal: tuple[float, float] | ArrayLike,
         *,
         robot_radius: float = 0.0,
+        margin: float = 0.0,
         clearance_weight: float = 0.0,
         clearance_distance: float = 1.0,
         unknown_as_obstacle: bool = True,
@@ -74,6 +89,7 @@ class NavigationFunction:
             raise ValueError(f"metric: expected 'eikonal' or '8-connected', got {metric!r}")
         for name, value in (
             ("robot_radius", robot_radius),
+            ("margin", margin),
             ("clearance_weight", clearance_weight),
             ("clearance_distance", clearance_distance),
         ):
@@ -85,25 +101,30 @@ class NavigationFunction:
         self._grid = grid
         self._goal = (float(goal_xy[0]), float(goal_xy[1]))
         self._radius = float(robot_radius)
+        self._margin = float(margin)
         res = grid.resolution
 
         goal_cell = grid.world_to_cell(goal_xy)
         if not grid.contains(goal_cell):
             raise GoalError(f"goal {self._goal} lies outside the map")
-        distance = grid.distance_to_obstacles(unknown_as_obstacle)
-        blocked = distance <= self._radius + 1e-9 * res
+        self._occupied = grid.blocked(unknown_as_obstacle)
+        distance = grid.distance_to_boxes(unknown_as_obstacle)
+        distance.setflags(write=False)
+        self._distance = distance
+        grow = self._radius + self._margin
+        blocked = distance <= grow + 1e-9 * res
         gr, gc = int(goal_cell[0]), int(goal_cell[1])
         if blocked[gr, gc]:
             raise GoalError(
                 f"goal {self._goal} lies inside an obstacle grown by the robot radius "
-                f"{self._radius} m"
+                f"{self._radius} m and the margin {self._margin} m"
             )
         self._blocked = blocked
         self._goal_cell = (gr, gc)
 
         cost = np.ones(grid.shape)
         if clearance_weight > 0.0 and clearance_distance > 0.0:
-            clearance = np.maximum(distance - self._radius, 0.0)
+            clearance = np.maximum(distance - grow, 0.0)
             cost += clearance_weight * np.clip(1.0 - clearance / clearance_distance, 0.0, 1.0)
         _rows, cols = grid.shape
         phi = np.full(grid.shape, np.inf)
@@ -114,16 +135,23 @@ class NavigationFunction:
         else:
             _wavefront.dijkstra(~blocked, cost, phi, source, False)
         self.metric = metric
+        self._clearance = (float(clearance_weight), float(clearance_distance))
+        self._cost = cost
+        self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
         reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
         self._phi_max = float(phi[reach].max()) * res
 
-        # Cells off the plan: nearest reachable value plus a per-cell penalty above every value.
+        # Cells off the plan: the value of the nearest reachable cell plus a penalty per cell of
+        # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
+        # per cell, so with the penalty above twice every value each such cell has a lower
+        # neighbour, and the field leads out.
         outside = ~reach
         if outside.any():
-            frontier = reach & _touches(outside)
-            penalty = np.full(grid.shape, self._phi_max / res + 1.0)
-            _wavefront.dijkstra(outside, penalty, phi, np.flatnonzero(frontier), True)
+            sq, nearest = _edt.nearest_feature(reach)
+            penalty = 2.0 * (self._phi_max / res + 1.0)
+            off = phi.reshape(-1)[nearest[outside]] + penalty * np.sqrt(sq[outside])
+            phi[outside] = off
         self._phi = phi * res
         self._phi.setflags(write=False)
         if start is not None:
@@ -131,8 +159,101 @@ class NavigationFunction:
 
     @property
     def grid(self) -> OccupancyGrid:
-        """The nominal map the function was built on."""
+        """The nominal map the function was built on (its frame; see :attr:`occupied`)."""
         return self._grid
+
+    @property
+    def occupied(self) -> NDArray[np.bool_]:
+        """Cells treated as occupied squares: the map's, and any added by :meth:`with_obstacles`."""
+        return self._occupied
+
+    def with_obstacles(self, occupied: NDArray[np.bool_]) -> NavigationFunction:
+        """φ with more occupied cells, repaired rather than rebuilt; equal to a rebuild.
+
+        The distance to the squares is recomputed in a window around the new cells (it only
+        falls, and only there can it fall below the growth radius); the cells newly blocked and
+        every reachable cell whose value was computed from them (their upwind shadow,
+        :func:`~qpshare.planning._repair.shadow`) are marched again from the unchanged cells
+        around them, and the cells that can no longer reach the goal get the off-plan penalty.
+        The time is proportional to the shadow, not to the map.  With a clearance cost (which
+        depends on the distance far from the new cells) or the 8-connected metric this rebuilds.
+
+        Args:
+            occupied: Cells to treat as occupied from now on (rows, cols), in addition to the
+                current ones.
+
+        Returns:
+            A new navigation function; this one is unchanged.
+
+        Raises:
+            GoalError: The goal cell is blocked now.
+        """
+        grid = self._grid
+        occ = np.asarray(occupied, dtype=bool)
+        if occ.shape != grid.shape:
+            raise ValueError(f"occupied: expected shape {grid.shape}, got {occ.shape}")
+        added = occ & ~self._occupied
+        if not added.any():
+            return self
+        merged = self._occupied | added
+        if self._weighted or self.metric != "eikonal":
+            grown = OccupancyGrid(merged, resolution=grid.resolution, origin=grid.origin)
+            weight, reach_d = self._clearance
+            return NavigationFunction(
+                grown,
+                self._goal,
+                robot_radius=self._radius,
+                margin=self._margin,
+                clearance_weight=weight,
+                clearance_distance=reach_d,
+                metric=self.metric,
+            )
+        res = grid.resolution
+        grow = self._radius + self._margin
+        k = int(math.ceil(grow / res)) + 1
+        rows, cols = grid.shape
+        rr, cc = np.nonzero(added)
+        r0, r1 = max(int(rr.min()) - k, 0), min(int(rr.max()) + k + 1, rows)
+        c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
+        e0, e1 = max(r0 - k, 0), min(r1 + k, rows)
+        f0, f1 = max(c0 - k, 0), min(c1 + k, cols)
+        window = np.sqrt(_edt.squared_box_edt(np.ascontiguousarray(merged[e0:e1, f0:f1]))) * res
+        distance = self._distance.copy()
+        inner = distance[r0:r1, c0:c1]
+        np.minimum(inner, window[r0 - e0 : r1 - e0, c0 - f0 : c1 - f0], out=inner)
+        blocked = self._blocked.copy()
+        newly = (inner <= grow + 1e-9 * res) & ~blocked[r0:r1, c0:c1]
+        blocked[r0:r1, c0:c1] |= newly
+        if blocked[self._goal_cell]:
+            raise GoalError(f"goal {self._goal} is blocked by the new obstacles")
+        nr, nc = np.nonzero(newly)
+        seeds = (nr + r0) * cols + (nc + c0)
+        t = self._phi.copy()  # in metres: every cost below is scaled by the resolution
+        reach = self._reachable.copy()
+        seeds = seeds[reach.reshape(-1)[seeds]].astype(np.int64)
+        shade = _repair.shadow(t, reach, self._cost, seeds, res)
+        redo = np.concatenate([seeds, shade])
+        flat_t = t.reshape(-1)
+        flat_reach = reach.reshape(-1)
+        flat_reach[redo] = False
+        flat_t[redo] = np.inf
+        if len(shade):
+            _repair.march(t, reach, blocked, self._cost, shade, res)
+        done = np.isfinite(flat_t[redo])
+        lost = redo[~done]
+        flat_reach[redo] = done
+        out = copy.copy(self)
+        out._phi_max = max(self._phi_max, float(flat_t[redo[done]].max(initial=0.0)))
+        if len(lost):
+            _repair.penalise(t, lost, out._phi_max + res)
+        out._occupied = merged
+        distance.setflags(write=False)
+        out._distance = distance
+        out._blocked = blocked
+        out._reachable = reach
+        t.setflags(write=False)
+        out._phi = t
+        return out
 
     @property
     def goal(self) -> tuple[float, float]:
@@ -143,6 +264,16 @@ class NavigationFunction:
     def robot_radius(self) -> float:
         """Radius by which obstacles were grown [m]."""
         return self._radius
+
+    @property
+    def margin(self) -> float:
+        """Clearance kept beyond the robot radius [m]."""
+        return self._margin
+
+    @property
+    def distance(self) -> NDArray[np.float64]:
+        """Distance from every cell centre to the nearest occupied square [m]; read-only."""
+        return self._distance
 
     @property
     def values(self) -> NDArray[np.float64]:
@@ -156,7 +287,7 @@ class NavigationFunction:
 
     @property
     def blocked(self) -> NDArray[np.bool_]:
-        """Cells inside obstacles grown by the robot radius."""
+        """Cells within the robot radius plus the margin of an occupied square."""
         return self._blocked
 
     @property
@@ -296,15 +427,3 @@ class NavigationFunction:
             self._grid.resolution,
         )
         return self._grid.grid_to_world(path)
-
-
-def _touches(mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
-    """Cells with an 8-neighbour in ``mask``."""
-    padded = np.pad(mask, 1)
-    out = np.zeros(mask.shape, dtype=bool)
-    rows, cols = mask.shape
-    for dr in (-1, 0, 1):
-        for dc in (-1, 0, 1):
-            if dr or dc:
-                out |= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
-    return out

@@ -26,7 +26,7 @@ _NAMES = {
     "Crowd": ".people",
     "COORDINATORS": ".scenarios",
     "doorway_formation": ".groups",
-    "Episode": ".simulator",
+    "Episode": ".episode",
     "Fleet": ".fleet",
     "FleetEpisode": ".fleet",
     "follow_companion": ".groups",
@@ -36,7 +36,7 @@ _NAMES = {
     "IRSensors": ".sensors",
     "Laser": ".sensors",
     "load_scenario": ".scenarios",
-    "LOG_COLUMNS": ".simulator",
+    "LOG_COLUMNS": ".episode",
     "make_coordinator": ".scenarios",
     "Motion": ".world",
     "Noisy": ".users",
@@ -113,6 +113,7 @@ __all__ = [
 __getattr__, __dir__ = lazy_exports(__name__, _NAMES)
 
 if TYPE_CHECKING:
+    from qpshare.sim.episode import LOG_COLUMNS, Episode
     from qpshare.sim.fleet import ChairSpec, Companion, Fleet, FleetEpisode
     from qpshare.sim.groups import (
         COMPANION_MAPS,
@@ -136,7 +137,7 @@ if TYPE_CHECKING:
         resolve_shared_map,
     )
     from qpshare.sim.sensors import IRSensors, Laser, cast
-    from qpshare.sim.simulator import DEFAULT_STALL_TIME, LOG_COLUMNS, Episode, Simulator
+    from qpshare.sim.simulator import DEFAULT_STALL_TIME, Simulator
     from qpshare.sim.users import (
         Autonomous,
         Careless,

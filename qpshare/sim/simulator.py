@@ -8,12 +8,10 @@ tick, and log.
 
 from __future__ import annotations
 
-import csv
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -25,91 +23,24 @@ from qpshare.control.constraints import GoalConstraint, ObstacleConstraint
 from qpshare.control.coordinators import Coordinator
 from qpshare.control.memory import ReturnMemory
 from qpshare.control.scan import Scan
+from qpshare.control.sensing import DEFAULT_POLICY, SensorPolicy
 from qpshare.control.tick import Agent, Decision, Mode, Tick
-from qpshare.jsonio import write_json
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.planning.replan import Replanner
 from qpshare.sim.contact import at_fault, contact_normal
+from qpshare.sim.episode import LOG_COLUMNS, MODES, TIMING_COLUMNS, Episode
 from qpshare.sim.people import Body, Crowd
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.users import Autonomous, Observation, User
 from qpshare.sim.world import World
 
-__all__ = ["DEFAULT_STALL_TIME", "LOG_COLUMNS", "Episode", "Simulator"]
+__all__ = ["DEFAULT_STALL_TIME", "LOG_COLUMNS", "MODES", "TIMING_COLUMNS", "Episode", "Simulator"]
 
-LOG_COLUMNS = (
-    "time",
-    "x",
-    "y",
-    "theta",
-    "qx",
-    "qy",
-    "uhx",
-    "uhy",
-    "ux",
-    "uy",
-    "v_cmd",
-    "omega_cmd",
-    "v",
-    "omega",
-    "mode",
-    "n_active",
-    "n_rows",
-    "clearance",
-    "violated",
-    "violation",
-    "phi",
-    "slack",
-    "t_sense",
-    "t_gradient",
-    "t_decide",
-)
-TIMING_COLUMNS = ("t_sense", "t_gradient", "t_decide")
 DEFAULT_STALL_TIME = 10.0
 """The stall rule of the scenarios and the study: no 5 cm of progress in this long [s]."""
-MODES = tuple(m.value for m in Mode)
-
-
-@dataclass
-class Episode:
-    """The log and metrics of one episode.
-
-    The same seed gives the same log bit for bit, except the wall-clock columns
-    (:data:`TIMING_COLUMNS`), which measure this machine rather than the episode.
-
-    Attributes:
-        log: Column name to array, one entry per tick (``mode`` holds :data:`MODES` indices).
-        metrics: Summary figures (see :meth:`Simulator.run`).
-        seed: The seed of the episode.
-    """
-
-    log: dict[str, NDArray[np.float64]]
-    metrics: dict[str, Any]
-    seed: int | None = None
-
-    def modes(self) -> list[str]:
-        """Mode name of every tick."""
-        return [MODES[int(i)] for i in self.log["mode"]]
-
-    def to_csv(self, path: str | Path) -> Path:
-        """Write the log as CSV (mode as its name)."""
-        out = Path(path)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        names = self.modes()
-        with out.open("w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(LOG_COLUMNS)
-            for i in range(len(names)):
-                w.writerow(
-                    [names[i] if c == "mode" else repr(float(self.log[c][i])) for c in LOG_COLUMNS]
-                )
-        return out
-
-    def to_json(self, path: str | Path, include_log: bool = False) -> Path:
-        """Write the metrics (and optionally the log) as strict JSON (undefined values are null)."""
-        data: dict[str, Any] = {"seed": self.seed, "metrics": self.metrics}
-        if include_log:
-            data["log"] = {c: self.log[c] for c in LOG_COLUMNS}
-        return write_json(path, data)
+_OPEN_SPACE = SensorPolicy(blank_range=math.inf)
+"""The sensor checks where the static map puts nothing within the laser's range."""
+_NO_GOAL = (Mode.IDLE, Mode.MANUAL)
 
 
 def _descent_direction(gradient: NDArray[np.float64] | None) -> NDArray[np.float64] | None:
@@ -154,6 +85,9 @@ class Simulator:
         people: People moved by the social force (their bodies must be obstacles of the
             world); the simulator resets them and moves them after each tick, the chair among
             the bodies they avoid.  None: no such people.
+        planner: The mapping layer and replanned navigation function; when given, the memory
+            keeps only the returns the static map does not explain, the static and layer
+            squares near the chair join them, and ``nav`` supplies only the goal and the metrics.
     """
 
     world: World
@@ -174,6 +108,7 @@ class Simulator:
     stall_time: float | None = None
     agents: Callable[[float], Sequence[Agent]] | None = None
     people: Crowd | None = None
+    planner: Replanner | None = None
 
     def __post_init__(self) -> None:
         self.last_scan: Scan | None = None
@@ -185,6 +120,7 @@ class Simulator:
         self._phi_limit = float(getattr(self.coordinator, "phi_limit", 2.0 * math.pi / 3.0))
         self._obstacle_rows = ObstacleConstraint(self.chair, self._delta)
         self._goal_rows = GoalConstraint(self._phi_limit)
+        self._static_world = World(self.world.grid)
         self.reset(seed=None)
 
     # ------------------------------------------------------------------ state
@@ -220,6 +156,8 @@ class Simulator:
         reset = getattr(self.coordinator, "reset", None)
         if callable(reset):
             reset()  # a backend benched in the last episode gets another chance
+        if self.planner is not None:
+            self.planner.reset()
         self.done = False
         self.reason = ""
         return self.observation()
@@ -272,19 +210,28 @@ class Simulator:
         ir = self.ir.scan(self.world, pose, self.time, self._rng_sensors)
         returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
         q = self.q
+        if self.planner is not None:  # the memory keeps only what the static map does not explain
+            self.planner.update((laser, ir), q, self.time)
+            returns = self.planner.costmap.returns
         if self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)
+        if self.planner is not None:
+            returns = np.vstack([returns, self.planner.squares(q)])
         t1 = time.perf_counter()
         gradient = None
         phi = math.nan
         speed = self.goal_speed or self.chair.v_max
-        if self.nav is not None:
+        if self.planner is not None:
+            phi, gradient = self.planner.evaluate(q)
+        elif self.nav is not None:
             phi, gradient = self.nav.evaluate_point(float(q[0]), float(q[1]))
+        if gradient is not None:
             speed = speed * min(1.0, max(0.15, phi / self.slow_radius))
         t2 = time.perf_counter()
         obs = Observation(self.time, pose, q, _descent_direction(gradient))
         stick = self.user.command(obs)
         tick = build_tick(
+            policy=self._policy(laser, pose),
             q=q,
             theta=self.state.theta,
             chair=self.chair,
@@ -301,6 +248,8 @@ class Simulator:
             agents=() if self.agents is None else self.agents(self.time),
         )
         decision = self.coordinator.decide(tick)
+        if self.planner is not None and self.planner.no_path and decision.mode in _NO_GOAL:
+            decision = replace(decision, mode=Mode.NO_PATH)
         t3 = time.perf_counter()
         self.last_scan, self.last_tick, self.last_decision = laser, tick, decision
         nu = apply_limits(decision.nu, self.state.nu, self.chair, self.dt)
@@ -339,6 +288,20 @@ class Simulator:
             ]
         )
         return decision
+
+    def _policy(self, laser: Scan, pose: NDArray[np.float64]) -> SensorPolicy:
+        """The sensor checks for this tick's scans.
+
+        A laser that sees nothing in any beam is taken for a dead one, unless the static map
+        itself puts nothing within its range there (an open hall): the chair's map says what a
+        working laser must see.
+        """
+        if np.any(np.isfinite(laser.ranges)) or laser.range_max < DEFAULT_POLICY.blank_range:
+            return DEFAULT_POLICY
+        expected = self.laser.scan(self._static_world, pose, self.time, None)
+        if np.any(np.isfinite(expected.ranges)):
+            return DEFAULT_POLICY
+        return _OPEN_SPACE
 
     def move(self) -> None:
         """Second phase of a tick: integrate the command of :meth:`decide` over the tick."""

@@ -7,7 +7,7 @@ from pathlib import Path
 import yaml
 
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
-from qpshare.planning.grid import load_map
+from qpshare.planning.mapfile import load_map
 from qpshare.sim.scenarios import BUILTIN_SCENARIOS, COORDINATORS, Scenario, load_scenario
 
 from ..mapinfo import map_info

@@ -19,7 +19,8 @@ from numpy.typing import NDArray
 from qpshare.control.chair import ChairParams
 from qpshare.errors import GoalError, QPShareError
 from qpshare.planning.builtin_maps import builtin_map
-from qpshare.planning.grid import OccupancyGrid, load_map
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.mapfile import load_map
 from qpshare.planning.navigation import NavigationFunction
 from qpshare.sim.scenarios import resolve_shared_map
 from qpshare.sim.simulator import DEFAULT_STALL_TIME

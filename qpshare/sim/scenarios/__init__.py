@@ -21,8 +21,11 @@ from numpy.typing import NDArray
 from qpshare.control.chair import ChairParams, ChairState
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
-from qpshare.planning.grid import OccupancyGrid, load_map
-from qpshare.planning.navigation import NavigationFunction
+from qpshare.planning.costmap import Costmap
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.mapfile import load_map
+from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+from qpshare.planning.replan import Replanner
 from qpshare.sim.people import Crowd, Person
 from qpshare.sim.scenarios.fields import Fields, yaml_problem
 from qpshare.sim.scenarios.parts import (
@@ -35,6 +38,7 @@ from qpshare.sim.scenarios.parts import (
     one_line,
     resolve_shared_map,
     social_walkers,
+    uses_map,
 )
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import DEFAULT_STALL_TIME, Simulator
@@ -138,6 +142,7 @@ class Scenario:
                 self.grid,
                 self.goal,
                 robot_radius=self.chair.radius,
+                margin=DEFAULT_MARGIN,
                 start=q0,
                 clearance_weight=self.clearance_weight,
                 clearance_distance=self.clearance_distance,
@@ -164,11 +169,23 @@ class Scenario:
         world = World(self.grid, [*self.obstacles, *(crowd.obstacles if crowd else ())])
         user = make_user(Fields(self.user_spec, where, "user"))
         coordinator = make_coordinator(self.coordinator_spec, self.chair, where)
+        nav = self.navigation()
+        planner = None
+        if nav is not None and uses_map(self.coordinator_spec):
+            costmap = Costmap(self.grid, noise_std=max(self.laser.noise_std, self.ir.noise_std))
+            planner = Replanner(
+                self.grid,
+                nav.goal,
+                robot_radius=nav.robot_radius,
+                margin=nav.margin,
+                costmap=costmap,
+                nav=nav,
+            )
         return Simulator(
             world,
             coordinator,
             self.start,
-            self.navigation(),
+            nav,
             user,
             self.chair,
             self.laser,
@@ -179,6 +196,7 @@ class Scenario:
             self.goal_speed,
             stall_time=self.stall_time,
             people=crowd,
+            planner=planner,
         )
 
 

@@ -14,6 +14,7 @@ from qpshare.control.constraints import DEFAULT_C_MIN
 from qpshare.control.coordinators import Coordinator, PaperCoordinator, QPCoordinator
 from qpshare.errors import MapError, ScenarioError, SolverError
 from qpshare.planning.grid import OccupancyGrid
+from qpshare.planning.navigation import DEFAULT_MARGIN
 from qpshare.sim.contact import nearest_wall_point
 from qpshare.sim.people import Person
 from qpshare.sim.scenarios.fields import Fields
@@ -39,6 +40,7 @@ __all__ = [
     "one_line",
     "resolve_shared_map",
     "social_walkers",
+    "uses_map",
 ]
 
 _CHECKOUT = Path(__file__).resolve().parents[3]
@@ -48,11 +50,33 @@ COORDINATORS: dict[str, dict[str, Any]] = {
     "qp-paper": {"type": "qp", "stop_rule": "paper"},
     "qp-limits": {"type": "qp", "stop_rule": "paper", "speed_limits": True},
     "qp-barrier": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5},
-    "qp": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5, "speed_limits": True},
+    "qp-nomap": {"type": "qp", "stop_rule": "none", "barrier_gain": 1.5, "speed_limits": True},
+    "paper+map": {"type": "paper", "map": True},
+    "qp+map": {
+        "type": "qp",
+        "stop_rule": "none",
+        "barrier_gain": 1.5,
+        "speed_limits": True,
+        "c_min": DEFAULT_MARGIN / 2.0,
+        "map": True,
+    },
 }
 """Named coordinator settings: the paper's heuristic; the QP with the paper's rows (its special
 case); the same with the chair's speed and acceleration limits as rows; the QP with barrier rows;
-and the default ``qp``, barrier rows and the chair's limits together."""
+``qp-nomap``, barrier rows and the chair's limits together; and ``paper+map`` and ``qp+map``, the
+paper's heuristic and ``qp-nomap`` on the mapping layer with replanning
+(:class:`~qpshare.planning.replan.Replanner`).  ``qp+map`` keeps half the plan's margin as its
+barrier clearance ``c_min`` (0.01 m): with the default 0.05 m a 0.8 m door, 0.05 m a side for the
+0.7 m chair, is approached only asymptotically and never passed, and a ``c_min`` equal to the
+margin does the same wherever the plan runs at exactly the margin; the layer keeps range noise out
+of the rows near known walls, which is what the larger ``c_min`` guarded against.  The default
+``qp`` is ``qp+map``."""
+COORDINATORS["qp"] = dict(COORDINATORS["qp+map"])
+
+
+def uses_map(spec: dict[str, Any]) -> bool:
+    """Whether a coordinator mapping asks for the mapping layer and replanning (``map: true``)."""
+    return bool(spec.get("map", False))
 
 
 def resolve_shared_map(rel: str) -> Path:
@@ -189,7 +213,8 @@ def make_coordinator(
 
     Args:
         spec: ``type`` ("paper" or "qp") and the coordinator's keyword arguments; the limits are
-            in degrees (``phi_limit_deg``, ``gamma_limit_deg``).
+            in degrees (``phi_limit_deg``, ``gamma_limit_deg``); ``map`` (see :func:`uses_map`)
+            is for the simulator.
         chair: The chair.
         where: File name for error messages.
 
@@ -201,7 +226,8 @@ def make_coordinator(
     """
     f = Fields(spec, where, "coordinator")
     kind = f.string("type", "qp", ("paper", "qp"))
-    paper_keys = {"type", "delta", "phi_limit_deg", "gamma_limit_deg"}
+    paper_keys = {"type", "delta", "phi_limit_deg", "gamma_limit_deg", "map"}
+    f.boolean("map", False)
     qp_keys = paper_keys | {"stop_rule", "speed_limits", "barrier_gain", "c_min", "backend"}
     f.known(paper_keys if kind == "paper" else qp_keys)
     kw: dict[str, Any] = {"delta": f.number("delta", 0.5, positive=True), "chair": chair}

@@ -9,7 +9,7 @@ obstacles:
   - circle: {center: [30.0, 20.4], radius: 0.2}
   - circle: {center: [40.0, 21.55], radius: 0.25, velocity: [-0.4, 0.0]}
 user: {type: autonomous}
-coordinator: {type: qp, stop_rule: none, barrier_gain: 1.5, speed_limits: true}
+coordinator: {type: qp, stop_rule: none, barrier_gain: 1.5, speed_limits: true, c_min: 0.01, map: true}
 navigation: {clearance_weight: 2.0, clearance_distance: 0.8}
 tick: 0.05
 duration: 90
