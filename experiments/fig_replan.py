@@ -23,12 +23,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import parser, report
 
 from qpshare.apps.plotting import draw_map, draw_obstacles, draw_path_by_mode, save_figure
-from qpshare.control.chair import ChairParams, ChairState
-from qpshare.planning.costmap import Costmap
+from qpshare.control.chair import ChairParams
 from qpshare.planning.grid import OccupancyGrid
-from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
-from qpshare.planning.replan import Replanner
-from qpshare.sim.scenarios.parts import COORDINATORS, make_coordinator
+from qpshare.sim.scenarios import Scenario
+from qpshare.sim.scenarios.parts import COORDINATORS
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.world import Circle, World
@@ -62,25 +60,21 @@ def simulate(
     noise: float,
 ) -> Simulator:
     """A simulator of the run (with a Replanner for the map variants)."""
-    chair = ChairParams()
-    q0 = ChairState(*start).q(chair.d)
-    nav = NavigationFunction(grid, goal, robot_radius=chair.radius, margin=DEFAULT_MARGIN, start=q0)
-    planner = None
-    if COORDINATORS[name].get("map"):
-        planner = Replanner(
-            grid, goal, robot_radius=chair.radius, costmap=Costmap(grid, noise_std=noise), nav=nav
-        )
-    return Simulator(
-        world,
-        make_coordinator(COORDINATORS[name], chair),
-        start,
-        nav,
+    return Scenario(
+        name=name,
+        description="",
+        grid=grid,
+        start=start,
+        goal=goal,
+        chair=ChairParams(),
+        obstacles=list(world.obstacles),
+        user_spec={"type": "autonomous"},
+        coordinator_spec=dict(COORDINATORS[name]),
         laser=Laser(noise_std=noise),
         ir=IRSensors(noise_std=noise),
-        stall_time=10.0,
         duration=60.0,
-        planner=planner,
-    )
+        stall_time=10.0,
+    ).simulator()
 
 
 def main() -> None:

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from qpshare import GoalError, OccupancyGrid, load_map
-from qpshare.control.chair import ChairParams, ChairState
+from qpshare.control.chair import ChairParams
 from qpshare.control.scan import Scan
 from qpshare.control.tick import Mode
 from qpshare.planning.builtin_maps import builtin_map
 from qpshare.planning.costmap import Costmap
 from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
-from qpshare.planning.replan import Replanner
-from qpshare.sim.scenarios.parts import COORDINATORS, make_coordinator
+from qpshare.sim.scenarios import Scenario
+from qpshare.sim.scenarios.parts import COORDINATORS
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.world import Circle, World
@@ -98,25 +98,21 @@ def _door_grid(width_cells: int) -> OccupancyGrid:
 
 
 def _sim(grid: OccupancyGrid, world: World, name: str, start, goal, noise: float) -> Simulator:  # type: ignore[no-untyped-def]
-    chair = ChairParams()
-    q0 = ChairState(*start).q(chair.d)
-    nav = NavigationFunction(grid, goal, robot_radius=chair.radius, margin=DEFAULT_MARGIN, start=q0)
-    planner = None
-    if COORDINATORS[name].get("map"):
-        planner = Replanner(
-            grid, goal, robot_radius=chair.radius, costmap=Costmap(grid, noise_std=noise), nav=nav
-        )
-    return Simulator(
-        world,
-        make_coordinator(COORDINATORS[name], chair),
-        start,
-        nav,
+    return Scenario(
+        name=name,
+        description="",
+        grid=grid,
+        start=start,
+        goal=goal,
+        chair=ChairParams(),
+        obstacles=list(world.obstacles),
+        user_spec={"type": "autonomous"},
+        coordinator_spec=dict(COORDINATORS[name]),
         laser=Laser(noise_std=noise),
         ir=IRSensors(noise_std=noise),
-        stall_time=10.0,
         duration=40.0,
-        planner=planner,
-    )
+        stall_time=10.0,
+    ).simulator()
 
 
 def test_a_door_ten_centimetres_wider_than_the_chair_passes_under_2_cm_of_noise() -> None:
@@ -220,7 +216,7 @@ def test_repairing_phi_after_new_obstacles_equals_a_rebuild() -> None:
 
 
 def test_bench_replan_times_the_repair_the_rebuild_and_scipy() -> None:
-    from qpshare.apps.bench_replan import bench_replan
+    from qpshare.apps.bench.replan import bench_replan
     from qpshare.errors import MapError
     from qpshare.sim.scenarios import resolve_shared_map
 

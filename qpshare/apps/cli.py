@@ -292,6 +292,11 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from qpshare.apps.replay.bench import bench_replay, bench_report
 
         print(bench_report(bench_replay()))
+    if args.what in ("replan", "all"):
+        _measuring("replanning after a new obstacle")
+        from qpshare.apps.bench.replan import report
+
+        print(report())
     return 0
 
 
@@ -302,6 +307,7 @@ BENCHMARKS = {
     "behaviours": "behaviour rows, symbolic and by hand, and decisions with behaviours",
     "tick": "the parts of one control tick of a scenario",
     "replay": "replaying a 361-beam CARMEN log: parse, tick and decision, in scans per second",
+    "replan": "repairing phi after a new obstacle on nav2_warehouse against a rebuild and scipy",
 }
 
 

@@ -25,10 +25,9 @@ from numpy.typing import NDArray
 
 
 @njit(cache=True)
-def _edt_1d(
-    f: NDArray[np.float64], out: NDArray[np.float64], v: NDArray[np.int64], z: NDArray[np.float64]
-) -> None:
-    # Felzenszwalb & Huttenlocher (2012): lower envelope of parabolas rooted at finite f only.
+def _envelope(f: NDArray[np.float64], v: NDArray[np.int64], z: NDArray[np.float64]) -> int:
+    # Felzenszwalb & Huttenlocher (2012): the lower envelope of the parabolas rooted at finite f;
+    # v holds their roots, z the boundaries between them.  Returns the last index, -1 for none.
     n = f.shape[0]
     k = -1
     for q in range(n):
@@ -50,50 +49,32 @@ def _edt_1d(
             p = v[k - 1]
             z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
         z[k + 1] = np.inf
-    if k < 0:
-        for q in range(n):
-            out[q] = np.inf
-        return
-    j = 0
-    for q in range(n):
-        while z[j + 1] < q:
-            j += 1
-        p = v[j]
-        out[q] = (q - p) * (q - p) + f[p]
+    return k
 
 
 @njit(cache=True)
-def _box_1d(
-    f: NDArray[np.float64], out: NDArray[np.float64], v: NDArray[np.int64], z: NDArray[np.float64]
+def _line(
+    f: NDArray[np.float64],
+    out: NDArray[np.float64],
+    v: NDArray[np.int64],
+    z: NDArray[np.float64],
+    box: bool,
 ) -> None:
-    # min over p of f[p] + g(q - p) with g(0) = 0, g(n) = (|n| - 1/2)^2: the envelope at q -/+ 1/2.
+    # Centres: min over p of f[p] + (q - p)^2.  Boxes: min over p of f[p] + g(q - p) with
+    # g(0) = 0, g(n) = (|n| - 1/2)^2, the envelope read at q -/+ 1/2 and f[q] itself.
     n = f.shape[0]
-    k = -1
-    for q in range(n):
-        if not math.isfinite(f[q]):
-            continue
-        fq = f[q] + q * q
-        while k >= 0:
-            p = v[k]
-            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-            if s <= z[k]:
-                k -= 1
-            else:
-                break
-        k += 1
-        v[k] = q
-        if k == 0:
-            z[k] = -np.inf
-        else:
-            p = v[k - 1]
-            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-        z[k + 1] = np.inf
-    if k < 0:
+    if _envelope(f, v, z) < 0:
         for q in range(n):
             out[q] = np.inf
         return
     j = 0
     for q in range(n):
+        if not box:
+            while z[j + 1] < q:
+                j += 1
+            p = v[j]
+            out[q] = (q - p) * (q - p) + f[p]
+            continue
         x = q - 0.5
         while z[j + 1] < x:
             j += 1
@@ -103,15 +84,30 @@ def _box_1d(
         while z[j + 1] < x:
             j += 1
         p = v[j]
-        other = (x - p) * (x - p) + f[p]
-        if other < best:
-            best = other
-        if f[q] < best:
-            best = f[q]
+        best = min(best, (x - p) * (x - p) + f[p], f[q])
         out[q] = best
 
 
 @njit(cache=True, parallel=True)
+def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
+    rows, cols = features.shape
+    first = np.empty((cols, rows))
+    for c in prange(cols):
+        f = np.empty(rows)
+        v = np.empty(rows, dtype=np.int64)
+        z = np.empty(rows + 1)
+        for r in range(rows):
+            f[r] = 0.0 if features[r, c] else np.inf
+        _line(f, first[c], v, z, box)
+    across = np.ascontiguousarray(first.T)
+    out = np.empty((rows, cols))
+    for r in prange(rows):
+        v = np.empty(cols, dtype=np.int64)
+        z = np.empty(cols + 1)
+        _line(across[r], out[r], v, z, box)
+    return out
+
+
 def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     """Exact squared distance from every cell centre to the nearest True cell's square [cells²].
 
@@ -121,25 +117,10 @@ def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     Returns:
         Float array (rows, cols): 0 on True cells, ``inf`` everywhere when there is none.
     """
-    rows, cols = features.shape
-    first = np.empty((cols, rows))
-    for c in prange(cols):
-        f = np.empty(rows)
-        v = np.empty(rows, dtype=np.int64)
-        z = np.empty(rows + 1)
-        for r in range(rows):
-            f[r] = 0.0 if features[r, c] else np.inf
-        _box_1d(f, first[c], v, z)
-    across = np.ascontiguousarray(first.T)
-    out = np.empty((rows, cols))
-    for r in prange(rows):
-        v = np.empty(cols, dtype=np.int64)
-        z = np.empty(cols + 1)
-        _box_1d(across[r], out[r], v, z)
+    out: NDArray[np.float64] = _two_pass(features, True)
     return out
 
 
-@njit(cache=True, parallel=True)
 def squared_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     """Exact squared Euclidean distance from every cell to the nearest True cell [cells²].
 
@@ -149,21 +130,7 @@ def squared_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     Returns:
         Float array (rows, cols); ``inf`` everywhere when there is no True cell.
     """
-    rows, cols = features.shape
-    first = np.empty((cols, rows))
-    for c in prange(cols):
-        f = np.empty(rows)
-        v = np.empty(rows, dtype=np.int64)
-        z = np.empty(rows + 1)
-        for r in range(rows):
-            f[r] = 0.0 if features[r, c] else np.inf
-        _edt_1d(f, first[c], v, z)
-    across = np.ascontiguousarray(first.T)
-    out = np.empty((rows, cols))
-    for r in prange(rows):
-        v = np.empty(cols, dtype=np.int64)
-        z = np.empty(cols + 1)
-        _edt_1d(across[r], out[r], v, z)
+    out: NDArray[np.float64] = _two_pass(features, False)
     return out
 
 
@@ -177,27 +144,7 @@ def _nearest_1d(
 ) -> None:
     # The envelope of parabolas rooted at finite f, with the root each query point takes.
     n = f.shape[0]
-    k = -1
-    for q in range(n):
-        if not math.isfinite(f[q]):
-            continue
-        fq = f[q] + q * q
-        while k >= 0:
-            p = v[k]
-            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-            if s <= z[k]:
-                k -= 1
-            else:
-                break
-        k += 1
-        v[k] = q
-        if k == 0:
-            z[k] = -np.inf
-        else:
-            p = v[k - 1]
-            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-        z[k + 1] = np.inf
-    if k < 0:
+    if _envelope(f, v, z) < 0:
         for q in range(n):
             out[q] = np.inf
             arg[q] = -1

@@ -12,14 +12,14 @@ the planner geometry change in the same run.
 from __future__ import annotations
 
 import statistics
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.sparse import csgraph
 
-from qpshare.apps.bench import random_rect_grid
+from qpshare.apps.bench.cases import random_rect_grid
+from qpshare.apps.bench.timing import time_call
 from qpshare.errors import GoalError
 from qpshare.planning import _edt, _repair, _wavefront
 from qpshare.planning.grid import OccupancyGrid
@@ -28,7 +28,7 @@ from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
 from qpshare.reference import grid_graph
 from qpshare.sim.scenarios import resolve_shared_map
 
-__all__ = ["ReplanBenchmark", "bench_build", "bench_build_parts", "bench_replan", "time_call"]
+__all__ = ["ReplanBenchmark", "bench_build", "bench_build_parts", "bench_replan", "report"]
 
 
 @dataclass(frozen=True)
@@ -60,16 +60,6 @@ class ReplanBenchmark:
 def _disc(shape: tuple[int, int], cell: np.ndarray, radius_cells: float) -> np.ndarray:
     rows, cols = np.ogrid[: shape[0], : shape[1]]
     out: np.ndarray = (rows - cell[0]) ** 2 + (cols - cell[1]) ** 2 <= radius_cells**2
-    return out
-
-
-def time_call(fn: Callable[[], object], repeats: int) -> list[float]:
-    """Wall-clock times of ``repeats`` calls [s]."""
-    out = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out.append(time.perf_counter() - t0)
     return out
 
 
@@ -212,9 +202,14 @@ def bench_build_parts(size: int = 2000, seed: int = 0) -> dict[str, float]:
     return out
 
 
-if __name__ == "__main__":
-    print(bench_replan().report())
+def report() -> str:
+    """What ``qpshare bench replan`` prints: the replanning benchmark, the full build, its parts."""
     times = bench_build()
-    print(f"full build at 2000 x 2000: median {statistics.median(times):.3f} s (target <= 0.25 s)")
-    for name, value in bench_build_parts().items():
-        print(f"  part {name:26s}: median {value:.3f} s")
+    lines = [
+        bench_replan().report(),
+        f"full build at 2000 x 2000: median {statistics.median(times):.3f} s (target <= 0.25 s)",
+    ]
+    lines += [
+        f"  part {name:26s}: median {value:.3f} s" for name, value in bench_build_parts().items()
+    ]
+    return "\n".join(lines)
