@@ -178,6 +178,8 @@ class Scenario:
                 nav.goal,
                 robot_radius=nav.robot_radius,
                 margin=nav.margin,
+                clearance_weight=self.clearance_weight,
+                clearance_distance=self.clearance_distance,
                 costmap=costmap,
                 nav=nav,
             )
