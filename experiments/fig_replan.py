@@ -23,11 +23,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import parser, report
 
 from qpshare.apps.plotting import draw_map, draw_obstacles, draw_path_by_mode, save_figure
-from qpshare.control.chair import ChairParams
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim.scenarios import Scenario
-from qpshare.sim.scenarios.parts import COORDINATORS
-from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.world import Circle, World
 
@@ -60,21 +57,10 @@ def simulate(
     noise: float,
 ) -> Simulator:
     """A simulator of the run (with a Replanner for the map variants)."""
-    return Scenario(
-        name=name,
-        description="",
-        grid=grid,
-        start=start,
-        goal=goal,
-        chair=ChairParams(),
-        obstacles=list(world.obstacles),
-        user_spec={"type": "autonomous"},
-        coordinator_spec=dict(COORDINATORS[name]),
-        laser=Laser(noise_std=noise),
-        ir=IRSensors(noise_std=noise),
-        duration=60.0,
-        stall_time=10.0,
-    ).simulator()
+    scenario = Scenario.autonomous(
+        grid, start, goal, name, obstacles=world.obstacles, noise=noise, duration=60.0
+    )
+    return scenario.simulator()
 
 
 def main() -> None:

@@ -16,8 +16,7 @@ from qpshare.planning.builtin_maps import builtin_map
 from qpshare.planning.costmap import Costmap
 from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
 from qpshare.sim.scenarios import Scenario
-from qpshare.sim.scenarios.parts import COORDINATORS
-from qpshare.sim.sensors import IRSensors, Laser
+from qpshare.sim.sensors import Laser
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.world import Circle, World
 
@@ -98,21 +97,10 @@ def _door_grid(width_cells: int) -> OccupancyGrid:
 
 
 def _sim(grid: OccupancyGrid, world: World, name: str, start, goal, noise: float) -> Simulator:  # type: ignore[no-untyped-def]
-    return Scenario(
-        name=name,
-        description="",
-        grid=grid,
-        start=start,
-        goal=goal,
-        chair=ChairParams(),
-        obstacles=list(world.obstacles),
-        user_spec={"type": "autonomous"},
-        coordinator_spec=dict(COORDINATORS[name]),
-        laser=Laser(noise_std=noise),
-        ir=IRSensors(noise_std=noise),
-        duration=40.0,
-        stall_time=10.0,
-    ).simulator()
+    scenario = Scenario.autonomous(
+        grid, start, goal, name, obstacles=world.obstacles, noise=noise, duration=40.0
+    )
+    return scenario.simulator()
 
 
 def test_a_door_ten_centimetres_wider_than_the_chair_passes_under_2_cm_of_noise() -> None:

@@ -10,6 +10,7 @@ live beside this module (:data:`BUILTIN_SCENARIOS`).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -131,6 +132,47 @@ class Scenario:
     people: tuple[Person, ...] = ()
     inattentive: float = 0.0
     _nav: NavigationFunction | None = field(default=None, init=False, repr=False)
+
+    @classmethod
+    def autonomous(
+        cls,
+        grid: OccupancyGrid,
+        start: tuple[float, float, float],
+        goal: tuple[float, float],
+        coordinator: str,
+        *,
+        obstacles: Sequence[Circle | Polygon] = (),
+        noise: float = 0.0,
+        duration: float = 60.0,
+    ) -> Scenario:
+        """A scenario made in code: the autonomous user on a grid, a named coordinator.
+
+        Args:
+            grid: The map (nominal and true static).
+            start: Axle start pose (x [m], y [m], θ [rad]).
+            goal: Goal (x, y) [m].
+            coordinator: A name of :data:`COORDINATORS`.
+            obstacles: Unmodelled obstacles.
+            noise: Range noise of the laser and the IR sensors [m].
+            duration: Time limit [s].
+
+        Returns:
+            The scenario (its ``simulator()`` wires the mapping layer for the map variants).
+        """
+        return cls(
+            name=coordinator,
+            description="",
+            grid=grid,
+            start=start,
+            goal=goal,
+            chair=ChairParams(),
+            obstacles=list(obstacles),
+            user_spec={"type": "autonomous"},
+            coordinator_spec=dict(COORDINATORS[coordinator]),
+            laser=Laser(noise_std=noise),
+            ir=IRSensors(noise_std=noise),
+            duration=duration,
+        )
 
     def navigation(self) -> NavigationFunction | None:
         """The navigation function to the goal (built once), or None without a goal."""
