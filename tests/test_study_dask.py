@@ -101,21 +101,27 @@ def test_a_task_lost_with_its_worker_too_often_is_recorded_and_the_study_goes_on
             n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
         ) as c,
     ):
-        with distributed.Client(c) as client:
-            victim = next(iter(client.run(os.getpid).values()))
+        watcher = distributed.Client(c)
+        pids: dict[str, int] = watcher.run(os.getpid)
 
-        def kill_when_one_episode_is_in() -> None:
+        def kill_a_busy_worker_once_one_episode_is_in() -> None:
+            # the victim must hold a task: a worker killed idle loses nothing
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline:
                 if out.is_file() and len(out.read_text().splitlines()) > 1 + 4:
-                    os.kill(victim, signal.SIGKILL)
-                    return
+                    busy = [a for a, keys in watcher.processing().items() if keys and a in pids]
+                    if busy:
+                        os.kill(pids[busy[0]], signal.SIGKILL)
+                        return
                 time.sleep(0.02)
 
-        killer = threading.Thread(target=kill_when_one_episode_is_in)
+        killer = threading.Thread(target=kill_a_busy_worker_once_one_episode_is_in)
         killer.start()
-        run_study(out, scheduler=c.scheduler_address, **kw)
-        killer.join()
+        try:
+            run_study(out, scheduler=c.scheduler_address, **kw)
+        finally:
+            killer.join()
+            watcher.close()
     rows = _rows(out)
     assert len(rows) == 2 * 2 * 2 * 2
     lost = [r for r in rows if r["error"]]
