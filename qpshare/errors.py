@@ -50,3 +50,8 @@ class InputError(QPShareError, ValueError):
     infinite pose) are not programming errors: the tick builder turns them into a safe decision
     with a flag instead (see :mod:`qpshare.control.tick`).
     """
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (for the one-line errors of files qpshare reads)."""
+    return " ".join(str(exc).split())

@@ -118,9 +118,9 @@ class SharedControlEnv(gym.Env[dict[str, NDArray[Any]], NDArray[np.float32]]):
         if safety_filter:
             filt = make_coordinator(COORDINATORS[coordinator], chair)
         else:
-            from qpshare.apps.drive.manual import PassThrough
+            from qpshare.control.coordinators_passthrough import PassThroughCoordinator
 
-            filt = PassThrough(chair)
+            filt = PassThroughCoordinator(chair, follow_plan=False)
         self.sim.coordinator = filt
         self.metadata = {**type(self).metadata, "render_fps": round(1.0 / self.sim.dt)}
         n = len(self.sim.laser.angles)

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image, UnidentifiedImageError
 
-from qpshare.errors import MapError
+from qpshare.errors import MapError, one_line
 
 __all__ = ["MAX_CELLS", "MAX_ORIGIN", "MAX_RESOLUTION", "MIN_RESOLUTION", "read_pixels"]
 
@@ -27,10 +27,6 @@ MAX_RESOLUTION = 1e3
 MAX_ORIGIN = 1e7
 """Largest |x| or |y| of a map's origin :func:`load_map` accepts [m] (beyond it, world points
 lose their centimetres in double precision)."""
-
-
-def one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split())
 
 
 def read_pixels(image_path: Path, where: Path) -> tuple[NDArray[np.uint8], bool]:

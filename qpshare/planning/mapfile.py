@@ -16,13 +16,12 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from qpshare.errors import MapError
+from qpshare.errors import MapError, one_line
 from qpshare.planning._image import (
     MAX_CELLS,
     MAX_ORIGIN,
     MAX_RESOLUTION,
     MIN_RESOLUTION,
-    one_line,
     read_pixels,
 )
 

@@ -27,6 +27,7 @@ __all__ = [
     "Tracked",
     "Waypoints",
     "World",
+    "obstacle_distance",
 ]
 
 
@@ -311,6 +312,26 @@ def _point_segment_distance(
     closest = a + t[:, None] * e
     out: NDArray[np.float64] = np.hypot(*(p - closest).T)
     return out
+
+
+def obstacle_distance(obstacle: Circle | Polygon, point: ArrayLike, t: float) -> float:
+    """Distance from a point to one unmodelled obstacle where it stands at time t [m].
+
+    Args:
+        obstacle: A circle or a polygon.
+        point: World point (x, y) [m].
+        t: Time [s].
+
+    Returns:
+        The distance, 0 inside the obstacle.
+    """
+    p = np.asarray(point, dtype=float).reshape(2)
+    if isinstance(obstacle, Circle):
+        return max(0.0, float(np.hypot(*(p - obstacle.center_at(t)))) - obstacle.radius)
+    v = obstacle.vertices_at(t)
+    if _point_in_polygon(p, v):
+        return 0.0
+    return float(_point_segment_distance(p, np.hstack([v, np.roll(v, -1, axis=0)])).min())
 
 
 class World:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from qpshare.control.coordinators import Coordinator
+from qpshare.control.coordinators_passthrough import PassThroughCoordinator
 from qpshare.control.tick import Decision
 from qpshare.errors import QPShareError
 from qpshare.planning.navigation import NavigationFunction
@@ -25,7 +26,6 @@ from qpshare.sim.simulator import Episode, Simulator
 from qpshare.sim.users import Observation
 
 from .events import STICK_KEYS, Event, StickState
-from .manual import PassThrough
 from .navbuild import NavBuild, NavSettings
 
 __all__ = ["NEXT_COORDINATOR_KEY", "DriveSession", "StickUser", "coordinator_names"]
@@ -148,7 +148,7 @@ class DriveSession:
         chair = self.scenario.chair
         coordinator: Coordinator
         if name == NONE:
-            coordinator = PassThrough(chair)
+            coordinator = PassThroughCoordinator(chair, follow_plan=False)
         elif name == "scenario":
             coordinator = make_coordinator(self.scenario.coordinator_spec, chair)
         else:

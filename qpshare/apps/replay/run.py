@@ -21,7 +21,6 @@ of the robot's disc:
 from __future__ import annotations
 
 import csv
-import json
 import math
 import time
 from collections.abc import Mapping
@@ -41,6 +40,7 @@ from qpshare.control.chair import ChairParams, J_inv, axle_from_sensor
 from qpshare.control.coordinators import Coordinator
 from qpshare.control.tick import Decision, Mode
 from qpshare.errors import QPShareError
+from qpshare.jsonio import write_json
 
 __all__ = ["COLUMNS", "MOVING", "ReplayResult", "make_replay_coordinator", "replay"]
 
@@ -113,19 +113,6 @@ def _stop_reason(decision: Decision) -> str:
     return "rows"
 
 
-def _finite(value: Any) -> Any:
-    """The value with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, Mapping):
-        return {str(k): _finite(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite(v) for v in value]
-    return value
-
-
 @dataclass
 class ReplayResult:
     """What a replay found.
@@ -165,10 +152,7 @@ class ReplayResult:
 
     def to_json(self, path: str | Path) -> Path:
         """Write ``summary.json`` (strict JSON: a value that is not finite is null)."""
-        p = Path(path)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(json.dumps(_finite(self.summary), indent=2, allow_nan=False) + "\n")
-        return p
+        return write_json(path, self.summary)
 
 
 @njit(cache=True)

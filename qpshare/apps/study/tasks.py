@@ -154,7 +154,7 @@ def _scenario(
     family: str, episode: int, base_seed: int, time_limit: float | None
 ) -> tuple[EpisodePlan, Scenario]:
     plan = plan_episode(family, episode, base_seed)
-    spec = dict(plan.spec, user={"type": "autonomous"})
+    spec = dict(plan.spec, user={"type": "autonomous"}, stall_time=STALL_TIME)
     if time_limit is not None:
         spec["duration"] = min(float(spec["duration"]), time_limit)
     base = load_scenario(spec)
@@ -192,9 +192,7 @@ def run_episode_task(task: EpisodeTask) -> list[dict[str, Any]]:
                 spec = {**COORDINATORS[name], **task.run_params(name)}
                 scenario = base.with_coordinator(spec)
                 scenario.user_spec = users[user]
-                sim = scenario.simulator()
-                sim.stall_time = STALL_TIME
-                ep = sim.run(plan.seed)
+                ep = scenario.simulator().run(plan.seed)
                 row.update({k: ep.metrics[k] for k in METRIC_COLUMNS})
                 row["error"] = ""
             except Exception as exc:

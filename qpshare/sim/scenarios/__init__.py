@@ -20,7 +20,7 @@ import yaml
 from numpy.typing import NDArray
 
 from qpshare.control.chair import ChairParams, ChairState
-from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError
+from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, one_line
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.costmap import Costmap
 from qpshare.planning.grid import OccupancyGrid
@@ -36,7 +36,6 @@ from qpshare.sim.scenarios.parts import (
     make_obstacle,
     make_people,
     make_user,
-    one_line,
     resolve_shared_map,
     social_walkers,
     uses_map,

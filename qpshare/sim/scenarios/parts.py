@@ -28,7 +28,15 @@ from qpshare.sim.users import (
     Tremor,
     User,
 )
-from qpshare.sim.world import Circle, ConstantVelocity, Motion, Polygon, Static, Waypoints
+from qpshare.sim.world import (
+    Circle,
+    ConstantVelocity,
+    Motion,
+    Polygon,
+    Static,
+    Waypoints,
+    obstacle_distance,
+)
 
 __all__ = [
     "COORDINATORS",
@@ -37,7 +45,6 @@ __all__ = [
     "make_obstacle",
     "make_people",
     "make_user",
-    "one_line",
     "resolve_shared_map",
     "social_walkers",
     "uses_map",
@@ -248,29 +255,6 @@ def make_coordinator(
         raise f.fail("backend", str(exc)) from exc
 
 
-def one_line(exc: BaseException) -> str:
-    """An exception's message on one line."""
-    return " ".join(str(exc).split())
-
-
-def _gap(ob: Circle | Polygon, p: np.ndarray) -> float:
-    """Distance from p to an obstacle where it stands at t = 0; 0 inside [m]."""
-    if isinstance(ob, Circle):
-        return max(0.0, float(np.hypot(*(p - ob.center_at(0.0)))) - ob.radius)
-    v = ob.vertices_at(0.0)
-    inside = False
-    best = np.inf
-    for a, b in zip(v, np.roll(v, -1, axis=0), strict=True):
-        if (a[1] > p[1]) != (b[1] > p[1]) and p[0] < a[0] + (p[1] - a[1]) * (b[0] - a[0]) / (
-            b[1] - a[1]
-        ):
-            inside = not inside
-        e = b - a
-        u = min(1.0, max(0.0, float((p - a) @ e) / max(float(e @ e), 1e-300)))
-        best = min(best, float(np.hypot(*(p - a - u * e))))
-    return 0.0 if inside else best
-
-
 def check_clear(
     f: Fields,
     grid: OccupancyGrid,
@@ -296,12 +280,12 @@ def check_clear(
             f"overlaps a wall at {tuple(wall.round(3))}",
         )
     for i, ob in enumerate(obstacles):
-        if _gap(ob, q0) < chair.radius:
+        if obstacle_distance(ob, q0, 0.0) < chair.radius:
             raise f.fail(
                 "start", f"the chair's disc at q = {tuple(q0.round(3))} overlaps obstacles[{i}]"
             )
         static = isinstance(ob.motion, Static)
-        if static and goal is not None and _gap(ob, np.asarray(goal, dtype=float)) < chair.radius:
+        if static and goal is not None and obstacle_distance(ob, goal, 0.0) < chair.radius:
             raise f.fail("goal", f"the chair's disc at the goal {goal} overlaps obstacles[{i}]")
 
 
