@@ -120,7 +120,7 @@ class Simulator:
         self._phi_limit = float(getattr(self.coordinator, "phi_limit", 2.0 * math.pi / 3.0))
         self._obstacle_rows = ObstacleConstraint(self.chair, self._delta)
         self._goal_rows = GoalConstraint(self._phi_limit)
-        self._static_world = World(self.world.grid)
+        self._static_world: World | None = None  # built the first time a laser sees nothing
         self.reset(seed=None)
 
     # ------------------------------------------------------------------ state
@@ -298,6 +298,8 @@ class Simulator:
         """
         if np.any(np.isfinite(laser.ranges)) or laser.range_max < DEFAULT_POLICY.blank_range:
             return DEFAULT_POLICY
+        if self._static_world is None:
+            self._static_world = World(self.world.grid)
         expected = self.laser.scan(self._static_world, pose, self.time, None)
         if np.any(np.isfinite(expected.ranges)):
             return DEFAULT_POLICY
