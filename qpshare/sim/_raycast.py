@@ -2,10 +2,14 @@
 
 Everything here is in grid coordinates (cells): a cell (r, c) is the closed box
 [c, c+1] x [r, r+1], so a ray that touches a box at a corner or along an edge hits it.  The grid
-is walked cell by cell (Amanatides & Woo) with every crossing time computed from the boundary
-itself rather than accumulated, and the cells that share a crossed corner or a grazed edge are
-checked as well.  Circles and segments are intersected in closed form, each only against the
+is walked cell by cell (Amanatides & Woo), each crossing time the first one computed from the
+boundary where the walk (re)started plus whole cells, and the cells that share a crossed corner
+or a grazed edge are checked as well.  Circles and segments are intersected in closed form, each only against the
 beams of the fan that can reach it.
+
+Empty space is skipped: a block of BLOCK x BLOCK cells with nothing in or next to it is crossed
+in one step (the crossing times start again from the boundary where the ray leaves it), and the
+block of a busy one is looked up only when the walk leaves it.
 """
 
 from __future__ import annotations
@@ -53,46 +57,85 @@ def cast_grid(
     """
     rows = occ.shape[0] - 2 * PAD
     cols = occ.shape[1] - 2 * PAD
-    # stop where the ray leaves the grid box for good
-    limit = max_t
-    for o, d, n in ((x0, dx, cols), (y0, dy, rows)):
-        if d > 0.0:
-            limit = min(limit, (n - o) / d)
-        elif d < 0.0:
-            limit = min(limit, -o / d)
-        elif o < -1.0 or o > n + 1.0:
-            return np.inf
+    return _walk(occ.reshape(-1), coarse, rows, cols, x0, y0, dx, dy, max_t)
+
+
+@njit(cache=True, inline="always")
+def _limit(x0: float, y0: float, dx: float, dy: float, rows: int, cols: int, t: float) -> float:
+    # Where the ray leaves the grid box for good (at most t); negative when it never meets it.
+    if dx > 0.0:
+        t = min(t, (cols - x0) / dx)
+    elif dx < 0.0:
+        t = min(t, -x0 / dx)
+    elif x0 < -1.0 or x0 > cols + 1.0:
+        return -1.0
+    if dy > 0.0:
+        t = min(t, (rows - y0) / dy)
+    elif dy < 0.0:
+        t = min(t, -y0 / dy)
+    elif y0 < -1.0 or y0 > rows + 1.0:
+        return -1.0
+    return t
+
+
+@njit(cache=True)
+def _walk(
+    flat: NDArray[np.uint8],
+    coarse: NDArray[np.uint8],
+    rows: int,
+    cols: int,
+    x0: float,
+    y0: float,
+    dx: float,
+    dy: float,
+    max_t: float,
+) -> float:
+    # cast_grid on the flattened layouts, which the fan flattens once for all its beams
+    stride = cols + 2 * PAD
+    limit = _limit(x0, y0, dx, dy, rows, cols, max_t)
     if limit < 0.0:
         return np.inf
+    t_off = 0.0
     cx = int(math.floor(x0))
     cy = int(math.floor(y0))
     if cx < -1 or cy < -1 or cx > cols or cy > rows:
         # origin outside the grid: march in to where the ray meets the grid box
         t_in = 0.0
-        for o, d, n in ((x0, dx, cols), (y0, dy, rows)):
-            if d > 0.0 and o < 0.0:
-                t_in = max(t_in, -o / d)
-            elif d < 0.0 and o > n:
-                t_in = max(t_in, (n - o) / d)
+        if dx > 0.0 and x0 < 0.0:
+            t_in = max(t_in, -x0 / dx)
+        elif dx < 0.0 and x0 > cols:
+            t_in = max(t_in, (cols - x0) / dx)
+        if dy > 0.0 and y0 < 0.0:
+            t_in = max(t_in, -y0 / dy)
+        elif dy < 0.0 and y0 > rows:
+            t_in = max(t_in, (rows - y0) / dy)
         if t_in > limit:
             return np.inf  # enters after it leaves: it misses the grid
         # restart on the grid's boundary (clamped against rounding), where the cells that touch
-        # the entry point are checked first; the restart is inside, so it does not recurse again
-        x0s = min(max(x0 + t_in * dx, 0.0), float(cols))
-        y0s = min(max(y0 + t_in * dy, 0.0), float(rows))
-        t = cast_grid(occ, coarse, x0s, y0s, dx, dy, max_t - t_in)
-        return t + t_in
+        # the entry point are checked first
+        x0, y0 = (
+            min(max(x0 + t_in * dx, 0.0), float(cols)),
+            min(max(y0 + t_in * dy, 0.0), float(rows)),
+        )
+        max_t -= t_in
+        t_off = t_in
+        limit = _limit(x0, y0, dx, dy, rows, cols, max_t)
+        if limit < 0.0:
+            return np.inf
+        cx = int(math.floor(x0))
+        cy = int(math.floor(y0))
     on_v = x0 == cx
     on_h = y0 == cy
     px = cx + PAD
     py = cy + PAD
+    k = py * stride + px
     if (
-        occ[py, px]
-        or (on_v and occ[py, px - 1])
-        or (on_h and occ[py - 1, px])
-        or (on_v and on_h and occ[py - 1, px - 1])
+        flat[k]
+        or (on_v and flat[k - 1])
+        or (on_h and flat[k - stride])
+        or (on_v and on_h and flat[k - stride - 1])
     ):
-        return 0.0
+        return 0.0 + t_off
     sx = 1 if dx > 0 else (-1 if dx < 0 else 0)
     sy = 1 if dy > 0 else (-1 if dy < 0 else 0)
     graze_v = sx == 0 and on_v  # travelling along a vertical grid line
@@ -103,10 +146,6 @@ def cast_grid(
     step_ty = abs(1.0 / dy) if sy != 0 else np.inf
     tol = _TIE * max(1.0, limit)
     stop = limit + tol
-    # walk a flat view: a step in x is ±1, a step in y is ±stride
-    flat = occ.ravel()
-    stride = occ.shape[1]
-    k = py * stride + px
     kx = sx
     ky = sy * stride
     while True:
@@ -132,34 +171,44 @@ def cast_grid(
             ty = ((cy + 1) - y0) / dy if sy > 0 else ((cy - y0) / dy if sy < 0 else np.inf)
             k = (cy + PAD) * stride + cx + PAD
             continue
-        if tx < ty - tol:
-            t = tx
-            if t > stop:
-                return np.inf
-            k += kx
-            cx += sx
-            tx += step_tx
-            hit = flat[k] != 0 or (graze_h and flat[k - stride] != 0)
-        elif ty < tx - tol:
-            t = ty
-            if t > stop:
-                return np.inf
-            k += ky
-            cy += sy
-            ty += step_ty
-            hit = flat[k] != 0 or (graze_v and flat[k - 1] != 0)
-        else:
-            t = min(tx, ty)
-            if t > stop:
-                return np.inf
-            hit = flat[k + kx] != 0 or flat[k + ky] != 0 or flat[k + kx + ky] != 0
-            k += kx + ky
-            cx += sx
-            cy += sy
-            tx += step_tx
-            ty += step_ty
-        if hit:
-            return t
+        # walk this busy block cell by cell; its block is looked up again only on leaving it
+        bx0 = ((cx + BLOCK) >> SHIFT) * BLOCK - BLOCK
+        by0 = ((cy + BLOCK) >> SHIFT) * BLOCK - BLOCK
+        left_x = (bx0 + BLOCK - 1 - cx if sx > 0 else cx - bx0) if sx != 0 else BLOCK
+        left_y = (by0 + BLOCK - 1 - cy if sy > 0 else cy - by0) if sy != 0 else BLOCK
+        while left_x >= 0 and left_y >= 0:
+            if tx < ty - tol:
+                t = tx
+                if t > stop:
+                    return np.inf
+                k += kx
+                cx += sx
+                tx += step_tx
+                left_x -= 1
+                hit = flat[k] != 0 or (graze_h and flat[k - stride] != 0)
+            elif ty < tx - tol:
+                t = ty
+                if t > stop:
+                    return np.inf
+                k += ky
+                cy += sy
+                ty += step_ty
+                left_y -= 1
+                hit = flat[k] != 0 or (graze_v and flat[k - 1] != 0)
+            else:
+                t = min(tx, ty)
+                if t > stop:
+                    return np.inf
+                hit = flat[k + kx] != 0 or flat[k + ky] != 0 or flat[k + kx + ky] != 0
+                k += kx + ky
+                cx += sx
+                cy += sy
+                tx += step_tx
+                ty += step_ty
+                left_x -= 1
+                left_y -= 1
+            if hit:
+                return t + t_off
 
 
 def pad(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
@@ -330,9 +379,11 @@ def cast_fan(
             t = _ray_segment(x0, y0, dirx[i], diry[i], ax, ay, bx, by)
             if t < best[i]:
                 best[i] = t
+    flat = occ.reshape(-1)
+    rows, cols = occ.shape[0] - 2 * PAD, occ.shape[1] - 2 * PAD
     for i in range(n):
         limit = min(max_t, best[i])
-        t = cast_grid(occ, coarse, x0, y0, dirx[i], diry[i], limit)
+        t = _walk(flat, coarse, rows, cols, x0, y0, dirx[i], diry[i], limit)
         if t < best[i]:
             best[i] = t
         if best[i] > max_t:
@@ -404,6 +455,8 @@ def cast_rays(
     """
     n = angles.shape[0]
     out = np.empty(n)
+    flat = occ.reshape(-1)
+    rows, cols = occ.shape[0] - 2 * PAD, occ.shape[1] - 2 * PAD
     for i in range(n):
         dx = math.cos(angles[i])
         dy = math.sin(angles[i])
@@ -415,6 +468,6 @@ def cast_rays(
         for k in range(segments.shape[0]):
             s = segments[k]
             best = min(best, _ray_segment(x0, y0, dx, dy, s[0], s[1], s[2], s[3]))
-        best = min(best, cast_grid(occ, coarse, x0, y0, dx, dy, min(max_t, best)))
+        best = min(best, _walk(flat, coarse, rows, cols, x0, y0, dx, dy, min(max_t, best)))
         out[i] = best if best <= max_t else np.inf
     return out
