@@ -4,8 +4,8 @@ Everything here is in grid coordinates (cells): a cell (r, c) is the closed box
 [c, c+1] x [r, r+1], so a ray that touches a box at a corner or along an edge hits it.  The grid
 is walked cell by cell (Amanatides & Woo), each crossing time the first one computed from the
 boundary where the walk (re)started plus whole cells, and the cells that share a crossed corner
-or a grazed edge are checked as well.  Circles and segments are intersected in closed form, each only against the
-beams of the fan that can reach it.
+or a grazed edge are checked as well.  Circles and segments are intersected in closed form, each
+only against the beams of the fan that can reach it.
 
 Empty space is skipped: a block of BLOCK x BLOCK cells with nothing in or next to it is crossed
 in one step (the crossing times start again from the boundary where the ray leaves it), and the
