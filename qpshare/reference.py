@@ -157,15 +157,19 @@ def rays_vs_segments(
 def numpy_grid_traversal(
     occupied: NDArray[np.bool_], x0: float, y0: float, angles: NDArray[np.float64], max_t: float
 ) -> NDArray[np.float64]:
-    """Exact grid traversal of many rays at once in plain numpy: the benchmark's baseline.
+    """Exact grid ranges of many rays at once in plain numpy, no loop over rays or cells.
 
-    The same closed-box semantics as the compiled caster (corner and edge grazing hit), one
-    vectorised step of every live ray per iteration.
+    The benchmark's baseline, written to be fast.  A ray first touches a closed cell box where
+    it crosses a grid line, so every crossing of every ray with the vertical and the horizontal
+    grid lines within ``max_t`` is computed as one array, the cells whose closed boxes hold each
+    crossing point are looked up (both cells of a line the point lies on, within a tie tolerance
+    of 1e-12 of the distance like the compiled caster), and the first crossing at an occupied
+    cell is the range.
 
     Args:
         occupied: Boolean array (rows, cols).
-        x0: Origin, grid x [cells].
-        y0: Origin, grid y [cells].
+        x0: Origin, grid x [cells], inside the grid box.
+        y0: Origin, grid y [cells], inside the grid box.
         angles: Directions in the grid frame (n,) [rad].
         max_t: Largest distance [cells].
 
@@ -173,49 +177,58 @@ def numpy_grid_traversal(
         Distances (n,) [cells], ``inf`` beyond ``max_t``.
     """
     rows, cols = occupied.shape
-    padded = np.zeros((rows + 4, cols + 4), dtype=bool)
-    padded[2:-2, 2:-2] = occupied
-
-    def occ(cx: NDArray[np.int64], cy: NDArray[np.int64]) -> NDArray[np.bool_]:
-        inside = (cx >= 0) & (cx < cols) & (cy >= 0) & (cy < rows)
-        out: NDArray[np.bool_] = (
-            inside & padded[np.clip(cy, -2, rows + 1) + 2, np.clip(cx, -2, cols + 1) + 2]
-        )
-        return out
-
+    width = cols + 2
+    cells = np.zeros((rows + 2, width), dtype=bool)  # a free border: off the grid is free
+    cells[1:-1, 1:-1] = occupied
+    flat = cells.ravel()
     n = len(angles)
-    dx, dy = np.cos(angles), np.sin(angles)
-    sx, sy = np.sign(dx).astype(np.int64), np.sign(dy).astype(np.int64)
-    cx = np.full(n, math.floor(x0), dtype=np.int64)
-    cy = np.full(n, math.floor(y0), dtype=np.int64)
-    on_v, on_h = x0 == math.floor(x0), y0 == math.floor(y0)
-    graze_v, graze_h = (sx == 0) & on_v, (sy == 0) & on_h
-    result = np.full(n, np.inf)
-    start = occ(cx, cy) | (on_v & occ(cx - 1, cy)) | (on_h & occ(cx, cy - 1))
-    start |= on_v & on_h & occ(cx - 1, cy - 1)
-    result[start] = 0.0
-    live = ~start
+    d = (np.cos(angles)[:, None], np.sin(angles)[:, None])
+    o = (x0, y0)
+    size = (cols, rows)
+    tol = 1e-12 * max(1.0, max_t)
+
+    def span(p: NDArray[np.float64], axis: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        # padded indices of the lowest and highest cell along `axis` whose closed box holds the
+        # coordinate p: both cells of a line within the tie tolerance or of the line a ray runs
+        # exactly along
+        eps = np.abs(d[axis]) * tol
+        hi = np.floor(p + eps)
+        lo = np.floor(p - eps)
+        if o[axis] == math.floor(o[axis]):
+            lo = np.where(d[axis] == 0.0, hi - 1.0, lo)
+        top = float(size[axis])
+        return (
+            np.clip(lo, -1.0, top).astype(np.int64) + 1,
+            np.clip(hi, -1.0, top).astype(np.int64) + 1,
+        )
+
+    on = [o[a] == math.floor(o[a]) for a in (0, 1)]
+    c, r = int(math.floor(x0)) + 1, int(math.floor(y0)) + 1
+    start = bool(cells[r, c] or (on[0] and cells[r, c - 1]) or (on[1] and cells[r - 1, c]))
+    if start or (on[0] and on[1] and cells[r - 1, c - 1]):
+        return np.zeros(n)
+    best = np.full(n, np.inf)
+    k = np.arange(int(math.ceil(max_t)) + 1, dtype=np.float64)
     with np.errstate(divide="ignore", invalid="ignore"):
-        while live.any():
-            tx = np.where(sx > 0, (cx + 1 - x0) / dx, np.where(sx < 0, (cx - x0) / dx, np.inf))
-            ty = np.where(sy > 0, (cy + 1 - y0) / dy, np.where(sy < 0, (cy - y0) / dy, np.inf))
-            t = np.minimum(tx, ty)
-            tol = 1e-12 * np.maximum(1.0, t)
-            step_x = tx < ty - tol
-            step_y = ty < tx - tol
-            corner = ~step_x & ~step_y
-            hit_x = occ(cx + sx, cy) | (graze_h & occ(cx + sx, cy - 1))
-            hit_y = occ(cx, cy + sy) | (graze_v & occ(cx - 1, cy + sy))
-            hit_c = occ(cx + sx, cy) | occ(cx, cy + sy) | occ(cx + sx, cy + sy)
-            hit = np.where(step_x, hit_x, np.where(step_y, hit_y, hit_c))
-            cx = cx + np.where(step_x | corner, sx, 0)
-            cy = cy + np.where(step_y | corner, sy, 0)
-            done = live & hit & (t <= max_t)
-            result[done] = t[done]
-            gone = (t > max_t) | ((sx > 0) & (cx >= cols)) | ((sx < 0) & (cx < 0))
-            gone |= ((sy > 0) & (cy >= rows)) | ((sy < 0) & (cy < 0))
-            live &= ~done & ~gone
-    return result
+        for axis in (0, 1):
+            other = 1 - axis
+            step = np.sign(d[axis])
+            first = np.where(step > 0, math.floor(o[axis]) + 1.0, math.ceil(o[axis]) - 1.0)
+            lines = first + step * k  # (n, K): the grid lines ahead, nearest first
+            t = (lines - o[axis]) / d[axis]
+            ok = (step != 0.0) & (t <= max_t) & (lines >= 0.0) & (lines <= size[axis])
+            t = np.where(ok, t, 0.0)
+            lo, hi = span(o[other] + t * d[other], other)
+            at = np.where(ok, lines, 0.0).astype(np.int64)  # cells at - 1 and at (padded: +1)
+            if axis == 0:  # a vertical line x = at: cells (lo..hi, at - 1..at)
+                i0, i1 = lo * width + at, hi * width + at
+                hit = flat[i0] | flat[i0 + 1] | flat[i1] | flat[i1 + 1]
+            else:  # a horizontal line y = at: cells (at - 1..at, lo..hi)
+                i0, i1 = at * width + lo, at * width + hi
+                hit = flat[i0] | flat[i0 + width] | flat[i1] | flat[i1 + width]
+            best = np.minimum(best, np.where(hit & ok, t, np.inf).min(axis=1))
+    best[best > max_t] = np.inf
+    return best
 
 
 def qp2_brute_force(

@@ -13,11 +13,13 @@ from qpshare.apps.bench.cases import random_rect_grid
 __all__ = ["bench_scan"]
 
 
-def bench_scan(repeats: int = 1500, baseline_repeats: int = 20, seed: int = 0) -> dict[str, float]:
-    """Time one 361-beam laser scan against the exact numpy traversal of the reference.
+def bench_scan(repeats: int = 1500, baseline_repeats: int = 200, seed: int = 0) -> dict[str, float]:
+    """Time one 361-beam laser scan against an exact vectorised numpy scan, in the same run.
 
     The world: a 1000 x 1000 grid at 5 cm with random boxes, 8 m range, 10 moving circles and 10
-    boxes (40 segments) unknown to the map; the baseline is :mod:`qpshare.reference`.
+    boxes (40 segments) unknown to the map.  The baseline is numpy written to be fast: every
+    grid-line crossing of every beam as one array (:func:`qpshare.reference.numpy_grid_traversal`)
+    and the shapes in closed form, with the obstacles' snapshot at the same instant.
 
     Args:
         repeats: Timed scans (each from another random free pose).
