@@ -203,3 +203,69 @@ def test_rays_from_far_outside_the_grid_enter_it_once() -> None:
             [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles]
         )
         assert _agree(ours, rays_vs_boxes(occ, x0, y0, angles))
+
+
+def _along_axis(occ: np.ndarray, x0: float, y0: float, dx: float, dy: float) -> float:
+    # Brute force for a ray exactly along an axis: the boxes whose closed extent across the ray
+    # holds its line, the nearest one ahead (0 when the origin touches one).
+    r, c = np.nonzero(occ)
+    if dx != 0.0:
+        across, lo, ahead = (r <= y0) & (y0 <= r + 1), c.astype(float), dx > 0
+        start = x0
+    else:
+        across, lo, ahead = (c <= x0) & (x0 <= c + 1), r.astype(float), dy > 0
+        start = y0
+    gap = (lo - start) if ahead else (start - (lo + 1.0))
+    ok = across & (gap >= -1.0)
+    return float(np.maximum(gap[ok], 0.0).min()) if ok.any() else math.inf
+
+
+def test_walk_across_block_edges_matches_brute_force_boxes() -> None:
+    # The walk looks a busy block up only when it leaves it and jumps over empty ones: rays
+    # that start on, run along and pass through the corners of block edges (multiples of 32
+    # cells), beside obstacles placed against those edges, must still find the first box.
+    rng = np.random.default_rng(16)
+    for trial in range(40):
+        rows, cols = rng.integers(70, 200, 2)
+        occ = np.zeros((rows, cols), bool)
+        edges_r = np.arange(0, rows, 32)
+        edges_c = np.arange(0, cols, 32)
+        for _ in range(int(rng.integers(3, 15))):
+            r = int(rng.choice(edges_r)) + int(rng.integers(-2, 2))
+            c = int(rng.choice(edges_c)) + int(rng.integers(-2, 2))
+            occ[max(r, 0) : r + rng.integers(1, 4), max(c, 0) : c + rng.integers(1, 4)] = True
+        occ |= rng.random(occ.shape) < 0.001
+        if trial % 3 == 0:
+            x0, y0 = float(rng.choice(edges_c)), float(rng.choice(edges_r))  # a block corner
+        elif trial % 3 == 1:
+            x0, y0 = float(rng.choice(edges_c)), float(rng.integers(0, rows)) + 0.5
+        else:
+            x0, y0 = rng.uniform(0, cols), rng.uniform(0, rows)
+        dirs = rng.integers(-4, 5, (30, 2))
+        dirs = dirs[np.any(dirs != 0, axis=1)]
+        angles = np.concatenate(
+            [
+                np.arctan2(dirs[:, 1], dirs[:, 0]),
+                [0.0, math.pi / 2, math.pi, -math.pi / 2],
+                rng.uniform(-math.pi, math.pi, 30),
+            ]
+        )
+        padded, coarse = pad(occ), blocks(occ)
+        ref = rays_vs_boxes(occ, x0, y0, angles)
+        ours = np.array(
+            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
+        )
+        assert _agree(ours, ref), (trial, x0, y0)
+        for dx, dy in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)):  # exactly along lines
+            got = cast_grid(padded, coarse, x0, y0, dx, dy, 1e4)
+            assert _agree(np.array([got]), np.array([_along_axis(occ, x0, y0, dx, dy)])), trial
+        no_circles, no_segments = np.zeros((0, 3)), np.zeros((0, 4))
+        step = 2 * math.pi / 97
+        fan = cast_fan(
+            padded, coarse, x0, y0, 0.0, -math.pi, step, 97, 150.0, no_circles, no_segments
+        )
+        fan_ref = rays_vs_boxes(occ, x0, y0, -math.pi + np.arange(97) * step)
+        fan_ref[fan_ref > 150.0] = np.inf
+        assert _agree(fan, fan_ref), trial
+        npy = numpy_grid_traversal(occ, x0, y0, angles, 1e4)
+        assert _agree(npy, ref), trial
