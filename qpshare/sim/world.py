@@ -353,6 +353,7 @@ class World:
         circles = [o for o in self.obstacles if isinstance(o, Circle)]
         polys = [o for o in self.obstacles if isinstance(o, Polygon)]
         self._circles0 = np.array([(*o.center, o.radius) for o in circles], float).reshape(-1, 3)
+        self._grid_radii = self._circles0[:, 2] / grid.resolution
         self._circle_motion = [o.motion for o in circles]
         self._circle_moves = _Motions(self._circle_motion)
         self._poly0 = [np.asarray(o.vertices, dtype=float) for o in polys]
@@ -366,6 +367,9 @@ class World:
         c, s = math.cos(yaw), math.sin(yaw)
         self._to_grid = np.array([[c, -s], [s, c]]) / grid.resolution
         self._grid_origin = np.array([x0, y0])
+        # polygons that all stand still have the same edges at every instant
+        fixed = all(isinstance(m, Static) for m in self._poly_motion)
+        self._fixed_polygons = self._polygons(0.0) if fixed else None
 
     @property
     def blocks(self) -> NDArray[np.uint8]:
@@ -403,27 +407,36 @@ class World:
     def _shapes(self, t: float) -> tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]]:
         # One snapshot per instant: the laser, the IR sensors and the clearance share it; a
         # world whose obstacles all stand still has one snapshot for all time.
-        if self._cache is not None and (self._cache[0] == t or self._static):
-            return self._cache
+        cache = self._cache
+        if cache is not None and (cache[0] == t or self._static):
+            return cache
+        to_grid, origin = self._to_grid, self._grid_origin
         circles = self._circles0.copy()
+        gc = np.empty_like(circles)
         if len(circles):
             circles[:, :2] += self._circle_moves.at(t)
+            gc[:, :2] = (circles[:, :2] - origin) @ to_grid
+            gc[:, 2] = self._grid_radii
+        segments, shift, gs = self._fixed_polygons or self._polygons(t)
+        snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
+        self._cache = (t, snap, gc, gs)
+        return self._cache
+
+    def _polygons(
+        self, t: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        # The polygons' edges at time t [m], their shifts [m] and the edges in grid units [cells].
         segments = self._segments0.copy()
+        gs = np.empty_like(segments)
         shift = np.zeros((0, 2))
         if len(self._poly0):
             shift = self._poly_moves.at(t)
-            segments[:, :2] += shift[self._seg_owner]
-            segments[:, 2:] += shift[self._seg_owner]
-        snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
-        to_grid, origin = self._to_grid, self._grid_origin
-        gc = np.empty_like(circles)
-        gc[:, :2] = (circles[:, :2] - origin) @ to_grid
-        gc[:, 2] = circles[:, 2] / self.grid.resolution
-        gs = np.empty_like(segments)
-        gs[:, :2] = (segments[:, :2] - origin) @ to_grid
-        gs[:, 2:] = (segments[:, 2:] - origin) @ to_grid
-        self._cache = (t, snap, gc, gs)
-        return self._cache
+            moved = shift[self._seg_owner]
+            segments[:, :2] += moved
+            segments[:, 2:] += moved
+            gs[:, :2] = (segments[:, :2] - self._grid_origin) @ self._to_grid
+            gs[:, 2:] = (segments[:, 2:] - self._grid_origin) @ self._to_grid
+        return segments, shift, gs
 
     def invalidate(self) -> None:
         """Forget the cached snapshot (after a :class:`Tracked` body was recorded anew)."""
