@@ -71,6 +71,32 @@ def test_distance_and_collision_match_brute_force() -> None:
                 assert world.collides(p, radius, t) == (ref < radius)
 
 
+def test_static_distance_searches_only_as_far_as_the_distance_transform_allows() -> None:
+    # The search window shrinks to the cell's distance to the nearest box plus half a diagonal;
+    # near and far from walls, on cell edges and corners, off the grid, and with a search radius
+    # shorter than the gap, the distance must stay the brute-force one.
+    rng = np.random.default_rng(16)
+    for trial in range(30):
+        rows, cols = rng.integers(10, 80, 2)
+        occ = rng.random((rows, cols)) < rng.uniform(0.0, 0.03)
+        grid = OccupancyGrid(occ, resolution=0.05)
+        world = World(grid)
+        for _ in range(20):
+            cell = rng.uniform(-3, [cols + 3, rows + 3])
+            if rng.random() < 0.4:
+                cell = np.round(cell * 2) / 2  # on a cell edge or corner
+            p = cell * 0.05
+            reach = float(rng.choice([0.0, 0.1, 0.5, 2.0, 10.0]))
+            ref = _brute_distance(p, grid, [], [], 0.0)
+            got = world.distance(p, 0.0, max_distance=reach)
+            if abs(ref - reach) < 1e-9:
+                continue  # at the edge of the search, either answer is right
+            if ref > reach:
+                assert got == math.inf, (trial, p, reach, ref, got)
+            else:
+                assert got == pytest.approx(ref, abs=1e-12), (trial, p, reach, ref, got)
+
+
 def test_waypoints_walk_and_stop_or_loop() -> None:
     walk = Waypoints(((1.0, 0.0), (1.0, 2.0)), speed=0.5, start_time=1.0)
     np.testing.assert_allclose(walk.offset(0.5), [0, 0])

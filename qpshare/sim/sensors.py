@@ -204,8 +204,17 @@ def _fan_angles(fov: float, step: float, n: int) -> NDArray[np.float64]:
 
 
 @functools.lru_cache(maxsize=32)
-def _cone_offsets(cone: float, k: int) -> NDArray[np.float64]:
-    out = np.zeros(1) if k == 1 else np.linspace(-0.5 * cone, 0.5 * cone, k)
+def _axes(bearings: tuple[float, ...]) -> NDArray[np.float64]:
+    out = np.asarray(bearings, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+@functools.lru_cache(maxsize=32)
+def _cone_rays(bearings: tuple[float, ...], cone: float, k: int) -> NDArray[np.float64]:
+    """Ray angles of every cone relative to the heading, cone after cone [rad]."""
+    offsets = np.zeros(1) if k == 1 else np.linspace(-0.5 * cone, 0.5 * cone, k)
+    out = np.asarray((np.asarray(bearings)[:, None] + offsets[None, :]).ravel(), dtype=float)
     out.setflags(write=False)
     return out
 
@@ -248,9 +257,9 @@ class IRSensors:
         grid = world.grid
         gx, gy = grid.point_to_grid(x, y)
         circles, segments = world.grid_shapes(t)
-        offsets = _cone_offsets(self.cone, self.rays_per_cone)
-        angles = (np.asarray(self.bearings)[:, None] + offsets[None, :]).ravel()
-        angles = angles + (heading - grid.origin[2])
+        angles = _cone_rays(tuple(self.bearings), self.cone, self.rays_per_cone) + (
+            heading - grid.origin[2]
+        )
         r = _raycast.cast_rays(
             world.occupancy,
             world.blocks,
@@ -286,7 +295,7 @@ class IRSensors:
         exact = self._exact(world, sx, sy, th, t)
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
         return Scan(
-            np.asarray(self.bearings, dtype=float),
+            _axes(tuple(self.bearings)),
             ranges,
             (sx, sy, th),
             self.range_min,

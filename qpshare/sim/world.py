@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from qpshare.planning import _edt
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim import _raycast
 
@@ -347,6 +348,7 @@ class World:
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self._occ = _raycast.pad(grid.occupied)
         self._blocks = _raycast.blocks(grid.occupied)
+        self._near: NDArray[np.uint8] | None = None
         self._cache: tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]] | None = None
         # Shapes at t = 0 and, for straight-line motions, their velocities: a snapshot is then
         # a few array operations; only other motions (waypoints) are evaluated one by one.
@@ -375,6 +377,19 @@ class World:
     def blocks(self) -> NDArray[np.uint8]:
         """Coarse blocks the ray caster skips empty space with (see :func:`_raycast.blocks`)."""
         return self._blocks
+
+    @property
+    def _nearest(self) -> NDArray[np.uint8]:
+        # Distance from each cell's centre to the nearest occupied box, rounded up [cells]; 255
+        # for 255 or more.  One byte a cell (4 MB for 2000 x 2000), computed at the first use.
+        if self._near is None:
+            occupied = self.grid.occupied
+            near = np.full(occupied.shape, 255, dtype=np.uint8)
+            if occupied.any():
+                d = np.ceil(np.sqrt(_edt.squared_box_edt(np.ascontiguousarray(occupied))))
+                near = np.minimum(d, 255.0).astype(np.uint8)
+            self._near = near
+        return self._near
 
     @property
     def occupancy(self) -> NDArray[np.uint8]:
@@ -460,7 +475,16 @@ class World:
         p = np.asarray(point, dtype=float).reshape(2)
         gx, gy = self.grid.point_to_grid(float(p[0]), float(p[1]))
         res = self.grid.resolution
-        d = _raycast.grid_clearance(self._occ, gx, gy, max_distance / res) * res
+        reach = max_distance / res
+        r, c = math.floor(gy), math.floor(gx)
+        rows, cols = self.grid.shape
+        if 0 <= r < rows and 0 <= c < cols:
+            # the nearest occupied box is within the cell's own distance plus half its diagonal:
+            # searching no further finds the same box, and the same distance
+            near = int(self._nearest[r, c])
+            if near < 255:
+                reach = min(reach, near + 0.7072)
+        d = _raycast.grid_clearance(self._occ, gx, gy, reach) * res
         snap = self.snapshot(t)
         if len(snap.circles):
             gap = np.hypot(*(snap.circles[:, :2] - p).T) - snap.circles[:, 2]
