@@ -191,6 +191,10 @@ class Crowd:
         if self.grid is not None:
             dist, idx = ndimage.distance_transform_edt(~self.grid.occupied, return_indices=True)
             self._walls = (dist * self.grid.resolution, idx)
+            yaw = self.grid.origin[2]
+            self._rot = np.array(
+                [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]], dtype=float
+            )
         self.reset(None)
 
     def reset(self, rng: np.random.Generator | None) -> None:
@@ -212,17 +216,23 @@ class Crowd:
         if self._walls is None or self.grid is None:
             return np.zeros(2)
         dist, idx = self._walls
-        cell = self.grid.world_to_cell(p.reshape(1, 2))[0]
-        row, col = int(cell[0]), int(cell[1])
-        if not bool(self.grid.contains(cell.reshape(1, 2))[0]):
+        grid = self.grid
+        gx, gy = grid.point_to_grid(float(p[0]), float(p[1]))
+        row, col = math.floor(gy), math.floor(gx)
+        rows, cols = grid.shape
+        if not (0 <= row < rows and 0 <= col < cols):
             return np.zeros(2)
         if dist[row, col] > 5.0 * self.params.wall_range + radius + 1.0:
             return np.zeros(2)
-        centre = self.grid.cell_to_world(np.array([[idx[0, row, col], idx[1, row, col]]]))[0]
+        # the wall cell's centre, as OccupancyGrid.cell_to_world computes it
+        res = grid.resolution
+        ox, oy, _ = grid.origin
+        cx, cy = (float(idx[1, row, col]) + 0.5) * res, (float(idx[0, row, col]) + 0.5) * res
+        c, s = self._rot[0, 0], self._rot[1, 0]
+        centre = np.array([ox + c * cx - s * cy, oy + s * cx + c * cy])
         # the nearest point of that wall cell's square: its centre clamped toward p
-        yaw = self.grid.origin[2]
-        rot = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
-        half = 0.5 * self.grid.resolution
+        rot = self._rot
+        half = 0.5 * res
         wall = centre + rot @ np.clip(rot.T @ (p - centre), -half, half)
         away = p - wall
         d = math.hypot(away[0], away[1])
@@ -236,6 +246,7 @@ class Crowd:
         n = len(self.people)
         acc = np.zeros((n, 2))
         cos_view = math.cos(prm.view_half_angle)
+        everyone = self.bodies()  # where they all are at t, for each one's neighbours
         for i, person in enumerate(self.people):
             p, v = self.position[i], self.velocity[i]
             desired = np.zeros(2)
@@ -249,7 +260,7 @@ class Crowd:
                 continue
             speed = math.hypot(v[0], v[1])
             e = v / speed if speed > 0.0 else desired / max(math.hypot(*desired), 1e-12)
-            bodies = [b for j, b in enumerate(self.bodies()) if j != i] + list(others)
+            bodies = [b for j, b in enumerate(everyone) if j != i] + list(others)
             for body in bodies:
                 r = p - np.asarray(body.position)
                 f = pair_force(r, body.velocity, person.radius + body.radius, prm)
