@@ -264,7 +264,7 @@ def test_walk_across_block_edges_matches_brute_force_boxes() -> None:
         fan = cast_fan(
             padded, coarse, x0, y0, 0.0, -math.pi, step, 97, 150.0, no_circles, no_segments
         )
-        fan_ref = rays_vs_boxes(occ, x0, y0, -math.pi + np.arange(97) * step)
+        fan_ref = rays_vs_boxes(occ, x0, y0, np.asarray(-math.pi + np.arange(97) * step, float))
         fan_ref[fan_ref > 150.0] = np.inf
         assert _agree(fan, fan_ref), trial
         npy = numpy_grid_traversal(occ, x0, y0, angles, 1e4)
