@@ -14,10 +14,10 @@ from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
-from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
-from qpshare.control.chair import ChairParams, J_inv
+from qpshare.control._rows import active_returns, band_rows, obstacle_rows
+from qpshare.control.chair import ChairParams
 from qpshare.control.tick import Tick
 
 __all__ = [
@@ -38,27 +38,6 @@ DEFAULT_SLACK_WEIGHT = 1000.0
 DEFAULT_C_MIN = 0.05
 """Clearance the barrier rows keep [m]: a 0.7 m chair has 0.1 m a side in a 0.9 m door, and a
 barrier that keeps all of it makes the door look too narrow under 1 cm of range noise."""
-
-
-@njit(cache=True)
-def _active(
-    points: NDArray[np.float64], qx: float, qy: float, radius: float, delta: float
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    n = points.shape[0]
-    grad = np.empty((n, 2))
-    clearance = np.empty(n)
-    k = 0
-    for i in range(n):
-        dx = points[i, 0] - qx
-        dy = points[i, 1] - qy
-        d = math.hypot(dx, dy)
-        c = d - radius
-        if c < delta and d > 0.0:
-            grad[k, 0] = dx / d
-            grad[k, 1] = dy / d
-            clearance[k] = c
-            k += 1
-    return grad[:k].copy(), clearance[:k].copy()
 
 
 def angle_between(a: ArrayLike, b: ArrayLike) -> float:
@@ -278,7 +257,7 @@ class ObstacleConstraint:
     def active(self, tick: Tick) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unit vectors ∇g (k, 2) toward the active returns and their clearances (k,) [m]."""
         q = tick.q
-        grad, clearance = _active(
+        grad, clearance = active_returns(
             tick.obstacles, float(q[0]), float(q[1]), self.chair.radius, self.delta
         )
         return grad, clearance
@@ -302,30 +281,14 @@ class ObstacleConstraint:
         """
         if len(clearance) == 0:
             return None
-        if self.barrier_gain > 0.0:
-            b = self.barrier_gain * (clearance - self.c_min)
-        else:
-            b = np.zeros(len(clearance))
-        phi = self.turn(dt)
-        if phi == 0.0:
-            return HalfSpaces(grad, b, (self.name,) * len(b))
-        return _swept_rows(grad, b, phi, self.name)
-
-
-def _swept_rows(
-    grad: NDArray[np.float64], b: NDArray[np.float64], phi: float, name: str
-) -> HalfSpaces:
-    """Rows ``n·R(±φ)u <= b cos φ`` (b > 0) or ``<= b`` (b <= 0) per unit n (see above)."""
-    c, s = math.cos(phi), math.sin(phi)
-    nx, ny = grad[:, 0], grad[:, 1]
-    # n·R(ψ)u = (R(−ψ) n)·u
-    G = np.empty((2 * len(b), 2))
-    G[0::2, 0] = c * nx + s * ny
-    G[0::2, 1] = -s * nx + c * ny
-    G[1::2, 0] = c * nx - s * ny
-    G[1::2, 1] = s * nx + c * ny
-    h = np.repeat(np.where(b > 0.0, b * c, b), 2)
-    return HalfSpaces(G, h, (name,) * len(h))
+        G, h = obstacle_rows(
+            np.ascontiguousarray(grad, dtype=float),
+            np.ascontiguousarray(clearance, dtype=float),
+            float(self.barrier_gain),
+            float(self.c_min),
+            float(self.turn(dt)),
+        )
+        return HalfSpaces(G, h, (self.name,) * len(h))
 
 
 def nu_band(
@@ -343,8 +306,8 @@ def nu_band(
     Returns:
         The rows.
     """
-    Ji = J_inv(theta, d)
-    return HalfSpaces(np.concatenate([Ji, -Ji]), np.concatenate([hi, -lo]), (name,) * 4)
+    G, h = band_rows(float(theta), float(d), float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1]))
+    return HalfSpaces(G, h, (name,) * 4)
 
 
 @dataclass(frozen=True)

@@ -31,17 +31,17 @@ from typing import Literal, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.control.certificate import worst_hard_violation
+from qpshare.control import _decide
+from qpshare.control._decide import classify, solve_rows
+from qpshare.control._rows import ACCELERATION, GOAL, LABELS, tick_rows
 from qpshare.control.chair import ChairParams, J_inv
 from qpshare.control.constraints import (
     DEFAULT_C_MIN,
     DEFAULT_SLACK_WEIGHT,
-    AccelerationLimits,
     Constraint,
     GoalConstraint,
     HalfSpaces,
     ObstacleConstraint,
-    SpeedLimits,
     angle_between,
 )
 from qpshare.control.guard import GuardedSolver
@@ -114,14 +114,117 @@ def _join(first: str, then: str) -> str:
     return f"{first}; {then}" if then else first
 
 
-def _unsafe(rows: HalfSpaces, u: NDArray[np.float64]) -> str:
-    """Why u is not finite and within every hard row, or ""."""
-    if not (u.shape == (2,) and math.isfinite(u[0]) and math.isfinite(u[1])):
+_MODES = _decide.MODES
+_MODE_OF = tuple(Mode(m) for m in _decide.MODES)
+_STATUS = {
+    _decide.OPTIMAL: "optimal",
+    _decide.INFEASIBLE: "infeasible",
+    _decide.NUMERICAL: "numerical",
+    _decide.UNCERTIFIED: "uncertified",
+}
+_NUMERICAL, _UNCERTIFIED = _decide.NUMERICAL, _decide.UNCERTIFIED
+_NO_WEIGHT = np.zeros(0)
+_NO_WEIGHT.setflags(write=False)
+
+
+def _uncertified(why: int, value: float) -> str:
+    """Why the exact solver's optimum failed its certificate, as :func:`certify` says it."""
+    if why == _decide.NOT_FINITE:
         return "non-finite answer"
-    if not len(rows):
-        return ""
-    worst = worst_hard_violation(rows.G, rows.h, rows.weight, float(u[0]), float(u[1]))
-    return "" if worst <= ANSWER_TOLERANCE else f"violates a row by {worst:.3g}"
+    if why == _decide.VIOLATES:
+        return f"violates a row by {value:.3g}"
+    return f"not optimal (KKT residual {value:.3g})"
+
+
+def _kinds_present(kind: NDArray[np.int64]) -> int:
+    """The kinds of a row set as bits."""
+    bits = 0
+    for k in set(kind.tolist()):
+        bits |= 1 << k
+    return bits
+
+
+class _TickRows:
+    """One tick's rows as arrays: every hard row, then the behaviours' (internal, per tick).
+
+    Attributes:
+        G: Rows (m, 2).
+        h: Bounds (m,).
+        kind: Kind of each row, an index into the coordinator's labels (m,).
+        weight: Slack weight per row, ``inf`` for hard rows; empty without behaviours.
+        rx: u_ref x [m/s].
+        ry: u_ref y [m/s].
+        base: Mode before any row acts (an index of ``_MODES``).
+        stop: The stop rule fired (or a return is inside the disc).
+    """
+
+    __slots__ = ("G", "base", "h", "kind", "rx", "ry", "stop", "weight")
+
+    def __init__(
+        self,
+        G: NDArray[np.float64],
+        h: NDArray[np.float64],
+        kind: NDArray[np.int64],
+        weight: NDArray[np.float64],
+        rx: float,
+        ry: float,
+        base: int,
+        stop: bool,
+    ) -> None:
+        self.G, self.h, self.kind, self.weight = G, h, kind, weight
+        self.rx, self.ry, self.base, self.stop = rx, ry, base, stop
+
+
+class _Attempt:
+    """One solve of a decision, certified, with its classification when optimal (internal).
+
+    Attributes:
+        ux: Answer x [m/s].
+        uy: Answer y [m/s].
+        status: "optimal", "infeasible", or what went wrong.
+        used: Backend that answered ("trivial" when u_ref met every row).
+        fallback: Fallback report, or "".
+        active: Kinds binding at the answer, as bits.
+        mode: Mode code (``_MODES``).
+        worst: Worst violation of a hard row at the answer.
+        v: ν of the answer [m/s].
+        w: ω of the answer [rad/s].
+        slack: Per kind, the largest slack of its soft rows (None without soft rows).
+        current: The rows solved, when solved in Python (soft rows or another backend).
+    """
+
+    __slots__ = (
+        "active",
+        "current",
+        "fallback",
+        "mode",
+        "slack",
+        "status",
+        "used",
+        "ux",
+        "uy",
+        "v",
+        "w",
+        "worst",
+    )
+
+    def __init__(
+        self,
+        ux: float,
+        uy: float,
+        status: str,
+        used: str,
+        fallback: str,
+        active: int = 0,
+        mode: int = 0,
+        worst: float = 0.0,
+        v: float = 0.0,
+        w: float = 0.0,
+    ) -> None:
+        self.ux, self.uy, self.status, self.used, self.fallback = ux, uy, status, used, fallback
+        self.active, self.mode, self.worst, self.v, self.w = active, mode, worst, v, w
+        self.slack: NDArray[np.float64] | None = None
+        self.current: HalfSpaces | None = None
 
 
 def _finite2(u: NDArray[np.float64]) -> bool:
@@ -327,10 +430,15 @@ class QPCoordinator:
         self._slack = SlackQP()
         self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
-        self._limits: list[Constraint] = (
-            [SpeedLimits(self.chair), AccelerationLimits(self.chair)] if self.speed_limits else []
-        )
+        self._names: list[str] = list(LABELS)
+        self._kinds = {label: k for k, label in enumerate(LABELS)}
+        self._active_cache: dict[int, tuple[str, ...]] = {}
         self.reset()
+
+    @property
+    def _fast(self) -> bool:
+        """Whether the backend is the trusted exact solver, solved in one compiled call."""
+        return self._guard.trusted
 
     def reset(self) -> None:
         """Start an episode: the backend is no longer benched."""
@@ -341,39 +449,100 @@ class QPCoordinator:
         """Why the backend is benched for the episode, or "" when it is not."""
         return self._guard.benched
 
-    def build(self, tick: Tick) -> QPProblem:
-        """The QP of a tick, for inspection or for solving elsewhere."""
-        dropped = self._goal.dropped(tick)
-        if tick.u_h is not None:
-            u_ref = tick.u_h.copy()
-            base = Mode.GOAL_DROPPED if dropped else Mode.MANUAL
-        elif tick.u_phi is not None:
-            u_ref = tick.u_phi.copy()
-            base = Mode.AUTONOMOUS
-        else:
-            u_ref = _ZERO.copy()
-            base = Mode.IDLE
-        grad, clearance = self._obstacles.active(tick)
-        parts = [
-            self._goal.rows(tick),
-            self._obstacles.rows_from(grad, clearance),
-            unknown_rows(tick),
-        ]
-        parts += [c.rows(tick) for c in self._limits]
+    def _rows(self, tick: Tick) -> _TickRows:
+        """The rows of a tick as arrays, tagged by kind (built in one compiled call)."""
+        q, g, uh, nu, chair = tick.q, tick.grad_phi, tick.u_h, tick.nu_prev, self.chair
+        dt = float(tick.dt)
+        G, h, kind, rx, ry, base, stop = tick_rows(
+            float(q[0]),
+            float(q[1]),
+            float(tick.theta),
+            g is not None,
+            0.0 if g is None else float(g[0]),
+            0.0 if g is None else float(g[1]),
+            uh is not None,
+            0.0 if uh is None else float(uh[0]),
+            0.0 if uh is None else float(uh[1]),
+            tick.obstacles,
+            tick.unknown,
+            float(nu[0]),
+            float(nu[1]),
+            dt,
+            chair.radius,
+            self.delta,
+            self.barrier_gain,
+            self.c_min,
+            self._obstacles.turn(dt),
+            self.phi_limit,
+            self.speed_limits,
+            chair.d,
+            chair.v_max,
+            chair.omega_max,
+            chair.a_max,
+            chair.alpha_max,
+            self.stop_rule == "paper",
+            self.gamma_limit,
+        )
+        weight = _NO_WEIGHT
+        if self.behaviours:
+            G, h, kind, weight = self._behaviour_rows(tick, G, h, kind)
+        stop = stop or "return_inside" in tick.flags
+        return _TickRows(G, h, kind, weight, rx, ry, base, stop)
+
+    def _behaviour_rows(
+        self,
+        tick: Tick,
+        G: NDArray[np.float64],
+        h: NDArray[np.float64],
+        kind: NDArray[np.int64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+        """The hard rows with every behaviour's rows after them, as soft rows."""
+        Gs, hs, ks = [G], [h], [kind]
+        ws = [np.full(len(h), np.inf)]
         for b in self.behaviours:
             rows = b.rows(tick)
-            if rows is not None:
-                if not np.all(rows.soft):
-                    # a behaviour never makes a hard row: it gives way to safety
-                    weight = np.where(rows.soft, rows.weight, DEFAULT_SLACK_WEIGHT)
-                    rows = HalfSpaces(rows.G, rows.h, rows.labels, weight)
-                parts.append(rows)
-        rows = HalfSpaces.stack([p for p in parts if p is not None])
-        stop = "return_inside" in tick.flags
-        if self.stop_rule == "paper" and np.any(u_ref) and len(clearance):
-            closest = grad[int(np.argmin(clearance))]
-            stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
-        return QPProblem(u_ref, rows, base, stop)
+            if rows is None:
+                continue
+            # a behaviour never makes a hard row: it gives way to safety
+            ws.append(np.where(rows.soft, rows.weight, DEFAULT_SLACK_WEIGHT))
+            Gs.append(rows.G)
+            hs.append(rows.h)
+            ks.append(np.array([self._kind(label) for label in rows.labels], dtype=np.int64))
+        if len(Gs) == 1:
+            return G, h, kind, ws[0]
+        return (
+            np.ascontiguousarray(np.concatenate(Gs)),
+            np.concatenate(hs),
+            np.concatenate(ks),
+            np.concatenate(ws),
+        )
+
+    def _kind(self, label: str) -> int:
+        """The kind index of a row label (a behaviour's labels get the next free ones)."""
+        k = self._kinds.get(label)
+        if k is None:
+            k = len(self._names)
+            if k >= 63:
+                raise InputError("QPCoordinator: more than 58 distinct behaviour row labels")
+            self._names.append(label)
+            self._kinds[label] = k
+        return k
+
+    def build(self, tick: Tick) -> QPProblem:
+        """The QP of a tick, for inspection or for solving elsewhere."""
+        rows = self._rows(tick)
+        labels = tuple(self._names[k] for k in rows.kind)
+        weight = rows.weight if len(rows.weight) else np.zeros(0)
+        half = HalfSpaces(rows.G, rows.h, labels, weight)
+        return QPProblem(np.array([rows.rx, rows.ry]), half, Mode(_MODES[rows.base]), rows.stop)
+
+    def _active(self, bits: int) -> tuple[str, ...]:
+        """The sorted labels of the kinds in a bit mask."""
+        out = self._active_cache.get(bits)
+        if out is None:
+            out = tuple(sorted(self._names[k] for k in range(len(self._names)) if bits >> k & 1))
+            self._active_cache[bits] = out
+        return out
 
     def _solve(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the backend, check, fall back to exact: (result, backend used, fallback)."""
@@ -425,74 +594,121 @@ class QPCoordinator:
         finally:
             self._guard.end_decision()
 
+    def _attempt(self, rows: _TickRows, drop: int, theta: float) -> _Attempt:
+        """Solve the rows not left out by ``drop`` (kinds as bits), certified, and classify."""
+        if self._fast and not len(rows.weight):
+            ux, uy, status, trivial, why, value, active, mode, worst, v, w = solve_rows(
+                rows.G, rows.h, rows.kind, drop, rows.rx, rows.ry, rows.base, theta, self.chair.d
+            )
+            fallback = ""
+            if status == _NUMERICAL:
+                fallback = "exact (numerical)"
+            elif status == _UNCERTIFIED:
+                fallback = f"exact ({_uncertified(why, value)})"
+            used = "trivial" if trivial else "exact"
+            return _Attempt(ux, uy, _STATUS[status], used, fallback, active, mode, worst, v, w)
+        keep = (np.right_shift(drop, rows.kind) & 1) == 0
+        labels = tuple(self._names[k] for k in rows.kind[keep])
+        weight = rows.weight[keep] if len(rows.weight) else np.zeros(0)
+        current = HalfSpaces(rows.G[keep], rows.h[keep], labels, weight)
+        r = np.array([rows.rx, rows.ry])
+        res, used, fallback = self._solve_soft(current, r)
+        u = np.asarray(res.u, dtype=float).reshape(2)
+        out = _Attempt(float(u[0]), float(u[1]), res.status, used, fallback)
+        if res.status == "optimal":
+            out.slack = np.zeros(len(self._names))
+            out.active, out.mode, out.worst, out.v, out.w = classify(
+                rows.G,
+                rows.h,
+                rows.kind,
+                rows.weight,
+                drop,
+                out.ux,
+                out.uy,
+                rows.rx,
+                rows.ry,
+                rows.base,
+                theta,
+                self.chair.d,
+                out.slack,
+            )
+            out.current = current
+        return out
+
     def _decide(self, tick: Tick) -> Decision:
         t0 = time.perf_counter()
-        problem = self.build(tick)
-        rows = problem.rows
-        if problem.stop:
+        rows = self._rows(tick)
+        n_rows = len(rows.h)
+        if rows.stop:
             info = SolverInfo(self._guard.backend.name, "stop rule", time.perf_counter() - t0)
-            return _stop(tick, self.chair, info, len(rows))
+            return _stop(tick, self.chair, info, n_rows)
+        theta = float(tick.theta)
         relaxed: tuple[str, ...] = ()
-        current = rows
-        res, used, fallback = self._solve_soft(current, problem.u_ref)
-        if res.status != "optimal":
-            # Give way in order; the rows are only sorted out in this rare case.
-            keep = np.ones(len(rows), dtype=bool)
-            labels = np.asarray(rows.labels)
-            for kind in ("acceleration", "goal"):
-                drop = labels == kind
-                if not np.any(keep & drop):
+        drop = 0
+        att = self._attempt(rows, drop, theta)
+        fallback = att.fallback
+        if att.status != "optimal":
+            # Give way in order: acceleration limits, then the goal row.
+            present = _kinds_present(rows.kind)
+            for kind in (ACCELERATION, GOAL):
+                if not present >> kind & 1:
                     continue
-                keep &= ~drop
-                relaxed = (*relaxed, kind)
-                current = rows.select(keep)
-                res, used, fb = self._solve_soft(current, problem.u_ref)
-                fallback = _join(fallback, fb)
-                if res.status == "optimal":
+                drop |= 1 << kind
+                relaxed = (*relaxed, LABELS[kind])
+                att = self._attempt(rows, drop, theta)
+                fallback = _join(fallback, att.fallback)
+                if att.status == "optimal":
                     break
             else:
-                info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
-                return _stop(tick, self.chair, info, len(rows))
-        gave_way = _weighted_slack(current, res.u) if np.any(current.soft) else 0.0
-        goal = np.asarray(current.labels) == "goal" if gave_way > 0.0 else None
-        if goal is not None and np.any(goal & (current.residual(res.u) > -1e-9)):
-            # behaviours outrank the goal row: drop it when that lets them give way less
-            without = current.select(~goal)
-            res2, used2, fb2 = self._solve_soft(without, problem.u_ref)
-            if res2.status == "optimal" and _weighted_slack(without, res2.u) < gave_way:
-                res, used, current = res2, used2, without
-                fallback = _join(fallback, fb2)
-                relaxed = (*relaxed, "goal")
-        u = res.u
-        soft = current.soft
-        unsafe = _unsafe(current, u)
+                info = SolverInfo(att.used, att.status, time.perf_counter() - t0, "stop", relaxed)
+                return _stop(tick, self.chair, info, n_rows)
+        if att.current is not None and np.any(att.current.soft):
+            att, fallback, relaxed = self._behaviours_outrank_goal(
+                rows, drop, theta, att, fallback, relaxed
+            )
+        if not (math.isfinite(att.ux) and math.isfinite(att.uy)):
+            unsafe = "non-finite answer"
+        elif att.worst > ANSWER_TOLERANCE:
+            unsafe = f"violates a row by {att.worst:.3g}"
+        else:
+            unsafe = ""
         if unsafe:  # never expected: every path above checked its answer
-            info = SolverInfo(used, unsafe, time.perf_counter() - t0, "stop", relaxed)
-            return _stop(tick, self.chair, info, len(rows))
-        residual = current.residual(u)
-        scale = 1e-9 * (1.0 + np.abs(current.h))
-        binding = residual > -scale
-        active = tuple(sorted({current.labels[i] for i in np.flatnonzero(binding)}))
+            info = SolverInfo(att.used, unsafe, time.perf_counter() - t0, "stop", relaxed)
+            return _stop(tick, self.chair, info, n_rows)
         slack: dict[str, float] = {}
-        for i in np.flatnonzero(soft & (residual > scale)):
-            label = current.labels[i]
-            slack[label] = max(slack.get(label, 0.0), float(residual[i]))
-        changed = float(np.hypot(*(u - problem.u_ref))) > 1e-9
-        mode = problem.base_mode
-        if changed and ("obstacle" in active or "unknown" in active):
-            mode = Mode.OBSTACLE_PROJECTED
-        elif changed and "goal" in active:
-            mode = Mode.GOAL_PROJECTED
-        elif changed and np.any(binding & soft):
-            mode = Mode.BEHAVIOUR
-        elif (
-            changed
-            and problem.base_mode == Mode.MANUAL
-            and ("speed" in active or "acceleration" in active)
+        if att.slack is not None:
+            for k in np.flatnonzero(att.slack > 0.0):
+                slack[self._names[k]] = float(att.slack[k])
+        u = np.array([att.ux, att.uy])
+        nu = np.array([att.v, att.w])
+        info = SolverInfo(att.used, "optimal", time.perf_counter() - t0, fallback, relaxed)
+        mode = _MODE_OF[att.mode]
+        return Decision(u, nu, mode, self._active(att.active), n_rows, info, tick.flags, slack)
+
+    def _behaviours_outrank_goal(
+        self,
+        rows: _TickRows,
+        drop: int,
+        theta: float,
+        att: _Attempt,
+        fallback: str,
+        relaxed: tuple[str, ...],
+    ) -> tuple[_Attempt, str, tuple[str, ...]]:
+        """Drop the goal row when that lets the behaviours give way less."""
+        current = att.current
+        assert current is not None
+        u = np.array([att.ux, att.uy])
+        gave_way = _weighted_slack(current, u)
+        if not gave_way > 0.0:
+            return att, fallback, relaxed
+        goal = np.asarray(current.labels) == "goal"
+        if not np.any(goal & (current.residual(u) > -1e-9)):
+            return att, fallback, relaxed
+        other = self._attempt(rows, drop | 1 << GOAL, theta)
+        if (
+            other.status == "optimal"
+            and other.current is not None
+            and _weighted_slack(other.current, np.array([other.ux, other.uy])) < gave_way
         ):
-            mode = Mode.LIMITED
-        if not np.any(u) and np.any(problem.u_ref):
-            mode = Mode.STOPPED
-        nu = J_inv(tick.theta, self.chair.d) @ u
-        info = SolverInfo(used, "optimal", time.perf_counter() - t0, fallback, relaxed)
-        return Decision(u, nu, mode, active, len(rows), info, tick.flags, slack)
+            return other, _join(fallback, other.fallback), (*relaxed, "goal")
+        return att, fallback, relaxed

@@ -43,7 +43,7 @@ class GuardedSolver:
         self.max_overruns = max_overruns
         self._exact = ExactBackend()
         # the compiled exact solver is trusted: no copies, no clock
-        self._trusted = type(backend) is ExactBackend
+        self.trusted = type(backend) is ExactBackend
         self.reset()
 
     def reset(self) -> None:
@@ -76,7 +76,7 @@ class GuardedSolver:
         self, G: NDArray[np.float64], h: NDArray[np.float64], r: NDArray[np.float64]
     ) -> tuple[QPResult, str, str]:
         """A certified answer: (result, backend used, fallback report or "")."""
-        if self._trusted:
+        if self.trusted:
             res, problem = self.exact(G, h, r)
             ok = not problem or res.status == "infeasible"
             return res, "exact", "" if ok else f"exact ({problem})"
