@@ -16,9 +16,11 @@ expression.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import Any, cast
 
 import numpy as np
-from llvmlite import ir
+from llvmlite import ir  # type: ignore[import-untyped]
 from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -76,18 +78,21 @@ assert (IDLE, AUTONOMOUS, MANUAL, GOAL_DROPPED) == (0, 1, 2, 3)
 
 
 @intrinsic
-def fma(typingctx: object, a: types.Type, b: types.Type, c: types.Type) -> tuple[object, object]:
-    """``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``)."""
+def _fma(typingctx: object, a: object, b: object, c: object) -> tuple[object, object]:
     sig = types.float64(types.float64, types.float64, types.float64)
 
-    def codegen(context: object, builder: ir.IRBuilder, signature: object, args: list) -> object:
+    def codegen(context: object, builder: Any, signature: object, args: list[Any]) -> Any:
         d = ir.DoubleType()
-        fn = cgutils.get_or_insert_function(
+        fn = cgutils.get_or_insert_function(  # type: ignore[no-untyped-call]
             builder.module, ir.FunctionType(d, [d, d, d]), "llvm.fma.f64"
         )
         return builder.call(fn, args)
 
     return sig, codegen
+
+
+fma = cast(Callable[[float, float, float], float], _fma)
+"""``a * b + c`` rounded once (LLVM's ``llvm.fma.f64``), inside compiled code only."""
 
 
 @njit(cache=True)

@@ -79,7 +79,7 @@ def _put_obstacles(
             G[at + i, 0] = grad[i, 0]
             G[at + i, 1] = grad[i, 1]
             h[at + i] = gain * (clearance[i] - c_min) if gain > 0.0 else 0.0
-        return at + n
+        return at + int(n)
     c = math.cos(phi)
     s = math.sin(phi)
     for i in range(n):
@@ -95,7 +95,7 @@ def _put_obstacles(
         G[k + 1, 1] = s * nx + c * ny
         h[k] = hb
         h[k + 1] = hb
-    return at + 2 * n
+    return at + 2 * int(n)
 
 
 @njit(cache=True)
