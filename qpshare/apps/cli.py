@@ -266,9 +266,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.what in ("solvers", "all"):
         _measuring("the QP backends")
         print(bench.solvers_report(bench.bench_solvers(n=args.problems, progress=True)))
-        print("coordinators, median µs per decision on the same random ticks:")
-        for name, t in bench.bench_coordinators(n=args.problems).items():
-            print(f"  {name:20s} {t * 1e6:8.1f}")
+        print(bench.coordinators_report(bench.bench_coordinators(n=args.problems)))
     if args.what in ("behaviours", "all"):
         _measuring("the behaviours")
         print(

@@ -12,6 +12,7 @@ from qpshare.apps.bench.solvers import (
     BackendFigures,
     bench_coordinators,
     bench_solvers,
+    coordinators_report,
     fastest_exact,
     solvers_report,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "bench_scan",
     "bench_solvers",
     "bench_tick",
+    "coordinators_report",
     "fastest_exact",
     "random_problem",
     "random_rect_grid",

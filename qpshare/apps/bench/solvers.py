@@ -16,6 +16,7 @@ __all__ = [
     "BackendFigures",
     "bench_coordinators",
     "bench_solvers",
+    "coordinators_report",
     "fastest_exact",
     "solvers_report",
 ]
@@ -139,15 +140,23 @@ def fastest_exact(figures: list[BackendFigures], tol: float = 1e-9) -> dict[int,
 
 
 def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
-    """Median decision time of the paper's heuristic and of the QP on the same random ticks.
+    """Median decision time of the coordinators on the same random ticks, beside bare solves.
+
+    For each QP coordinator, the baseline is a bare ``qpsolvers.solve_qp(..., solver="daqp")``
+    of the same tick's rows (those of :meth:`~qpshare.control.coordinators.QPCoordinator.build`,
+    built beforehand), timed in the same run on the ticks that have rows; the ratio is the
+    decision's median over those ticks to the solve's.
 
     Args:
         n: Number of ticks.
         seed: Seed.
 
     Returns:
-        Median seconds per decision, by coordinator.
+        Median seconds per decision, by coordinator; for each QP coordinator also
+        ``"NAME: qpsolvers-daqp, same rows"`` [s] and ``"NAME: decision / solve"`` (a ratio).
     """
+    import qpsolvers
+
     from qpshare.control.coordinators import PaperCoordinator, QPCoordinator
 
     rng = np.random.default_rng(seed)
@@ -162,5 +171,33 @@ def bench_coordinators(n: int = 2000, seed: int = 1) -> dict[str, float]:
         ),
     ):
         c.decide(ticks[0])
-        out[name] = statistics.median(time_call_each(c.decide, ticks))
+        times = time_call_each(c.decide, ticks)
+        out[name] = statistics.median(times)
+        if not isinstance(c, QPCoordinator):
+            continue
+        problems = [(i, c.build(t)) for i, t in enumerate(ticks)]
+        solved = [
+            (i, -p.u_ref, p.rows.G, p.rows.h) for i, p in problems if len(p.rows) and not p.stop
+        ]
+        eye = np.eye(2)
+        qpsolvers.solve_qp(eye, *solved[0][1:], solver="daqp")
+        base = []
+        for _, q, G, h in solved:
+            t0 = time.perf_counter()
+            qpsolvers.solve_qp(eye, q, G, h, solver="daqp")
+            base.append(time.perf_counter() - t0)
+        same = statistics.median(times[s[0]] for s in solved)
+        out[f"{name}: qpsolvers-daqp, same rows"] = statistics.median(base)
+        out[f"{name}: decision / solve"] = same / statistics.median(base)
     return out
+
+
+def coordinators_report(figures: dict[str, float]) -> str:
+    """What ``qpshare bench solvers`` prints of :func:`bench_coordinators`."""
+    lines = ["coordinators, median µs per decision on the same random ticks:"]
+    for name, t in figures.items():
+        if name.endswith("/ solve"):
+            lines.append(f"  {name:44s} {t:8.2f}x (target <= 1.5x)")
+        else:
+            lines.append(f"  {name:44s} {t * 1e6:8.1f}")
+    return "\n".join(lines)
