@@ -277,14 +277,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             print(f"  {name:38s} {t * 1e6:8.1f}")
     if args.what in ("tick", "all"):
         _measuring("the control tick")
-        parts = bench.bench_tick(args.scenario)
-        ticks = int(parts.pop("ticks"))
-        print(
-            f"one control tick of {args.scenario} ({ticks} ticks, median µs; target <= 300 "
-            "for the whole tick):"
-        )
-        for name, t in parts.items():
-            print(f"  {name:12s} {t * 1e6:8.1f}")
+        print(bench.tick_report(bench.bench_tick(args.scenario), args.scenario))
     if args.what in ("replay", "all"):
         _measuring("the replay of a recording")
         from qpshare.apps.replay.bench import bench_replay, bench_report

@@ -5,7 +5,7 @@ every figure that matters is also given relative to a reference implementation t
 """
 
 from qpshare.apps.bench.cases import random_problem, random_rect_grid, random_tick
-from qpshare.apps.bench.control import bench_behaviours, bench_tick
+from qpshare.apps.bench.control import bench_behaviours, bench_tick, tick_report
 from qpshare.apps.bench.navfn import NavfnBenchmark, bench_navfn
 from qpshare.apps.bench.scan import bench_scan
 from qpshare.apps.bench.solvers import (
@@ -33,6 +33,7 @@ __all__ = [
     "random_rect_grid",
     "random_tick",
     "solvers_report",
+    "tick_report",
     "time_call",
     "time_call_each",
 ]

@@ -13,7 +13,7 @@ from qpshare.apps.bench.cases import random_tick
 from qpshare.apps.bench.timing import time_call_each
 from qpshare.control.tick import Tick
 
-__all__ = ["bench_behaviours", "bench_tick"]
+__all__ = ["TICK_PARTS", "bench_behaviours", "bench_tick", "tick_report"]
 
 
 def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
@@ -107,76 +107,133 @@ def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
     return out
 
 
+class _Timed:
+    """Forwards everything to an object, timing calls of one method into a list [s]."""
+
+    def __init__(self, inner: Any, method: str, into: list[float]) -> None:
+        self._inner, self._method, self._into = inner, method, into
+
+    def __getattr__(self, name: str) -> Any:
+        attr = getattr(self._inner, name)
+        if name != self._method:
+            return attr
+        into = self._into
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            t0 = time.perf_counter()
+            out = attr(*args, **kwargs)
+            into.append(time.perf_counter() - t0)
+            return out
+
+        return timed
+
+
+TICK_PARTS = (
+    "laser",
+    "IR",
+    "mapping layer",
+    "memory",
+    "gradient",
+    "tick builder",
+    "decision",
+)
+"""The parts of a control tick that :func:`bench_tick` times (the first two are simulated)."""
+
+
 def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> dict[str, float]:
-    """The whole control tick of a scenario, broken into its parts (seconds).
+    """The whole control tick of a scenario, its parts, p50 and p99 over ``runs`` episodes [s].
 
-    Each figure is the median over ``runs`` episodes of the per-episode median, so one noisy
-    stretch of a shared machine does not decide it.
-
-    Sensing is the laser, the IR and the return memory; gradient is ∇φ and φ at q; building is
-    the tick builder and the QP's rows; solving is the rest of the coordinator's decision.
+    Episodes have seeds ``seed`` to ``seed + runs - 1``; every figure pools their ticks.  The
+    whole tick is what a chair runs each tick and the simulator times as three blocks (the
+    ``t_sense``, ``t_gradient`` and ``t_decide`` columns): the simulated laser and IR, the
+    mapping layer and the return memory, ∇φ, the user's stick, the tick builder (which reads the
+    scans: returns, unknown sectors, faults) and the coordinator's decision.  It is measured on
+    episodes run as they are; the parts on the same episodes run again with a timer around each
+    (``laser`` and ``IR``: the simulated sensors; ``mapping layer``: the planner's update and
+    squares; ``memory``; ``gradient``: ∇φ and φ at q; ``tick builder``: ``build_tick``;
+    ``decision``: ``coordinator.decide``).  ``sum of parts`` is the sum of the parts' medians;
+    ``control tick`` is the whole tick without the simulated laser and IR.
 
     Args:
         scenario: Built-in scenario name.
-        seed: Seed.
-        runs: Episodes to take the median over.
+        seed: Seed of the first episode.
+        runs: Episodes (at least 5 for the issue's figures).
 
     Returns:
-        Median seconds: ``sensing``, ``gradient``, ``building``, ``solving``, ``whole tick``
-        (what a chair runs each tick: sensing, ∇φ, the user's stick, the tick builder and the
-        coordinator's decision, timed as one block by the simulator) and ``simulator step``
-        (one ``Simulator.step``: the whole tick plus the motor limits, integration, collision
-        test and the metrics of the log), and ``ticks`` per episode.
+        ``"NAME p50"`` and ``"NAME p99"`` for each part, ``whole tick``, ``control tick`` and
+        ``simulator step``, ``sum of parts p50``, and ``ticks`` (all episodes together).
     """
-    per_run = [_tick_parts(scenario, seed) for _ in range(runs)]
-    return {k: statistics.median(r[k] for r in per_run) for k in per_run[0]}
-
-
-def _tick_parts(scenario: str, seed: int) -> dict[str, float]:
-    from qpshare.control.coordinators import QPCoordinator
+    from qpshare.sim import simulator as simmod
     from qpshare.sim.scenarios import load_scenario
 
-    sim = load_scenario(scenario).simulator()
-    ticks: list[Tick] = []
-    inner = sim.coordinator
+    whole: list[float] = []
+    control: list[float] = []
+    steps: list[float] = []
+    parts: dict[str, list[float]] = {k: [] for k in TICK_PARTS}
+    for k in range(runs):
+        sim = load_scenario(scenario).simulator()
+        steps.extend(_episode(sim, seed + k))
+        log = sim.log()
+        whole.extend(log["t_sense"] + log["t_gradient"] + log["t_decide"])
+        # the same episode again, each part timed
+        sim.laser = _Timed(sim.laser, "scan", parts["laser"])  # type: ignore[assignment]
+        sim.ir = _Timed(sim.ir, "scan", parts["IR"])  # type: ignore[assignment]
+        update: list[float] = []
+        squares: list[float] = []
+        if sim.planner is not None:
+            planner = _Timed(_Timed(sim.planner, "update", update), "squares", squares)
+            sim.planner = planner  # type: ignore[assignment]
+        if sim.memory is not None:
+            sim.memory = _Timed(sim.memory, "update", parts["memory"])  # type: ignore[assignment]
+        sim.coordinator = _Timed(sim.coordinator, "decide", parts["decision"])
+        build = vars(simmod)["build_tick"]
+        n_laser = len(parts["laser"])
+        try:
+            simmod.__dict__["build_tick"] = _Timed(
+                simmod, "build_tick", parts["tick builder"]
+            ).build_tick
+            _episode(sim, seed + k)
+        finally:
+            simmod.__dict__["build_tick"] = build
+        log = sim.log()
+        parts["gradient"].extend(log["t_gradient"])
+        n = len(log["t_gradient"])
+        if update:
+            parts["mapping layer"].extend(np.asarray(update) + np.asarray(squares))
+        sensors = np.asarray(parts["laser"][n_laser:]) + np.asarray(parts["IR"][-n:])
+        control.extend((log["t_sense"] + log["t_gradient"] + log["t_decide"]) - sensors)
+    out: dict[str, float] = {}
+    for name, values in (*parts.items(), ("whole tick", whole), ("control tick", control)):
+        out[f"{name} p50"] = float(np.median(values)) if values else 0.0
+        out[f"{name} p99"] = float(np.percentile(values, 99)) if values else 0.0
+    out["sum of parts p50"] = sum(out[f"{k} p50"] for k in TICK_PARTS)
+    out["simulator step p50"] = float(np.median(steps))
+    out["simulator step p99"] = float(np.percentile(steps, 99))
+    out["ticks"] = float(len(whole))
+    return out
 
-    class _Recorder:
-        delta = getattr(inner, "delta", 0.5)
 
-        def decide(self, tick: Tick) -> Any:
-            ticks.append(tick)
-            return inner.decide(tick)
-
-    sim.coordinator = _Recorder()
+def _episode(sim: Any, seed: int) -> list[float]:
+    """Run one episode; the time of each step [s]."""
     sim.reset(seed)
     steps = []
     while not sim.done:
         t0 = time.perf_counter()
         sim.step()
         steps.append(time.perf_counter() - t0)
-    log = sim.log()
-    qp = inner if isinstance(inner, QPCoordinator) else QPCoordinator()
-    build = time_call_each(qp.build, ticks)
-    decide = time_call_each(qp.decide, ticks)
-    from qpshare.control.builder import build_tick
+    return steps
 
-    def rebuild(t: Tick) -> object:
-        return build_tick(
-            q=t.q,
-            theta=t.theta,
-            chair=sim.chair,
-            gradient=t.grad_phi,
-            returns=t.obstacles,
-            nu_prev=t.nu_prev,
+
+def tick_report(figures: dict[str, float], scenario: str) -> str:
+    """What ``qpshare bench tick`` prints of :func:`bench_tick`."""
+    lines = [
+        f"one control tick of {scenario} ({int(figures['ticks'])} ticks, µs; "
+        "target whole tick <= 100 p50, <= 250 p99):",
+        f"  {'part':22s} {'p50':>8s} {'p99':>8s}",
+    ]
+    for name in (*TICK_PARTS, "whole tick", "control tick", "simulator step"):
+        lines.append(
+            f"  {name:22s} {figures[name + ' p50'] * 1e6:8.1f} {figures[name + ' p99'] * 1e6:8.1f}"
         )
-
-    builder = time_call_each(rebuild, ticks)
-    return {
-        "sensing": float(np.median(log["t_sense"])),
-        "gradient": float(np.median(log["t_gradient"])),
-        "building": statistics.median(builder) + statistics.median(build),
-        "solving": max(0.0, statistics.median(decide) - statistics.median(build)),
-        "whole tick": float(np.median(log["t_sense"] + log["t_gradient"] + log["t_decide"])),
-        "simulator step": statistics.median(steps),
-        "ticks": float(len(steps)),
-    }
+    lines.append(f"  {'sum of parts':22s} {figures['sum of parts p50'] * 1e6:8.1f}")
+    return "\n".join(lines)
