@@ -181,7 +181,7 @@ def solve_rows(
     base: int,
     theta: float,
     d: float,
-) -> tuple[float, float, int, bool, int, float, int, int, float, float, float]:
+) -> tuple[float, float, int, bool, int, float, int, int, int, float, float, float]:
     """Solve the hard rows not left out by ``drop``, certify, and classify an optimum.
 
     An empty problem, or one whose reference already satisfies every row exactly, is *trivial*:
@@ -200,11 +200,13 @@ def solve_rows(
         d: q ahead of the axle [m].
 
     Returns:
-        (u_x, u_y, status, trivial, why the certificate failed, its value, active bits, mode,
-        worst hard violation, v, ω); the last five only for an optimum.
+        (u_x, u_y, status, trivial, why the certificate failed, its value, the kinds present as
+        bits, active bits, mode, worst hard violation, v, ω); the last five only for an optimum.
     """
     m = 0
+    present = 0
     for i in range(h.shape[0]):
+        present |= 1 << kind[i]
         if not (drop >> kind[i]) & 1:
             m += 1
     if m == h.shape[0]:
@@ -242,8 +244,8 @@ def solve_rows(
             if why:
                 ux, uy, status = 0.0, 0.0, UNCERTIFIED
     if status != OPTIMAL:
-        return ux, uy, status, trivial, why, value, 0, base, 0.0, 0.0, 0.0
+        return ux, uy, status, trivial, why, value, present, 0, base, 0.0, 0.0, 0.0
     active, mode, worst, v, w = classify(
         G, h, kind, np.empty(0), drop, ux, uy, rx, ry, base, theta, d, np.empty(0)
     )
-    return ux, uy, status, trivial, why, value, active, mode, worst, v, w
+    return ux, uy, status, trivial, why, value, present, active, mode, worst, v, w

@@ -23,6 +23,7 @@ __all__ = [
     "GOAL",
     "LABELS",
     "OBSTACLE",
+    "PARAMS",
     "SPEED",
     "UNKNOWN",
     "active_returns",
@@ -163,6 +164,22 @@ def _angle(ax: float, ay: float, bx: float, by: float) -> float:
     return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
 
 
+PARAMS = (
+    "radius",
+    "delta",
+    "barrier_gain",
+    "c_min",
+    "phi_limit",
+    "d",
+    "v_max",
+    "omega_max",
+    "a_max",
+    "alpha_max",
+    "gamma_limit",
+)
+"""The coordinator's constants, in the order of :func:`tick_rows`'s ``params``."""
+
+
 @njit(cache=True)
 def tick_rows(
     qx: float,
@@ -179,20 +196,10 @@ def tick_rows(
     nu0: float,
     nu1: float,
     dt: float,
-    radius: float,
-    delta: float,
-    gain: float,
-    c_min: float,
     phi: float,
-    phi_limit: float,
     limits: bool,
-    d: float,
-    v_max: float,
-    omega_max: float,
-    a_max: float,
-    alpha_max: float,
     paper_stop: bool,
-    gamma_limit: float,
+    params: NDArray[np.float64],
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], float, float, int, bool]:
     """Every hard row of a tick, stacked goal, obstacles, unknown, speed, acceleration.
 
@@ -211,25 +218,21 @@ def tick_rows(
         nu0: Previous v [m/s].
         nu1: Previous ω [rad/s].
         dt: Tick [s].
-        radius: Chair disc radius [m].
-        delta: Activation distance [m].
-        gain: Barrier gain α [1/s].
-        c_min: Barrier clearance [m].
         phi: Turn allowed for by the obstacle rows [rad] (0: one row per return).
-        phi_limit: Persistence cone [rad].
         limits: Add speed and acceleration rows.
-        d: q ahead of the axle [m].
-        v_max: Speed limit [m/s].
-        omega_max: Turn rate limit [rad/s].
-        a_max: Acceleration limit [m/s²].
-        alpha_max: Angular acceleration limit [rad/s²].
         paper_stop: Apply the paper's stop rule.
-        gamma_limit: Stop cone [rad].
+        params: The constants of :data:`PARAMS`: chair radius [m], activation distance δ [m],
+            barrier gain α [1/s], barrier clearance [m], persistence cone [rad], q ahead of the
+            axle [m], speed and turn rate limits [m/s, rad/s], acceleration limits [m/s²,
+            rad/s²], stop cone [rad].
 
     Returns:
         (G, h, kind, r_x, r_y, base mode, stop): the rows, their kinds, the reference u_ref, the
         mode before any row acts, and whether the paper's stop rule fired.
     """
+    radius, delta, gain, c_min, phi_limit = params[0], params[1], params[2], params[3], params[4]
+    d, v_max, omega_max, a_max, alpha_max = params[5], params[6], params[7], params[8], params[9]
+    gamma_limit = params[10]
     dropped = False
     if has_goal and has_user and (hx != 0.0 or hy != 0.0):
         dropped = _angle(hx, hy, -gx, -gy) >= phi_limit

@@ -46,7 +46,7 @@ from qpshare.control.chair import ChairParams, J
 from qpshare.control.inputs import points, real, vec2
 from qpshare.control.scan import Scan
 from qpshare.control.sensing import DEFAULT_POLICY, SensorPolicy, read_scans
-from qpshare.control.tick import Agent, Tick
+from qpshare.control.tick import Agent, Tick, trusted_tick
 from qpshare.errors import InputError
 
 __all__ = ["build_tick", "stick_to_velocity"]
@@ -193,7 +193,9 @@ def build_tick(
             if abs(f) > 1.0 or abs(left) > 1.0:
                 flags.append("stick_clipped")
                 f, left = min(max(f, -1.0), 1.0), min(max(left, -1.0), 1.0)
-            u_h = stick_to_velocity((f, left), theta, chair.v_max)
+            c, s = math.cos(theta), math.sin(theta)
+            v_max = chair.v_max  # stick_to_velocity, without converting (f, left) again
+            u_h = np.array([v_max * (c * f - s * left), v_max * (s * f + c * left)])
     if user_nu is not None or user_u is not None:
         if (stick is not None) + (user_nu is not None) + (user_u is not None) > 1:
             raise InputError("build_tick: give one of stick, user_nu and user_u")
@@ -251,7 +253,7 @@ def build_tick(
     known = tuple(a for a in agents if a.finite)
     if len(known) < len(agents):
         flags.append("agents_dropped")
-    return Tick(
+    return trusted_tick(
         q_arr,
         theta,
         u_h,

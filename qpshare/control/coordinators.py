@@ -56,7 +56,14 @@ from qpshare.control.solvers import (
     check_answer,
     make_backend,
 )
-from qpshare.control.tick import Decision, Mode, SolverInfo, Tick, fault_decision
+from qpshare.control.tick import (
+    Decision,
+    Mode,
+    SolverInfo,
+    Tick,
+    fault_decision,
+    trusted_decision,
+)
 from qpshare.errors import InputError
 
 __all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem", "unknown_rows"]
@@ -156,9 +163,10 @@ class _TickRows:
         ry: u_ref y [m/s].
         base: Mode before any row acts (an index of ``_MODES``).
         stop: The stop rule fired (or a return is inside the disc).
+        present: The kinds present as bits, or -1 until counted.
     """
 
-    __slots__ = ("G", "base", "h", "kind", "rx", "ry", "stop", "weight")
+    __slots__ = ("G", "base", "h", "kind", "present", "rx", "ry", "stop", "weight")
 
     def __init__(
         self,
@@ -173,6 +181,7 @@ class _TickRows:
     ) -> None:
         self.G, self.h, self.kind, self.weight = G, h, kind, weight
         self.rx, self.ry, self.base, self.stop = rx, ry, base, stop
+        self.present = -1  # the kinds present as bits, once the compiled solve has counted them
 
 
 class _Attempt:
@@ -430,6 +439,24 @@ class QPCoordinator:
         self._slack = SlackQP()
         self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
+        chair = self.chair
+        # the constants of the rows, fixed at construction like the constraint objects above
+        self._params = np.array(
+            [
+                chair.radius,
+                self.delta,
+                self.barrier_gain,
+                self.c_min,
+                self.phi_limit,
+                chair.d,
+                chair.v_max,
+                chair.omega_max,
+                chair.a_max,
+                chair.alpha_max,
+                self.gamma_limit,
+            ],
+            dtype=float,
+        )
         self._names: list[str] = list(LABELS)
         self._kinds = {label: k for k, label in enumerate(LABELS)}
         self._active_cache: dict[int, tuple[str, ...]] = {}
@@ -451,7 +478,7 @@ class QPCoordinator:
 
     def _rows(self, tick: Tick) -> _TickRows:
         """The rows of a tick as arrays, tagged by kind (built in one compiled call)."""
-        q, g, uh, nu, chair = tick.q, tick.grad_phi, tick.u_h, tick.nu_prev, self.chair
+        q, g, uh, nu = tick.q, tick.grad_phi, tick.u_h, tick.nu_prev
         dt = float(tick.dt)
         G, h, kind, rx, ry, base, stop = tick_rows(
             float(q[0]),
@@ -468,20 +495,10 @@ class QPCoordinator:
             float(nu[0]),
             float(nu[1]),
             dt,
-            chair.radius,
-            self.delta,
-            self.barrier_gain,
-            self.c_min,
             self._obstacles.turn(dt),
-            self.phi_limit,
             self.speed_limits,
-            chair.d,
-            chair.v_max,
-            chair.omega_max,
-            chair.a_max,
-            chair.alpha_max,
             self.stop_rule == "paper",
-            self.gamma_limit,
+            self._params,
         )
         weight = _NO_WEIGHT
         if self.behaviours:
@@ -597,9 +614,10 @@ class QPCoordinator:
     def _attempt(self, rows: _TickRows, drop: int, theta: float) -> _Attempt:
         """Solve the rows not left out by ``drop`` (kinds as bits), certified, and classify."""
         if self._fast and not len(rows.weight):
-            ux, uy, status, trivial, why, value, active, mode, worst, v, w = solve_rows(
+            solved = solve_rows(
                 rows.G, rows.h, rows.kind, drop, rows.rx, rows.ry, rows.base, theta, self.chair.d
             )
+            ux, uy, status, trivial, why, value, rows.present, active, mode, worst, v, w = solved
             fallback = ""
             if status == _NUMERICAL:
                 fallback = "exact (numerical)"
@@ -649,7 +667,7 @@ class QPCoordinator:
         fallback = att.fallback
         if att.status != "optimal":
             # Give way in order: acceleration limits, then the goal row.
-            present = _kinds_present(rows.kind)
+            present = rows.present if rows.present >= 0 else _kinds_present(rows.kind)
             for kind in (ACCELERATION, GOAL):
                 if not present >> kind & 1:
                     continue
@@ -681,9 +699,20 @@ class QPCoordinator:
                 slack[self._names[k]] = float(att.slack[k])
         u = np.array([att.ux, att.uy])
         nu = np.array([att.v, att.w])
-        info = SolverInfo(att.used, "optimal", time.perf_counter() - t0, fallback, relaxed)
-        mode = _MODE_OF[att.mode]
-        return Decision(u, nu, mode, self._active(att.active), n_rows, info, tick.flags, slack)
+        return trusted_decision(
+            u,
+            nu,
+            _MODE_OF[att.mode],
+            self._active(att.active),
+            n_rows,
+            att.used,
+            "optimal",
+            time.perf_counter() - t0,
+            fallback,
+            relaxed,
+            tick.flags,
+            slack,
+        )
 
     def _behaviours_outrank_goal(
         self,

@@ -206,6 +206,81 @@ class Decision:
     slack: dict[str, float] = field(default_factory=dict)
 
 
+_new = object.__new__
+
+
+def trusted_tick(
+    q: NDArray[np.float64],
+    theta: float,
+    u_h: NDArray[np.float64] | None,
+    grad_phi: NDArray[np.float64] | None,
+    obstacles: NDArray[np.float64],
+    nu_prev: NDArray[np.float64],
+    dt: float,
+    time: float,
+    flags: tuple[str, ...],
+    agents: tuple[Agent, ...],
+    unknown: NDArray[np.float64],
+) -> Tick:
+    """A Tick from values already checked, without checking them again (the tick builder's).
+
+    Every argument must be what :class:`Tick` would make of it: float64 arrays of the right
+    shapes, finite q and θ.  Anything else goes through ``Tick(...)``, which checks.
+    """
+    tick: Tick = _new(Tick)
+    tick.__dict__.update(
+        q=q,
+        theta=theta,
+        u_h=u_h,
+        grad_phi=grad_phi,
+        obstacles=obstacles,
+        nu_prev=nu_prev,
+        dt=dt,
+        time=time,
+        flags=flags,
+        agents=agents,
+        unknown=unknown,
+    )
+    return tick
+
+
+def trusted_decision(
+    u: NDArray[np.float64],
+    nu: NDArray[np.float64],
+    mode: Mode,
+    active: tuple[str, ...],
+    n_rows: int,
+    backend: str,
+    status: str,
+    time: float,
+    fallback: str,
+    relaxed: tuple[str, ...],
+    flags: tuple[str, ...],
+    slack: dict[str, float],
+) -> Decision:
+    """A Decision and its SolverInfo from a coordinator's own values, as the dataclasses make them.
+
+    The dataclasses' ``__init__`` (which only assigns, frozen) is skipped: a coordinator makes
+    one every tick.
+    """
+    info: SolverInfo = _new(SolverInfo)
+    info.__dict__.update(
+        backend=backend, status=status, time=time, fallback=fallback, relaxed=relaxed
+    )
+    decision: Decision = _new(Decision)
+    decision.__dict__.update(
+        u=u,
+        nu=nu,
+        mode=mode,
+        active=active,
+        n_rows=n_rows,
+        solver=info,
+        flags=flags,
+        slack=slack,
+    )
+    return decision
+
+
 def fault_decision(tick: Tick, backend: str) -> Decision:
     """The decision of a tick with a fault: stop, :attr:`Mode.FAULT`, the reason in ``flags``.
 
