@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-__all__ = ["csgraph_distances", "grid_graph"]
+__all__ = ["csgraph_distances", "grid_graph", "qp_tick_rows"]
 
 
 def grid_graph(
@@ -266,3 +266,93 @@ def qp2_brute_force(
                 best_d = float(d[k])
                 best = chunk[feas][k].copy()
     return best
+
+
+def qp_tick_rows(
+    q: NDArray[np.float64],
+    theta: float,
+    grad_phi: NDArray[np.float64] | None,
+    u_h: NDArray[np.float64] | None,
+    obstacles: NDArray[np.float64],
+    unknown: NDArray[np.float64],
+    nu_prev: NDArray[np.float64],
+    dt: float,
+    chair: tuple[float, float, float, float, float, float],
+    delta: float,
+    barrier_gain: float,
+    c_min: float,
+    phi: float,
+    phi_limit: float,
+    limits: bool,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, ...]]:
+    """The hard rows of a QP coordinator's tick, as numpy expressions (DESIGN §2).
+
+    Goal row (left out when the user's input is further than ``phi_limit`` from u_φ), one row
+    per return with clearance below δ (two, turned by ±φ, when φ > 0), the unknown-space rows,
+    and ``|ν| <= limits``, ``|ν − ν_prev| <= a dt`` through ν = J(θ)⁻¹u.
+
+    Args:
+        q: Controlled point [m].
+        theta: Heading [rad].
+        grad_phi: Scaled ∇φ [m/s], or None.
+        u_h: The user's velocity [m/s], or None.
+        obstacles: Returns (k, 2) [m].
+        unknown: Unit normals (k, 2).
+        nu_prev: Previous (v, ω).
+        dt: Tick [s].
+        chair: (radius, d, v_max, omega_max, a_max, alpha_max).
+        delta: Activation distance [m].
+        barrier_gain: α [1/s].
+        c_min: Barrier clearance [m].
+        phi: Turn of the swept rows [rad].
+        phi_limit: Persistence cone [rad].
+        limits: Whether to add the speed and acceleration rows.
+
+    Returns:
+        (G, h, labels).
+    """
+    radius, d, v_max, omega_max, a_max, alpha_max = chair
+    Gs: list[NDArray[np.float64]] = []
+    hs: list[NDArray[np.float64]] = []
+    labels: list[str] = []
+    if grad_phi is not None:
+        dropped = False
+        if u_h is not None and np.any(u_h):
+            a, b = u_h, -grad_phi
+            angle = math.atan2(abs(a[0] * b[1] - a[1] * b[0]), a[0] * b[0] + a[1] * b[1])
+            dropped = angle >= phi_limit
+        if not dropped:
+            Gs.append(grad_phi.reshape(1, 2))
+            hs.append(np.zeros(1))
+            labels.append("goal")
+    rel = obstacles - q
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    near = (dist - radius < delta) & (dist > 0.0)
+    n = rel[near] / dist[near][:, None]
+    b = barrier_gain * (dist[near] - radius - c_min) if barrier_gain > 0.0 else np.zeros(len(n))
+    if phi == 0.0:
+        Gs.append(n)
+        hs.append(b)
+        labels += ["obstacle"] * len(b)
+    else:
+        c, s = math.cos(phi), math.sin(phi)
+        G = np.empty((2 * len(b), 2))
+        G[0::2] = n @ np.array([[c, -s], [s, c]])  # rows (R(−φ) n)ᵀ
+        G[1::2] = n @ np.array([[c, s], [-s, c]])
+        Gs.append(G)
+        hs.append(np.repeat(np.where(b > 0.0, b * c, b), 2))
+        labels += ["obstacle"] * (2 * len(b))
+    Gs.append(unknown)
+    hs.append(np.zeros(len(unknown)))
+    labels += ["unknown"] * len(unknown)
+    if limits:
+        Ji = np.array([[math.cos(theta), math.sin(theta)], [-math.sin(theta), math.cos(theta)]])
+        Ji[1] /= d
+        lim = np.array([v_max, omega_max])
+        step = np.array([a_max, alpha_max]) * dt
+        bands = (("speed", -lim, lim), ("acceleration", nu_prev - step, nu_prev + step))
+        for name, lo, hi in bands:
+            Gs.append(np.vstack([Ji, -Ji]))
+            hs.append(np.concatenate([hi, -lo]))
+            labels += [name] * 4
+    return np.vstack(Gs), np.concatenate(hs), tuple(labels)

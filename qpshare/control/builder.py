@@ -236,7 +236,9 @@ def build_tick(
     if scans is not None:
         if isinstance(scans, Scan):
             scans = (scans,)
-        elif not (isinstance(scans, Sequence) and all(isinstance(s, Scan) for s in scans)):
+        elif not (type(scans) is tuple and all(type(s) is Scan for s in scans)) and not (
+            isinstance(scans, Sequence) and all(isinstance(s, Scan) for s in scans)
+        ):
             raise InputError("scans: expected a Scan or a sequence of Scans")
         sensed = read_scans(scans, qx, qy, chair.radius, time, policy, scan_returns)
         flags.extend(sensed.flags)
@@ -248,11 +250,13 @@ def build_tick(
         flags.append("returns_dropped")
     if nearest < chair.radius:
         flags.append("return_inside")
-    if isinstance(agents, Agent) or not all(isinstance(a, Agent) for a in agents):
-        raise InputError("agents: expected a sequence of Agents")
-    known = tuple(a for a in agents if a.finite)
-    if len(known) < len(agents):
-        flags.append("agents_dropped")
+    known: tuple[Agent, ...] = ()
+    if not (type(agents) is tuple and not agents):
+        if isinstance(agents, Agent) or not all(isinstance(a, Agent) for a in agents):
+            raise InputError("agents: expected a sequence of Agents")
+        known = tuple(a for a in agents if a.finite)
+        if len(known) < len(agents):
+            flags.append("agents_dropped")
     return trusted_tick(
         q_arr,
         theta,
