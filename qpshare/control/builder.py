@@ -74,6 +74,12 @@ def _clean_returns(
     return out[:k].copy(), k < pts.shape[0], nearest
 
 
+@njit(cache=True)
+def _hypot(x: float, y: float) -> float:
+    """C's hypot, as numpy's ``np.hypot`` computes it (Python's ``math.hypot`` rounds apart)."""
+    return math.hypot(x, y)
+
+
 def stick_to_velocity(stick: ArrayLike, theta: float, v_max: float) -> NDArray[np.float64]:
     """The velocity of q a stick deflection asks for: ``u_h = v_max R(θ) j``.
 
@@ -226,7 +232,8 @@ def build_tick(
         elif m < _TINY:
             flags.append("at_goal")
         elif 1e-150 < m < 1e150:
-            grad = g * (speed / float(np.hypot(gx, gy)))
+            k = speed / _hypot(gx, gy)
+            grad = np.array([gx * k, gy * k])
         else:  # scale first: the length of a huge or tiny gradient over- or underflows
             gx, gy = gx / m, gy / m
             n = math.hypot(gx, gy)

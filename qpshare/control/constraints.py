@@ -42,8 +42,11 @@ barrier that keeps all of it makes the door look too narrow under 1 cm of range 
 
 def angle_between(a: ArrayLike, b: ArrayLike) -> float:
     """Angle between two vectors [rad], from 0 to π; 0 when either is zero."""
-    ax, ay = np.asarray(a, dtype=float).reshape(2)
-    bx, by = np.asarray(b, dtype=float).reshape(2)
+    if type(a) is np.ndarray and a.shape == (2,) and type(b) is np.ndarray and b.shape == (2,):
+        ax, ay, bx, by = float(a[0]), float(a[1]), float(b[0]), float(b[1])
+    else:
+        ax, ay = np.asarray(a, dtype=float).reshape(2)
+        bx, by = np.asarray(b, dtype=float).reshape(2)
     return math.atan2(abs(ax * by - ay * bx), ax * bx + ay * by)
 
 

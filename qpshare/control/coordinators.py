@@ -26,15 +26,28 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.control import _decide
 from qpshare.control._decide import classify, solve_rows
+from qpshare.control._qp_records import (
+    _MODE_OF,
+    _MODES,
+    _NO_WEIGHT,
+    _NUMERICAL,
+    _STATUS,
+    _UNCERTIFIED,
+    _Attempt,
+    _kinds_present,
+    _TickRows,
+    _uncertified,
+    _weighted_slack,
+    _zero_slack_is_optimal,
+)
 from qpshare.control._rows import ACCELERATION, GOAL, LABELS, tick_rows
-from qpshare.control.chair import ChairParams, J_inv
+from qpshare.control.chair import ChairParams
 from qpshare.control.constraints import (
     DEFAULT_C_MIN,
     DEFAULT_SLACK_WEIGHT,
@@ -42,17 +55,27 @@ from qpshare.control.constraints import (
     GoalConstraint,
     HalfSpaces,
     ObstacleConstraint,
-    angle_between,
 )
+from qpshare.control.coordinators_base import (
+    _ZERO,
+    DEFAULT_DELTA,
+    DEFAULT_GAMMA_LIMIT,
+    DEFAULT_MAX_OVERRUNS,
+    DEFAULT_PHI_LIMIT,
+    DEFAULT_TIME_BUDGET,
+    Coordinator,
+    _join,
+    _stop,
+    unknown_rows,
+)
+from qpshare.control.coordinators_paper import PaperCoordinator
 from qpshare.control.guard import GuardedSolver
 from qpshare.control.solvers import (
     ANSWER_TOLERANCE,
     DEFAULT_BACKEND,
     Backend,
-    ExactBackend,
     QPResult,
     SlackQP,
-    certify,
     check_answer,
     make_backend,
 )
@@ -67,300 +90,6 @@ from qpshare.control.tick import (
 from qpshare.errors import InputError
 
 __all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem", "unknown_rows"]
-
-DEFAULT_PHI_LIMIT = 2.0 * math.pi / 3.0
-DEFAULT_GAMMA_LIMIT = math.radians(170.0)
-DEFAULT_DELTA = 0.5
-DEFAULT_TIME_BUDGET = 0.02
-"""Wall-clock time a backend may spend on one decision [s]: 40 % of a 50 ms tick."""
-DEFAULT_MAX_OVERRUNS = 3
-"""A backend over budget in this many decisions in a row is benched for the episode."""
-_ZERO = np.zeros(2)
-_ZERO.setflags(write=False)
-
-
-class Coordinator(Protocol):
-    """Anything that turns a tick into a decision."""
-
-    def decide(self, tick: Tick) -> Decision:
-        """The command for one tick."""
-        ...
-
-
-def _project_onto_line(u: NDArray[np.float64], normal: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(u·t̂) t̂`` with ``t̂ = normal⊥ / ‖normal⊥‖`` (Eqs. 6–9)."""
-    t = np.array([-normal[1], normal[0]])
-    t /= math.hypot(t[0], t[1])
-    out: NDArray[np.float64] = float(u @ t) * t
-    return out
-
-
-def _stop(tick: Tick, chair: ChairParams, solver: SolverInfo, n_rows: int = 0) -> Decision:
-    return Decision(_ZERO.copy(), np.zeros(2), Mode.STOPPED, (), n_rows, solver, tick.flags)
-
-
-def unknown_rows(tick: Tick) -> HalfSpaces | None:
-    """The rows ``n·u <= 0`` that keep the chair out of sectors its sensors cannot see.
-
-    Args:
-        tick: The tick (its ``unknown`` normals, from :mod:`qpshare.control.sensing`).
-
-    Returns:
-        Hard rows labelled "unknown", or None when every sector is seen.
-    """
-    n = tick.unknown
-    if not len(n):
-        return None
-    return HalfSpaces(n, np.zeros(len(n)), ("unknown",) * len(n))
-
-
-def _join(first: str, then: str) -> str:
-    """Two fallback reports as one."""
-    if not first or first == then:
-        return then
-    return f"{first}; {then}" if then else first
-
-
-_MODES = _decide.MODES
-_MODE_OF = tuple(Mode(m) for m in _decide.MODES)
-_STATUS = {
-    _decide.OPTIMAL: "optimal",
-    _decide.INFEASIBLE: "infeasible",
-    _decide.NUMERICAL: "numerical",
-    _decide.UNCERTIFIED: "uncertified",
-}
-_NUMERICAL, _UNCERTIFIED = _decide.NUMERICAL, _decide.UNCERTIFIED
-_NO_WEIGHT = np.zeros(0)
-_NO_WEIGHT.setflags(write=False)
-
-
-def _uncertified(why: int, value: float) -> str:
-    """Why the exact solver's optimum failed its certificate, as :func:`certify` says it."""
-    if why == _decide.NOT_FINITE:
-        return "non-finite answer"
-    if why == _decide.VIOLATES:
-        return f"violates a row by {value:.3g}"
-    return f"not optimal (KKT residual {value:.3g})"
-
-
-def _kinds_present(kind: NDArray[np.int64]) -> int:
-    """The kinds of a row set as bits."""
-    bits = 0
-    for k in set(kind.tolist()):
-        bits |= 1 << k
-    return bits
-
-
-class _TickRows:
-    """One tick's rows as arrays: every hard row, then the behaviours' (internal, per tick).
-
-    Attributes:
-        G: Rows (m, 2).
-        h: Bounds (m,).
-        kind: Kind of each row, an index into the coordinator's labels (m,).
-        weight: Slack weight per row, ``inf`` for hard rows; empty without behaviours.
-        rx: u_ref x [m/s].
-        ry: u_ref y [m/s].
-        base: Mode before any row acts (an index of ``_MODES``).
-        stop: The stop rule fired (or a return is inside the disc).
-        present: The kinds present as bits, or -1 until counted.
-    """
-
-    __slots__ = ("G", "base", "h", "kind", "present", "rx", "ry", "stop", "weight")
-
-    def __init__(
-        self,
-        G: NDArray[np.float64],
-        h: NDArray[np.float64],
-        kind: NDArray[np.int64],
-        weight: NDArray[np.float64],
-        rx: float,
-        ry: float,
-        base: int,
-        stop: bool,
-    ) -> None:
-        self.G, self.h, self.kind, self.weight = G, h, kind, weight
-        self.rx, self.ry, self.base, self.stop = rx, ry, base, stop
-        self.present = -1  # the kinds present as bits, once the compiled solve has counted them
-
-
-class _Attempt:
-    """One solve of a decision, certified, with its classification when optimal (internal).
-
-    Attributes:
-        ux: Answer x [m/s].
-        uy: Answer y [m/s].
-        status: "optimal", "infeasible", or what went wrong.
-        used: Backend that answered ("trivial" when u_ref met every row).
-        fallback: Fallback report, or "".
-        active: Kinds binding at the answer, as bits.
-        mode: Mode code (``_MODES``).
-        worst: Worst violation of a hard row at the answer.
-        v: ν of the answer [m/s].
-        w: ω of the answer [rad/s].
-        slack: Per kind, the largest slack of its soft rows (None without soft rows).
-        current: The rows solved, when solved in Python (soft rows or another backend).
-    """
-
-    __slots__ = (
-        "active",
-        "current",
-        "fallback",
-        "mode",
-        "slack",
-        "status",
-        "used",
-        "ux",
-        "uy",
-        "v",
-        "w",
-        "worst",
-    )
-
-    def __init__(
-        self,
-        ux: float,
-        uy: float,
-        status: str,
-        used: str,
-        fallback: str,
-        active: int = 0,
-        mode: int = 0,
-        worst: float = 0.0,
-        v: float = 0.0,
-        w: float = 0.0,
-    ) -> None:
-        self.ux, self.uy, self.status, self.used, self.fallback = ux, uy, status, used, fallback
-        self.active, self.mode, self.worst, self.v, self.w = active, mode, worst, v, w
-        self.slack: NDArray[np.float64] | None = None
-        self.current: HalfSpaces | None = None
-
-
-def _finite2(u: NDArray[np.float64]) -> bool:
-    return math.isfinite(u[0]) and math.isfinite(u[1])
-
-
-def _weighted_slack(rows: HalfSpaces, u: NDArray[np.float64]) -> float:
-    """Σ w_k max(0, G_k u − h_k) over the soft rows, ignoring violations below 1e-9."""
-    soft = rows.soft
-    if not np.any(soft):
-        return 0.0
-    excess = rows.residual(u)[soft]
-    excess = np.where(excess > 1e-9 * (1.0 + np.abs(rows.h[soft])), excess, 0.0)
-    return float(rows.weight[soft] @ excess)
-
-
-def _zero_slack_is_optimal(
-    rows: HalfSpaces, u: NDArray[np.float64], r: NDArray[np.float64]
-) -> bool:
-    """Whether u, optimal with every row hard, is also optimal when soft rows have slacks.
-
-    At u the multipliers λ of the binding rows solve ``r − u = Σ λ_i G_i``; u is optimal with
-    slacks too when every λ_i of a soft row is at most its weight.  True when no soft row
-    binds; False, leaving it to SlackQP, when more than two rows bind or they are dependent.
-    """
-    binding = rows.residual(u) > -1e-9 * (1.0 + np.abs(rows.h))
-    if not np.any(binding & rows.soft):
-        return True
-    A = rows.G[binding]
-    if len(A) > 2:
-        return False
-    step = r - u
-    lam, _, rank, _ = np.linalg.lstsq(A.T, step, rcond=None)
-    if rank < len(A) or not np.allclose(
-        A.T @ lam, step, rtol=0.0, atol=1e-9 * (1.0 + np.abs(step).max())
-    ):
-        return False
-    return bool(np.all(lam >= -1e-9) and np.all(lam <= rows.weight[binding]))
-
-
-@dataclass
-class PaperCoordinator:
-    """Fig. 6 of the paper, with its missing ``else`` restored (DESIGN §1).
-
-    The closest active return is "the obstacle".  The command is not clipped to the chair's
-    limits here: that is the motor controller's job (:func:`~qpshare.control.chair.apply_limits`).
-
-    Attributes:
-        delta: Activation distance δ [m].
-        phi_limit: Persistence cone ϕ_limit [rad].
-        gamma_limit: Stop cone γ_limit [rad].
-        chair: The chair.
-    """
-
-    delta: float = DEFAULT_DELTA
-    phi_limit: float = DEFAULT_PHI_LIMIT
-    gamma_limit: float = DEFAULT_GAMMA_LIMIT
-    chair: ChairParams = field(default_factory=ChairParams)
-
-    def __post_init__(self) -> None:
-        self._exact = ExactBackend()
-
-    def decide(self, tick: Tick) -> Decision:
-        """The command for one tick."""
-        t0 = time.perf_counter()
-        if tick.faults:
-            return fault_decision(tick, "heuristic")
-        info = SolverInfo("heuristic", "heuristic")
-        if "return_inside" in tick.flags:
-            return _stop(tick, self.chair, info)
-        u_bar = _ZERO.copy()
-        mode = Mode.IDLE
-        active: list[str] = []
-        u_phi = tick.u_phi
-        if u_phi is not None:
-            if tick.u_h is not None:
-                phi = angle_between(tick.u_h, u_phi) if np.any(tick.u_h) else 0.0
-                if math.pi / 2 < phi < self.phi_limit:
-                    u_bar = _project_onto_line(tick.u_h, tick.grad_phi)  # type: ignore[arg-type]
-                    mode = Mode.GOAL_PROJECTED
-                    active.append("goal")
-                else:
-                    u_bar = tick.u_h.copy()
-                    mode = Mode.GOAL_DROPPED if phi >= self.phi_limit else Mode.MANUAL
-            else:
-                u_bar = u_phi.copy()
-                mode = Mode.AUTONOMOUS
-        elif tick.u_h is not None:
-            u_bar = tick.u_h.copy()
-            mode = Mode.MANUAL
-        grad, clearance = ObstacleConstraint(self.chair, self.delta).active(tick)
-        grad_g = None
-        if len(clearance) and np.any(u_bar):
-            grad_g = grad[int(np.argmin(clearance))]
-            gamma = angle_between(u_bar, -grad_g)
-            if math.pi / 2 < gamma < self.gamma_limit:
-                u_bar = _project_onto_line(u_bar, grad_g)
-                mode = Mode.OBSTACLE_PROJECTED
-                active.append("obstacle")
-            elif gamma >= self.gamma_limit:
-                u_bar = _ZERO.copy()
-                mode = Mode.STOPPED
-        n_rows = 0
-        unknown = unknown_rows(tick)
-        if unknown is not None and check_answer(u_bar, unknown.G, unknown.h, tol=0.0):
-            # the safety layer's rows: the nearest command that keeps out of unseen space, and
-            # that closes on "the obstacle" no faster than Fig. 6's command did
-            if grad_g is not None:
-                closing = max(0.0, float(grad_g @ u_bar))
-                unknown = HalfSpaces.stack(
-                    [unknown, HalfSpaces(grad_g.reshape(1, 2), np.array([closing]), ("obstacle",))]
-                )
-            n_rows = len(unknown)
-            res = self._exact.solve(unknown.G, unknown.h, u_bar)
-            ok = res.status == "optimal" and not certify(res.u, unknown.G, unknown.h, u_bar)
-            u_bar = res.u if ok else _ZERO.copy()
-            mode = Mode.OBSTACLE_PROJECTED
-            active.append("unknown")
-            if not np.any(u_bar):
-                mode = Mode.STOPPED
-        if not _finite2(u_bar):
-            info = SolverInfo("heuristic", "non-finite answer", time.perf_counter() - t0, "stop")
-            return _stop(tick, self.chair, info)
-        nu = J_inv(tick.theta, self.chair.d) @ u_bar
-        # Fig. 6 solves nothing: its status does not claim an optimum
-        info = SolverInfo("heuristic", "heuristic", time.perf_counter() - t0)
-        return Decision(u_bar, nu, mode, tuple(active), n_rows, info, tick.flags)
 
 
 @dataclass(frozen=True)
