@@ -28,11 +28,14 @@ def _ticks(seed: int, n: int) -> list[Tick]:
     out = []
     for i in range(n):
         t = random_tick(rng)
+        dt = float(rng.choice([0.05, 0.2]))  # a recording's ticks may be longer than the sweep
         if i % 4 == 0:  # some unseen sectors too
             a = rng.uniform(-math.pi, math.pi, int(rng.integers(1, 4)))
             unknown = np.stack([np.cos(a), np.sin(a)], axis=1)
             t = Tick(t.q, t.theta, t.u_h, t.grad_phi, t.obstacles, t.nu_prev, unknown=unknown)
-        out.append(t)
+        out.append(
+            Tick(t.q, t.theta, t.u_h, t.grad_phi, t.obstacles, t.nu_prev, dt, unknown=t.unknown)
+        )
     return out
 
 
@@ -55,7 +58,7 @@ def test_rows_are_the_numpy_rows(config: str) -> None:
             qp.delta,
             qp.barrier_gain,
             qp.c_min,
-            ObstacleTurn.of(qp, tick.dt),
+            _turn(qp),
             qp.phi_limit,
             qp.speed_limits,
         )
@@ -64,12 +67,9 @@ def test_rows_are_the_numpy_rows(config: str) -> None:
         np.testing.assert_allclose(rows.h, h, rtol=0.0, atol=1e-15)
 
 
-class ObstacleTurn:
-    """φ of the swept rows, as ObstacleConstraint documents it."""
-
-    @staticmethod
-    def of(qp: QPCoordinator, dt: float) -> float:
-        return 0.0 if qp.barrier_gain <= 0.0 else qp.chair.omega_max * max(0.1, dt)
+def _turn(qp: QPCoordinator) -> float:
+    """φ of the QP's swept rows: ω_max over the default sweep of 0.1 s, 0 for the paper's rows."""
+    return 0.0 if qp.barrier_gain <= 0.0 else qp.chair.omega_max * 0.1
 
 
 @pytest.mark.parametrize("config", CONFIGS)

@@ -52,7 +52,6 @@ from qpshare.control.constraints import (
     DEFAULT_C_MIN,
     DEFAULT_SLACK_WEIGHT,
     Constraint,
-    GoalConstraint,
     HalfSpaces,
     ObstacleConstraint,
 )
@@ -166,7 +165,6 @@ class QPCoordinator:
         backend = make_backend(self.backend) if isinstance(self.backend, str) else self.backend
         self._guard = GuardedSolver(backend, self.time_budget, self.max_overruns)
         self._slack = SlackQP()
-        self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
         chair = self.chair
         # the constants of the rows, fixed at construction like the constraint objects above
@@ -224,7 +222,8 @@ class QPCoordinator:
             float(nu[0]),
             float(nu[1]),
             dt,
-            self._obstacles.turn(dt),
+            # the QP's rows protect the disc over the sweep alone, whatever the tick's length
+            self._obstacles.turn(),
             self.speed_limits,
             self.stop_rule == "paper",
             self._params,
@@ -254,8 +253,8 @@ class QPCoordinator:
             Gs.append(rows.G)
             hs.append(rows.h)
             ks.append(np.array([self._kind(label) for label in rows.labels], dtype=np.int64))
-        if len(Gs) == 1:
-            return G, h, kind, ws[0]
+        if len(Gs) == 1:  # no behaviour applies this tick: every row is hard
+            return G, h, kind, _NO_WEIGHT
         return (
             np.ascontiguousarray(np.concatenate(Gs)),
             np.concatenate(hs),
