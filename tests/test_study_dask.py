@@ -81,11 +81,18 @@ def test_a_study_survives_a_lost_worker_and_matches_the_serial_run(
     assert out.read_text() == before
 
 
-def test_a_local_cluster_writes_the_rows_of_the_serial_run(tmp_path: Path) -> None:
+def test_a_local_cluster_writes_the_rows_of_the_serial_run(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # the nanny sets these in its own process before it spawns a worker; the study must undo it
+    nanny_env = ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS", "NUMBA_NUM_THREADS", "PYTHONHASHSEED")
+    for key in nanny_env:
+        monkeypatch.delenv(key, raising=False)
     kw = {**KW, "episodes": 1}
     serial = _rows(run_study(tmp_path / "serial.csv", scheduler="serial", **kw))
     local = _rows(run_study(tmp_path / "local.csv", scheduler="local", workers=2, **kw))
     assert _content(local) == _content(serial)
+    assert [k for k in nanny_env if k in os.environ] == []
 
 
 def test_a_task_lost_with_its_worker_too_often_is_recorded_and_the_study_goes_on(

@@ -28,6 +28,31 @@ ENGINES = ("local", "serial", "pool")
 """Scheduler names besides an address."""
 Result = tuple[EpisodeTask, list[dict[str, Any]]]
 
+QUIET_WORKERS: dict[str, Any] = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.nanny.pre-spawn-environ": {
+        "MALLOC_TRIM_THRESHOLD_": 65536,
+        "OMP_NUM_THREADS": 1,
+        "MKL_NUM_THREADS": 1,
+        "OPENBLAS_NUM_THREADS": 1,
+        "NUMBA_NUM_THREADS": 1,
+    },
+}
+"""Dask settings of the local cluster, for workers whose one thread runs pure-Python episodes.
+
+An episode task holds the GIL for seconds.  Every periodic callback of a worker (the
+statistical profiler every 10 ms, the event loop's tick monitor every 20 ms, the system monitor
+every 0.5 s, the memory monitor every 0.1 s) must take the GIL from the task thread, and on a
+machine whose cores are all busy each hand-over waits for the OS to schedule that thread: the
+task's CPU time is unchanged, but its wall time grows.  None of these feed anything a study
+uses (no dashboard, results of a few rows), so the profiler is off and the monitors slowed
+down; heartbeats, which find lost workers, keep Dask's defaults.  One thread per library
+(BLAS, OpenMP, numba) as in Dask's defaults, numba added: the worker has one core's share.
+"""
+
 
 def run_tasks(
     tasks: Sequence[EpisodeTask], scheduler: str = "local", workers: int | None = None
@@ -70,18 +95,24 @@ def _pair(task: EpisodeTask) -> Result:
 
 
 def _dask(tasks: Sequence[EpisodeTask], scheduler: str, workers: int | None) -> Iterator[Result]:
+    import dask
     from dask.base import tokenize
     from distributed import Client, Future, LocalCluster, as_completed
 
     cluster = None
+    environ = {k: os.environ.get(k) for k in _NANNY_ENVIRON}
     if scheduler == "local":
-        cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=":0",
-            silence_logs=logging.ERROR,
-        )
+        try:
+            with dask.config.set(QUIET_WORKERS):
+                cluster = LocalCluster(
+                    n_workers=workers or os.cpu_count() or 1,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,
+                )
+        finally:
+            _restore_environ(environ)
         client = Client(cluster)
     else:
         client = Client(scheduler, timeout=20)
@@ -117,3 +148,20 @@ def _dask(tasks: Sequence[EpisodeTask], scheduler: str, workers: int | None) -> 
         client.close()
         if cluster is not None:
             cluster.close()
+            _restore_environ(environ)  # a nanny that restarted a worker wrote them again
+
+
+_NANNY_ENVIRON = (*QUIET_WORKERS["distributed.nanny.pre-spawn-environ"], "PYTHONHASHSEED")
+
+
+def _restore_environ(saved: dict[str, str | None]) -> None:
+    """Undo the variables a nanny writes into this process before it spawns a worker.
+
+    Left set, they would reach every process this one starts later (e.g. the process pool
+    measured against Dask in the same run would inherit Dask's malloc and thread settings).
+    """
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
