@@ -1,12 +1,16 @@
 """Study throughput: local Dask against the former process pool, on the same episodes, same run.
 
 Each round runs the same study tasks (every map family, a few episodes, two user models, three
-coordinators) four ways, one after the other: the former ``multiprocessing`` pool with 2
-processes, a Dask ``LocalCluster`` with 2 workers, and each of them with 1.  Both engines run the
-same task function, so the comparison is the engine's.  Timed from the start of the engine (the
-pool's spawn or the cluster's start) to the last row, as a study is; the steady rate (between
-the first and the last result) is reported beside it.  The machine is shared, so every figure
-is the median of the rounds (3 by default), run interleaved so that the load falls on all.
+coordinators) five ways, one after the other: the former ``multiprocessing`` pool with 2
+processes, a Dask ``LocalCluster`` with 2 workers, each of them with 1, and the 2-worker cluster
+once more with Dask's own settings instead of the study's (``engine.QUIET_WORKERS``), to measure
+what they change.  Both engines run the same task function, so the comparison is the engine's.
+Timed from the start of the engine (the pool's spawn or the cluster's start) to the last row, as
+a study is; the steady rate (between the first and the last result) is reported beside it.
+The machine is shared, so every figure is the median of the rounds (3 by default), run
+interleaved so that the load falls on all.
+The in-run rate divides the ticks by the runs' own wall time (summed over the workers): the
+speed of the work inside a worker, without the engine's scheduling.
 
 Written: ``results/study_throughput.json`` and ``.md`` and the figure
 ``study_throughput.png``.  Quick mode runs one small round into a temporary folder.
@@ -22,6 +26,8 @@ import platform
 import statistics
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -30,13 +36,31 @@ from _common import ROOT, maps_dir, parser, report
 
 from qpshare.apps.plotting import save_figure
 from qpshare.apps.study import StudyConfig, run_tasks, tasks_of
+from qpshare.apps.study import engine as engine_module
 
 RESULTS = ROOT / "experiments" / "results"
-ENGINES = (("pool", 2), ("local", 2), ("pool", 1), ("local", 1))
+ENGINES = (("pool", 2), ("local", 2), ("pool", 1), ("local", 1), ("local-defaults", 2))
+NAMES = {
+    "pool": "process pool",
+    "local": "Dask local",
+    "local-defaults": "Dask local, Dask defaults",
+}
 
 
 def _label(engine: str, workers: int) -> str:
-    return f"{'Dask local' if engine == 'local' else 'process pool'}, {workers} worker(s)"
+    return f"{NAMES[engine]}, {workers} worker(s)"
+
+
+@contextmanager
+def _dask_defaults(on: bool) -> Iterator[None]:
+    """Run the local cluster with Dask's own settings instead of the study's (to measure them)."""
+    saved = engine_module.QUIET_WORKERS
+    if on:
+        engine_module.QUIET_WORKERS = {}
+    try:
+        yield
+    finally:
+        engine_module.QUIET_WORKERS = saved
 
 
 def measure(config: StudyConfig, engine: str, workers: int) -> dict[str, float]:
@@ -44,26 +68,29 @@ def measure(config: StudyConfig, engine: str, workers: int) -> dict[str, float]:
 
     Args:
         config: The study.
-        engine: ``pool`` or ``local``.
+        engine: ``pool``, ``local`` or ``local-defaults`` (``local`` with Dask's own settings).
         workers: Processes.
 
     Returns:
         ``wall`` [s] (engine start to the last row), ``steady`` [s] (first result to last),
-        ``tasks``, ``runs``, ``ticks`` (simulated control ticks) and the machine's load average
-        before the run.
+        ``in_runs`` [s] (the runs' own wall time, summed over the workers), ``tasks``, ``runs``,
+        ``ticks`` (simulated control ticks) and the machine's load average before the run.
     """
     tasks = tasks_of(config)
     load = os.getloadavg()[0]
     t0 = time.perf_counter()
-    stamps, runs, ticks = [], 0, 0
-    for _, rows in run_tasks(tasks, engine, workers):
-        stamps.append(time.perf_counter())
-        runs += len(rows)
-        ticks += sum(int(r["ticks"]) for r in rows if r.get("ticks") != "")
+    stamps, runs, ticks, in_runs = [], 0, 0, 0.0
+    with _dask_defaults(engine == "local-defaults"):
+        for _, rows in run_tasks(tasks, engine.removesuffix("-defaults"), workers):
+            stamps.append(time.perf_counter())
+            runs += len(rows)
+            ticks += sum(int(r["ticks"]) for r in rows if r.get("ticks") != "")
+            in_runs += sum(float(r["wall_time"]) for r in rows)
     wall = stamps[-1] - t0
     return {
         "wall": wall,
         "steady": stamps[-1] - stamps[0],
+        "in_runs": in_runs,
         "tasks": len(tasks),
         "runs": runs,
         "ticks": ticks,
@@ -115,6 +142,10 @@ def main(argv: list[str] | None = None) -> list[Path]:
             "steady_ticks_per_s": statistics.median(
                 r["ticks"] * (r["tasks"] - 1) / r["tasks"] / max(r["steady"], 1e-9) for r in runs
             ),
+            "in_run_ticks_per_s_per_worker": statistics.median(
+                r["ticks"] / r["in_runs"] for r in runs
+            ),
+            "loadavg_1min_before": statistics.median(r["loadavg_1min_before"] for r in runs),
         }
     ratios: dict[str, float] = {}
     if not args.quick:
@@ -129,6 +160,8 @@ def main(argv: list[str] | None = None) -> list[Path]:
             "dask_2_over_1_worker_steady": dask2["steady_ticks_per_s"]
             / dask1["steady_ticks_per_s"],
             "minutes_for_1_2_million_ticks_dask_2": 1.2e6 / dask2["ticks_per_s"] / 60,
+            "dask_settings_over_dask_defaults_2_workers": dask2["ticks_per_s"]
+            / summary[_label("local-defaults", 2)]["ticks_per_s"],
         }
     first = raw[_label(*engines[0])][0]
     body = {
@@ -151,11 +184,13 @@ def main(argv: list[str] | None = None) -> list[Path]:
         f"{first['runs']} runs, {first['ticks']:,} control ticks per engine and round; "
         f"medians of {rounds} interleaved rounds.",
         "",
-        "| engine | wall time [s] | ticks/s | steady ticks/s |",
-        "|---|---|---|---|",
+        "| engine | wall time [s] | ticks/s | steady ticks/s | in-run ticks/s per worker "
+        "| load before |",
+        "|---|---|---|---|---|---|",
     ]
     lines += [
-        f"| {n} | {s['wall_s']:.1f} | {s['ticks_per_s']:,.0f} | {s['steady_ticks_per_s']:,.0f} |"
+        f"| {n} | {s['wall_s']:.1f} | {s['ticks_per_s']:,.0f} | {s['steady_ticks_per_s']:,.0f} "
+        f"| {s['in_run_ticks_per_s_per_worker']:,.0f} | {s['loadavg_1min_before']:.1f} |"
         for n, s in summary.items()
     ]
     if ratios:
