@@ -266,9 +266,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.what in ("solvers", "all"):
         _measuring("the QP backends")
         print(bench.solvers_report(bench.bench_solvers(n=args.problems, progress=True)))
-        print("coordinators, median µs per decision on the same random ticks:")
-        for name, t in bench.bench_coordinators(n=args.problems).items():
-            print(f"  {name:20s} {t * 1e6:8.1f}")
+        print(bench.coordinators_report(bench.bench_coordinators(n=args.problems)))
     if args.what in ("behaviours", "all"):
         _measuring("the behaviours")
         print(
@@ -279,14 +277,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             print(f"  {name:38s} {t * 1e6:8.1f}")
     if args.what in ("tick", "all"):
         _measuring("the control tick")
-        parts = bench.bench_tick(args.scenario)
-        ticks = int(parts.pop("ticks"))
-        print(
-            f"one control tick of {args.scenario} ({ticks} ticks, median µs; target <= 300 "
-            "for the whole tick):"
-        )
-        for name, t in parts.items():
-            print(f"  {name:12s} {t * 1e6:8.1f}")
+        print(bench.tick_report(bench.bench_tick(args.scenario), args.scenario))
     if args.what in ("replay", "all"):
         _measuring("the replay of a recording")
         from qpshare.apps.replay.bench import bench_replay, bench_report
