@@ -46,7 +46,7 @@ from qpshare.control.chair import ChairParams, J
 from qpshare.control.inputs import points, real, vec2
 from qpshare.control.scan import Scan
 from qpshare.control.sensing import DEFAULT_POLICY, SensorPolicy, read_scans
-from qpshare.control.tick import Agent, Tick
+from qpshare.control.tick import Agent, Tick, trusted_tick
 from qpshare.errors import InputError
 
 __all__ = ["build_tick", "stick_to_velocity"]
@@ -72,6 +72,12 @@ def _clean_returns(
             k += 1
             nearest = min(nearest, math.hypot(x - qx, y - qy))
     return out[:k].copy(), k < pts.shape[0], nearest
+
+
+@njit(cache=True)
+def _hypot(x: float, y: float) -> float:
+    """C's hypot, as numpy's ``np.hypot`` computes it (Python's ``math.hypot`` rounds apart)."""
+    return math.hypot(x, y)
 
 
 def stick_to_velocity(stick: ArrayLike, theta: float, v_max: float) -> NDArray[np.float64]:
@@ -193,7 +199,9 @@ def build_tick(
             if abs(f) > 1.0 or abs(left) > 1.0:
                 flags.append("stick_clipped")
                 f, left = min(max(f, -1.0), 1.0), min(max(left, -1.0), 1.0)
-            u_h = stick_to_velocity((f, left), theta, chair.v_max)
+            c, s = math.cos(theta), math.sin(theta)
+            v_max = chair.v_max  # stick_to_velocity, without converting (f, left) again
+            u_h = np.array([v_max * (c * f - s * left), v_max * (s * f + c * left)])
     if user_nu is not None or user_u is not None:
         if (stick is not None) + (user_nu is not None) + (user_u is not None) > 1:
             raise InputError("build_tick: give one of stick, user_nu and user_u")
@@ -224,7 +232,8 @@ def build_tick(
         elif m < _TINY:
             flags.append("at_goal")
         elif 1e-150 < m < 1e150:
-            grad = g * (speed / float(np.hypot(gx, gy)))
+            k = speed / _hypot(gx, gy)
+            grad = np.array([gx * k, gy * k])
         else:  # scale first: the length of a huge or tiny gradient over- or underflows
             gx, gy = gx / m, gy / m
             n = math.hypot(gx, gy)
@@ -234,7 +243,9 @@ def build_tick(
     if scans is not None:
         if isinstance(scans, Scan):
             scans = (scans,)
-        elif not (isinstance(scans, Sequence) and all(isinstance(s, Scan) for s in scans)):
+        elif not (type(scans) is tuple and all(type(s) is Scan for s in scans)) and not (
+            isinstance(scans, Sequence) and all(isinstance(s, Scan) for s in scans)
+        ):
             raise InputError("scans: expected a Scan or a sequence of Scans")
         sensed = read_scans(scans, qx, qy, chair.radius, time, policy, scan_returns)
         flags.extend(sensed.flags)
@@ -246,12 +257,14 @@ def build_tick(
         flags.append("returns_dropped")
     if nearest < chair.radius:
         flags.append("return_inside")
-    if isinstance(agents, Agent) or not all(isinstance(a, Agent) for a in agents):
-        raise InputError("agents: expected a sequence of Agents")
-    known = tuple(a for a in agents if a.finite)
-    if len(known) < len(agents):
-        flags.append("agents_dropped")
-    return Tick(
+    known: tuple[Agent, ...] = ()
+    if not (type(agents) is tuple and not agents):
+        if isinstance(agents, Agent) or not all(isinstance(a, Agent) for a in agents):
+            raise InputError("agents: expected a sequence of Agents")
+        known = tuple(a for a in agents if a.finite)
+        if len(known) < len(agents):
+            flags.append("agents_dropped")
+    return trusted_tick(
         q_arr,
         theta,
         u_h,

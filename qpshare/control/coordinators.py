@@ -26,229 +26,69 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal, Protocol
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from qpshare.control.certificate import worst_hard_violation
-from qpshare.control.chair import ChairParams, J_inv
+from qpshare.control._decide import classify, solve_rows
+from qpshare.control._qp_records import (
+    _MODE_OF,
+    _MODES,
+    _NO_WEIGHT,
+    _NUMERICAL,
+    _STATUS,
+    _UNCERTIFIED,
+    _Attempt,
+    _kinds_present,
+    _TickRows,
+    _uncertified,
+    _weighted_slack,
+    _zero_slack_is_optimal,
+)
+from qpshare.control._rows import ACCELERATION, GOAL, LABELS, tick_rows
+from qpshare.control.chair import ChairParams
 from qpshare.control.constraints import (
     DEFAULT_C_MIN,
     DEFAULT_SLACK_WEIGHT,
-    AccelerationLimits,
     Constraint,
-    GoalConstraint,
     HalfSpaces,
     ObstacleConstraint,
-    SpeedLimits,
-    angle_between,
 )
+from qpshare.control.coordinators_base import (
+    _ZERO,
+    DEFAULT_DELTA,
+    DEFAULT_GAMMA_LIMIT,
+    DEFAULT_MAX_OVERRUNS,
+    DEFAULT_PHI_LIMIT,
+    DEFAULT_TIME_BUDGET,
+    Coordinator,
+    _join,
+    _stop,
+    unknown_rows,
+)
+from qpshare.control.coordinators_paper import PaperCoordinator
 from qpshare.control.guard import GuardedSolver
 from qpshare.control.solvers import (
     ANSWER_TOLERANCE,
     DEFAULT_BACKEND,
     Backend,
-    ExactBackend,
     QPResult,
     SlackQP,
-    certify,
     check_answer,
     make_backend,
 )
-from qpshare.control.tick import Decision, Mode, SolverInfo, Tick, fault_decision
+from qpshare.control.tick import (
+    Decision,
+    Mode,
+    SolverInfo,
+    Tick,
+    fault_decision,
+    trusted_decision,
+)
 from qpshare.errors import InputError
 
 __all__ = ["Coordinator", "PaperCoordinator", "QPCoordinator", "QPProblem", "unknown_rows"]
-
-DEFAULT_PHI_LIMIT = 2.0 * math.pi / 3.0
-DEFAULT_GAMMA_LIMIT = math.radians(170.0)
-DEFAULT_DELTA = 0.5
-DEFAULT_TIME_BUDGET = 0.02
-"""Wall-clock time a backend may spend on one decision [s]: 40 % of a 50 ms tick."""
-DEFAULT_MAX_OVERRUNS = 3
-"""A backend over budget in this many decisions in a row is benched for the episode."""
-_ZERO = np.zeros(2)
-_ZERO.setflags(write=False)
-
-
-class Coordinator(Protocol):
-    """Anything that turns a tick into a decision."""
-
-    def decide(self, tick: Tick) -> Decision:
-        """The command for one tick."""
-        ...
-
-
-def _project_onto_line(u: NDArray[np.float64], normal: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(u·t̂) t̂`` with ``t̂ = normal⊥ / ‖normal⊥‖`` (Eqs. 6–9)."""
-    t = np.array([-normal[1], normal[0]])
-    t /= math.hypot(t[0], t[1])
-    out: NDArray[np.float64] = float(u @ t) * t
-    return out
-
-
-def _stop(tick: Tick, chair: ChairParams, solver: SolverInfo, n_rows: int = 0) -> Decision:
-    return Decision(_ZERO.copy(), np.zeros(2), Mode.STOPPED, (), n_rows, solver, tick.flags)
-
-
-def unknown_rows(tick: Tick) -> HalfSpaces | None:
-    """The rows ``n·u <= 0`` that keep the chair out of sectors its sensors cannot see.
-
-    Args:
-        tick: The tick (its ``unknown`` normals, from :mod:`qpshare.control.sensing`).
-
-    Returns:
-        Hard rows labelled "unknown", or None when every sector is seen.
-    """
-    n = tick.unknown
-    if not len(n):
-        return None
-    return HalfSpaces(n, np.zeros(len(n)), ("unknown",) * len(n))
-
-
-def _join(first: str, then: str) -> str:
-    """Two fallback reports as one."""
-    if not first or first == then:
-        return then
-    return f"{first}; {then}" if then else first
-
-
-def _unsafe(rows: HalfSpaces, u: NDArray[np.float64]) -> str:
-    """Why u is not finite and within every hard row, or ""."""
-    if not (u.shape == (2,) and math.isfinite(u[0]) and math.isfinite(u[1])):
-        return "non-finite answer"
-    if not len(rows):
-        return ""
-    worst = worst_hard_violation(rows.G, rows.h, rows.weight, float(u[0]), float(u[1]))
-    return "" if worst <= ANSWER_TOLERANCE else f"violates a row by {worst:.3g}"
-
-
-def _finite2(u: NDArray[np.float64]) -> bool:
-    return math.isfinite(u[0]) and math.isfinite(u[1])
-
-
-def _weighted_slack(rows: HalfSpaces, u: NDArray[np.float64]) -> float:
-    """Σ w_k max(0, G_k u − h_k) over the soft rows, ignoring violations below 1e-9."""
-    soft = rows.soft
-    if not np.any(soft):
-        return 0.0
-    excess = rows.residual(u)[soft]
-    excess = np.where(excess > 1e-9 * (1.0 + np.abs(rows.h[soft])), excess, 0.0)
-    return float(rows.weight[soft] @ excess)
-
-
-def _zero_slack_is_optimal(
-    rows: HalfSpaces, u: NDArray[np.float64], r: NDArray[np.float64]
-) -> bool:
-    """Whether u, optimal with every row hard, is also optimal when soft rows have slacks.
-
-    At u the multipliers λ of the binding rows solve ``r − u = Σ λ_i G_i``; u is optimal with
-    slacks too when every λ_i of a soft row is at most its weight.  True when no soft row
-    binds; False, leaving it to SlackQP, when more than two rows bind or they are dependent.
-    """
-    binding = rows.residual(u) > -1e-9 * (1.0 + np.abs(rows.h))
-    if not np.any(binding & rows.soft):
-        return True
-    A = rows.G[binding]
-    if len(A) > 2:
-        return False
-    step = r - u
-    lam, _, rank, _ = np.linalg.lstsq(A.T, step, rcond=None)
-    if rank < len(A) or not np.allclose(
-        A.T @ lam, step, rtol=0.0, atol=1e-9 * (1.0 + np.abs(step).max())
-    ):
-        return False
-    return bool(np.all(lam >= -1e-9) and np.all(lam <= rows.weight[binding]))
-
-
-@dataclass
-class PaperCoordinator:
-    """Fig. 6 of the paper, with its missing ``else`` restored (DESIGN §1).
-
-    The closest active return is "the obstacle".  The command is not clipped to the chair's
-    limits here: that is the motor controller's job (:func:`~qpshare.control.chair.apply_limits`).
-
-    Attributes:
-        delta: Activation distance δ [m].
-        phi_limit: Persistence cone ϕ_limit [rad].
-        gamma_limit: Stop cone γ_limit [rad].
-        chair: The chair.
-    """
-
-    delta: float = DEFAULT_DELTA
-    phi_limit: float = DEFAULT_PHI_LIMIT
-    gamma_limit: float = DEFAULT_GAMMA_LIMIT
-    chair: ChairParams = field(default_factory=ChairParams)
-
-    def __post_init__(self) -> None:
-        self._exact = ExactBackend()
-
-    def decide(self, tick: Tick) -> Decision:
-        """The command for one tick."""
-        t0 = time.perf_counter()
-        if tick.faults:
-            return fault_decision(tick, "heuristic")
-        info = SolverInfo("heuristic", "heuristic")
-        if "return_inside" in tick.flags:
-            return _stop(tick, self.chair, info)
-        u_bar = _ZERO.copy()
-        mode = Mode.IDLE
-        active: list[str] = []
-        u_phi = tick.u_phi
-        if u_phi is not None:
-            if tick.u_h is not None:
-                phi = angle_between(tick.u_h, u_phi) if np.any(tick.u_h) else 0.0
-                if math.pi / 2 < phi < self.phi_limit:
-                    u_bar = _project_onto_line(tick.u_h, tick.grad_phi)  # type: ignore[arg-type]
-                    mode = Mode.GOAL_PROJECTED
-                    active.append("goal")
-                else:
-                    u_bar = tick.u_h.copy()
-                    mode = Mode.GOAL_DROPPED if phi >= self.phi_limit else Mode.MANUAL
-            else:
-                u_bar = u_phi.copy()
-                mode = Mode.AUTONOMOUS
-        elif tick.u_h is not None:
-            u_bar = tick.u_h.copy()
-            mode = Mode.MANUAL
-        grad, clearance = ObstacleConstraint(self.chair, self.delta).active(tick)
-        grad_g = None
-        if len(clearance) and np.any(u_bar):
-            grad_g = grad[int(np.argmin(clearance))]
-            gamma = angle_between(u_bar, -grad_g)
-            if math.pi / 2 < gamma < self.gamma_limit:
-                u_bar = _project_onto_line(u_bar, grad_g)
-                mode = Mode.OBSTACLE_PROJECTED
-                active.append("obstacle")
-            elif gamma >= self.gamma_limit:
-                u_bar = _ZERO.copy()
-                mode = Mode.STOPPED
-        n_rows = 0
-        unknown = unknown_rows(tick)
-        if unknown is not None and check_answer(u_bar, unknown.G, unknown.h, tol=0.0):
-            # the safety layer's rows: the nearest command that keeps out of unseen space, and
-            # that closes on "the obstacle" no faster than Fig. 6's command did
-            if grad_g is not None:
-                closing = max(0.0, float(grad_g @ u_bar))
-                unknown = HalfSpaces.stack(
-                    [unknown, HalfSpaces(grad_g.reshape(1, 2), np.array([closing]), ("obstacle",))]
-                )
-            n_rows = len(unknown)
-            res = self._exact.solve(unknown.G, unknown.h, u_bar)
-            ok = res.status == "optimal" and not certify(res.u, unknown.G, unknown.h, u_bar)
-            u_bar = res.u if ok else _ZERO.copy()
-            mode = Mode.OBSTACLE_PROJECTED
-            active.append("unknown")
-            if not np.any(u_bar):
-                mode = Mode.STOPPED
-        if not _finite2(u_bar):
-            info = SolverInfo("heuristic", "non-finite answer", time.perf_counter() - t0, "stop")
-            return _stop(tick, self.chair, info)
-        nu = J_inv(tick.theta, self.chair.d) @ u_bar
-        # Fig. 6 solves nothing: its status does not claim an optimum
-        info = SolverInfo("heuristic", "heuristic", time.perf_counter() - t0)
-        return Decision(u_bar, nu, mode, tuple(active), n_rows, info, tick.flags)
 
 
 @dataclass(frozen=True)
@@ -325,12 +165,34 @@ class QPCoordinator:
         backend = make_backend(self.backend) if isinstance(self.backend, str) else self.backend
         self._guard = GuardedSolver(backend, self.time_budget, self.max_overruns)
         self._slack = SlackQP()
-        self._goal = GoalConstraint(self.phi_limit)
         self._obstacles = ObstacleConstraint(self.chair, self.delta, self.barrier_gain, self.c_min)
-        self._limits: list[Constraint] = (
-            [SpeedLimits(self.chair), AccelerationLimits(self.chair)] if self.speed_limits else []
+        chair = self.chair
+        # the constants of the rows, fixed at construction like the constraint objects above
+        self._params = np.array(
+            [
+                chair.radius,
+                self.delta,
+                self.barrier_gain,
+                self.c_min,
+                self.phi_limit,
+                chair.d,
+                chair.v_max,
+                chair.omega_max,
+                chair.a_max,
+                chair.alpha_max,
+                self.gamma_limit,
+            ],
+            dtype=float,
         )
+        self._names: list[str] = list(LABELS)
+        self._kinds = {label: k for k, label in enumerate(LABELS)}
+        self._active_cache: dict[int, tuple[str, ...]] = {}
         self.reset()
+
+    @property
+    def _fast(self) -> bool:
+        """Whether the backend is the trusted exact solver, solved in one compiled call."""
+        return self._guard.trusted
 
     def reset(self) -> None:
         """Start an episode: the backend is no longer benched."""
@@ -341,39 +203,91 @@ class QPCoordinator:
         """Why the backend is benched for the episode, or "" when it is not."""
         return self._guard.benched
 
-    def build(self, tick: Tick) -> QPProblem:
-        """The QP of a tick, for inspection or for solving elsewhere."""
-        dropped = self._goal.dropped(tick)
-        if tick.u_h is not None:
-            u_ref = tick.u_h.copy()
-            base = Mode.GOAL_DROPPED if dropped else Mode.MANUAL
-        elif tick.u_phi is not None:
-            u_ref = tick.u_phi.copy()
-            base = Mode.AUTONOMOUS
-        else:
-            u_ref = _ZERO.copy()
-            base = Mode.IDLE
-        grad, clearance = self._obstacles.active(tick)
-        parts = [
-            self._goal.rows(tick),
-            self._obstacles.rows_from(grad, clearance),
-            unknown_rows(tick),
-        ]
-        parts += [c.rows(tick) for c in self._limits]
+    def _rows(self, tick: Tick) -> _TickRows:
+        """The rows of a tick as arrays, tagged by kind (built in one compiled call)."""
+        q, g, uh, nu = tick.q, tick.grad_phi, tick.u_h, tick.nu_prev
+        dt = float(tick.dt)
+        G, h, kind, rx, ry, base, stop = tick_rows(
+            float(q[0]),
+            float(q[1]),
+            float(tick.theta),
+            g is not None,
+            0.0 if g is None else float(g[0]),
+            0.0 if g is None else float(g[1]),
+            uh is not None,
+            0.0 if uh is None else float(uh[0]),
+            0.0 if uh is None else float(uh[1]),
+            tick.obstacles,
+            tick.unknown,
+            float(nu[0]),
+            float(nu[1]),
+            dt,
+            # the QP's rows protect the disc over the sweep alone, whatever the tick's length
+            self._obstacles.turn(),
+            self.speed_limits,
+            self.stop_rule == "paper",
+            self._params,
+        )
+        weight = _NO_WEIGHT
+        if self.behaviours:
+            G, h, kind, weight = self._behaviour_rows(tick, G, h, kind)
+        stop = stop or "return_inside" in tick.flags
+        return _TickRows(G, h, kind, weight, rx, ry, base, stop)
+
+    def _behaviour_rows(
+        self,
+        tick: Tick,
+        G: NDArray[np.float64],
+        h: NDArray[np.float64],
+        kind: NDArray[np.int64],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+        """The hard rows with every behaviour's rows after them, as soft rows."""
+        Gs, hs, ks = [G], [h], [kind]
+        ws = [np.full(len(h), np.inf)]
         for b in self.behaviours:
             rows = b.rows(tick)
-            if rows is not None:
-                if not np.all(rows.soft):
-                    # a behaviour never makes a hard row: it gives way to safety
-                    weight = np.where(rows.soft, rows.weight, DEFAULT_SLACK_WEIGHT)
-                    rows = HalfSpaces(rows.G, rows.h, rows.labels, weight)
-                parts.append(rows)
-        rows = HalfSpaces.stack([p for p in parts if p is not None])
-        stop = "return_inside" in tick.flags
-        if self.stop_rule == "paper" and np.any(u_ref) and len(clearance):
-            closest = grad[int(np.argmin(clearance))]
-            stop = stop or angle_between(u_ref, -closest) >= self.gamma_limit
-        return QPProblem(u_ref, rows, base, stop)
+            if rows is None:
+                continue
+            # a behaviour never makes a hard row: it gives way to safety
+            ws.append(np.where(rows.soft, rows.weight, DEFAULT_SLACK_WEIGHT))
+            Gs.append(rows.G)
+            hs.append(rows.h)
+            ks.append(np.array([self._kind(label) for label in rows.labels], dtype=np.int64))
+        if len(Gs) == 1:  # no behaviour applies this tick: every row is hard
+            return G, h, kind, _NO_WEIGHT
+        return (
+            np.ascontiguousarray(np.concatenate(Gs)),
+            np.concatenate(hs),
+            np.concatenate(ks),
+            np.concatenate(ws),
+        )
+
+    def _kind(self, label: str) -> int:
+        """The kind index of a row label (a behaviour's labels get the next free ones)."""
+        k = self._kinds.get(label)
+        if k is None:
+            k = len(self._names)
+            if k >= 63:
+                raise InputError("QPCoordinator: more than 58 distinct behaviour row labels")
+            self._names.append(label)
+            self._kinds[label] = k
+        return k
+
+    def build(self, tick: Tick) -> QPProblem:
+        """The QP of a tick, for inspection or for solving elsewhere."""
+        rows = self._rows(tick)
+        labels = tuple(self._names[k] for k in rows.kind)
+        weight = rows.weight if len(rows.weight) else np.zeros(0)
+        half = HalfSpaces(rows.G, rows.h, labels, weight)
+        return QPProblem(np.array([rows.rx, rows.ry]), half, Mode(_MODES[rows.base]), rows.stop)
+
+    def _active(self, bits: int) -> tuple[str, ...]:
+        """The sorted labels of the kinds in a bit mask."""
+        out = self._active_cache.get(bits)
+        if out is None:
+            out = tuple(sorted(self._names[k] for k in range(len(self._names)) if bits >> k & 1))
+            self._active_cache[bits] = out
+        return out
 
     def _solve(self, rows: HalfSpaces, r: NDArray[np.float64]) -> tuple[QPResult, str, str]:
         """Solve with the backend, check, fall back to exact: (result, backend used, fallback)."""
@@ -425,74 +339,133 @@ class QPCoordinator:
         finally:
             self._guard.end_decision()
 
+    def _attempt(self, rows: _TickRows, drop: int, theta: float) -> _Attempt:
+        """Solve the rows not left out by ``drop`` (kinds as bits), certified, and classify."""
+        if self._fast and not len(rows.weight):
+            solved = solve_rows(
+                rows.G, rows.h, rows.kind, drop, rows.rx, rows.ry, rows.base, theta, self.chair.d
+            )
+            ux, uy, status, trivial, why, value, rows.present, active, mode, worst, v, w = solved
+            fallback = ""
+            if status == _NUMERICAL:
+                fallback = "exact (numerical)"
+            elif status == _UNCERTIFIED:
+                fallback = f"exact ({_uncertified(why, value)})"
+            used = "trivial" if trivial else "exact"
+            return _Attempt(ux, uy, _STATUS[status], used, fallback, active, mode, worst, v, w)
+        keep = (np.right_shift(drop, rows.kind) & 1) == 0
+        labels = tuple(self._names[k] for k in rows.kind[keep])
+        weight = rows.weight[keep] if len(rows.weight) else np.zeros(0)
+        current = HalfSpaces(rows.G[keep], rows.h[keep], labels, weight)
+        r = np.array([rows.rx, rows.ry])
+        res, used, fallback = self._solve_soft(current, r)
+        u = np.asarray(res.u, dtype=float).reshape(2)
+        out = _Attempt(float(u[0]), float(u[1]), res.status, used, fallback)
+        if res.status == "optimal":
+            out.slack = np.zeros(len(self._names))
+            out.active, out.mode, out.worst, out.v, out.w = classify(
+                rows.G,
+                rows.h,
+                rows.kind,
+                rows.weight,
+                drop,
+                out.ux,
+                out.uy,
+                rows.rx,
+                rows.ry,
+                rows.base,
+                theta,
+                self.chair.d,
+                out.slack,
+            )
+            out.current = current
+        return out
+
     def _decide(self, tick: Tick) -> Decision:
         t0 = time.perf_counter()
-        problem = self.build(tick)
-        rows = problem.rows
-        if problem.stop:
+        rows = self._rows(tick)
+        n_rows = len(rows.h)
+        if rows.stop:
             info = SolverInfo(self._guard.backend.name, "stop rule", time.perf_counter() - t0)
-            return _stop(tick, self.chair, info, len(rows))
+            return _stop(tick, self.chair, info, n_rows)
+        theta = float(tick.theta)
         relaxed: tuple[str, ...] = ()
-        current = rows
-        res, used, fallback = self._solve_soft(current, problem.u_ref)
-        if res.status != "optimal":
-            # Give way in order; the rows are only sorted out in this rare case.
-            keep = np.ones(len(rows), dtype=bool)
-            labels = np.asarray(rows.labels)
-            for kind in ("acceleration", "goal"):
-                drop = labels == kind
-                if not np.any(keep & drop):
+        drop = 0
+        att = self._attempt(rows, drop, theta)
+        fallback = att.fallback
+        if att.status != "optimal":
+            # Give way in order: acceleration limits, then the goal row.
+            present = rows.present if rows.present >= 0 else _kinds_present(rows.kind)
+            for kind in (ACCELERATION, GOAL):
+                if not present >> kind & 1:
                     continue
-                keep &= ~drop
-                relaxed = (*relaxed, kind)
-                current = rows.select(keep)
-                res, used, fb = self._solve_soft(current, problem.u_ref)
-                fallback = _join(fallback, fb)
-                if res.status == "optimal":
+                drop |= 1 << kind
+                relaxed = (*relaxed, LABELS[kind])
+                att = self._attempt(rows, drop, theta)
+                fallback = _join(fallback, att.fallback)
+                if att.status == "optimal":
                     break
             else:
-                info = SolverInfo(used, res.status, time.perf_counter() - t0, "stop", relaxed)
-                return _stop(tick, self.chair, info, len(rows))
-        gave_way = _weighted_slack(current, res.u) if np.any(current.soft) else 0.0
-        goal = np.asarray(current.labels) == "goal" if gave_way > 0.0 else None
-        if goal is not None and np.any(goal & (current.residual(res.u) > -1e-9)):
-            # behaviours outrank the goal row: drop it when that lets them give way less
-            without = current.select(~goal)
-            res2, used2, fb2 = self._solve_soft(without, problem.u_ref)
-            if res2.status == "optimal" and _weighted_slack(without, res2.u) < gave_way:
-                res, used, current = res2, used2, without
-                fallback = _join(fallback, fb2)
-                relaxed = (*relaxed, "goal")
-        u = res.u
-        soft = current.soft
-        unsafe = _unsafe(current, u)
+                info = SolverInfo(att.used, att.status, time.perf_counter() - t0, "stop", relaxed)
+                return _stop(tick, self.chair, info, n_rows)
+        if att.current is not None and np.any(att.current.soft):
+            att, fallback, relaxed = self._behaviours_outrank_goal(
+                rows, drop, theta, att, fallback, relaxed
+            )
+        if not (math.isfinite(att.ux) and math.isfinite(att.uy)):
+            unsafe = "non-finite answer"
+        elif att.worst > ANSWER_TOLERANCE:
+            unsafe = f"violates a row by {att.worst:.3g}"
+        else:
+            unsafe = ""
         if unsafe:  # never expected: every path above checked its answer
-            info = SolverInfo(used, unsafe, time.perf_counter() - t0, "stop", relaxed)
-            return _stop(tick, self.chair, info, len(rows))
-        residual = current.residual(u)
-        scale = 1e-9 * (1.0 + np.abs(current.h))
-        binding = residual > -scale
-        active = tuple(sorted({current.labels[i] for i in np.flatnonzero(binding)}))
+            info = SolverInfo(att.used, unsafe, time.perf_counter() - t0, "stop", relaxed)
+            return _stop(tick, self.chair, info, n_rows)
         slack: dict[str, float] = {}
-        for i in np.flatnonzero(soft & (residual > scale)):
-            label = current.labels[i]
-            slack[label] = max(slack.get(label, 0.0), float(residual[i]))
-        changed = float(np.hypot(*(u - problem.u_ref))) > 1e-9
-        mode = problem.base_mode
-        if changed and ("obstacle" in active or "unknown" in active):
-            mode = Mode.OBSTACLE_PROJECTED
-        elif changed and "goal" in active:
-            mode = Mode.GOAL_PROJECTED
-        elif changed and np.any(binding & soft):
-            mode = Mode.BEHAVIOUR
-        elif (
-            changed
-            and problem.base_mode == Mode.MANUAL
-            and ("speed" in active or "acceleration" in active)
+        if att.slack is not None:
+            for k in np.flatnonzero(att.slack > 0.0):
+                slack[self._names[k]] = float(att.slack[k])
+        u = np.array([att.ux, att.uy])
+        nu = np.array([att.v, att.w])
+        return trusted_decision(
+            u,
+            nu,
+            _MODE_OF[att.mode],
+            self._active(att.active),
+            n_rows,
+            att.used,
+            "optimal",
+            time.perf_counter() - t0,
+            fallback,
+            relaxed,
+            tick.flags,
+            slack,
+        )
+
+    def _behaviours_outrank_goal(
+        self,
+        rows: _TickRows,
+        drop: int,
+        theta: float,
+        att: _Attempt,
+        fallback: str,
+        relaxed: tuple[str, ...],
+    ) -> tuple[_Attempt, str, tuple[str, ...]]:
+        """Drop the goal row when that lets the behaviours give way less."""
+        current = att.current
+        assert current is not None
+        u = np.array([att.ux, att.uy])
+        gave_way = _weighted_slack(current, u)
+        if not gave_way > 0.0:
+            return att, fallback, relaxed
+        goal = np.asarray(current.labels) == "goal"
+        if not np.any(goal & (current.residual(u) > -1e-9)):
+            return att, fallback, relaxed
+        other = self._attempt(rows, drop | 1 << GOAL, theta)
+        if (
+            other.status == "optimal"
+            and other.current is not None
+            and _weighted_slack(other.current, np.array([other.ux, other.uy])) < gave_way
         ):
-            mode = Mode.LIMITED
-        if not np.any(u) and np.any(problem.u_ref):
-            mode = Mode.STOPPED
-        nu = J_inv(tick.theta, self.chair.d) @ u
-        info = SolverInfo(used, "optimal", time.perf_counter() - t0, fallback, relaxed)
-        return Decision(u, nu, mode, active, len(rows), info, tick.flags, slack)
+            return other, _join(fallback, other.fallback), (*relaxed, "goal")
+        return att, fallback, relaxed
