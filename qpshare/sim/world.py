@@ -14,8 +14,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from qpshare.planning import _edt
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim import _raycast
+from qpshare.sim.motion import ConstantVelocity, Motion, Motions, Static, Tracked, Waypoints
 
 __all__ = [
     "Circle",
@@ -29,170 +31,6 @@ __all__ = [
     "World",
     "obstacle_distance",
 ]
-
-
-class Motion:
-    """How an obstacle moves: its displacement from where it stands at t = 0."""
-
-    def offset(self, t: float) -> NDArray[np.float64]:
-        """Displacement (dx, dy) at time t [m]."""
-        raise NotImplementedError
-
-    def velocity(self, t: float) -> NDArray[np.float64]:
-        """Velocity (vx, vy) at time t [m/s]."""
-        raise NotImplementedError
-
-
-@dataclass(frozen=True)
-class Static(Motion):
-    """An obstacle that does not move."""
-
-    def offset(self, t: float) -> NDArray[np.float64]:
-        """Zero displacement [m]."""
-        return np.zeros(2)
-
-    def velocity(self, t: float) -> NDArray[np.float64]:
-        """Zero velocity [m/s]."""
-        return np.zeros(2)
-
-
-@dataclass(frozen=True)
-class ConstantVelocity(Motion):
-    """Straight motion at constant velocity.
-
-    Attributes:
-        vx: Velocity along x [m/s].
-        vy: Velocity along y [m/s].
-    """
-
-    vx: float
-    vy: float
-
-    def offset(self, t: float) -> NDArray[np.float64]:
-        """Displacement ``v t`` [m]."""
-        return np.array([self.vx * t, self.vy * t])
-
-    def velocity(self, t: float) -> NDArray[np.float64]:
-        """The constant velocity [m/s]."""
-        return np.array([self.vx, self.vy])
-
-
-@dataclass(frozen=True)
-class Waypoints(Motion):
-    """Motion along a polyline of displacements at constant speed, then stop (or loop back).
-
-    Attributes:
-        points: Displacements (k, 2) to visit in order, relative to the start position [m]; the
-            path starts at (0, 0).
-        speed: Walking speed [m/s].
-        start_time: Time at which the walk begins [s].
-        loop: Walk back along the polyline and start over when at its end.
-    """
-
-    points: tuple[tuple[float, float], ...]
-    speed: float
-    start_time: float = 0.0
-    loop: bool = False
-    _cum: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-    _pts: NDArray[np.float64] = field(init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        if not math.isfinite(self.speed) or self.speed <= 0.0:
-            raise ValueError(f"Waypoints.speed: expected a positive number, got {self.speed}")
-        pts = np.vstack([np.zeros((1, 2)), np.asarray(self.points, dtype=float).reshape(-1, 2)])
-        if not np.all(np.isfinite(pts)):
-            raise ValueError("Waypoints.points: expected finite displacements")
-        seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
-        object.__setattr__(self, "_pts", pts)
-        object.__setattr__(self, "_cum", np.concatenate([[0.0], np.cumsum(seg)]))
-
-    def _poly(self) -> NDArray[np.float64]:
-        return self._pts
-
-    def _arc(self, t: float) -> tuple[float, float]:
-        total = float(self._cum[-1])
-        s = max(0.0, t - self.start_time) * self.speed
-        if total == 0.0:
-            return 0.0, 1.0
-        if not self.loop:
-            return min(s, total), 1.0 if s < total else 0.0
-        s = s % (2.0 * total)
-        return (s, 1.0) if s <= total else (2.0 * total - s, -1.0)
-
-    def offset(self, t: float) -> NDArray[np.float64]:
-        """Displacement along the polyline at time t [m]."""
-        s, _ = self._arc(t)
-        pts = self._poly()
-        cum = self._cum
-        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
-        if i < 0:
-            first: NDArray[np.float64] = pts[0].copy()
-            return first
-        span = cum[i + 1] - cum[i]
-        f = 0.0 if span == 0.0 else (s - cum[i]) / span
-        return np.asarray(pts[i] + f * (pts[i + 1] - pts[i]), dtype=float)
-
-    def velocity(self, t: float) -> NDArray[np.float64]:
-        """Velocity along the polyline at time t [m/s]."""
-        if t < self.start_time:
-            return np.zeros(2)
-        s, direction = self._arc(t)
-        pts = self._poly()
-        cum = self._cum
-        if direction == 0.0 or len(pts) < 2:
-            return np.zeros(2)
-        i = min(int(np.searchsorted(cum, s, side="right")) - 1, len(pts) - 2)
-        i = max(i, 0)
-        d = pts[i + 1] - pts[i]
-        n = float(np.hypot(*d))
-        out: NDArray[np.float64] = np.zeros(2) if n == 0.0 else direction * self.speed * d / n
-        return out
-
-
-class Tracked(Motion):
-    """Motion recorded as it happens: another chair, moved by the simulation, not by a script.
-
-    The simulation records where the body is at each instant before anyone looks; between
-    records the last one holds.
-
-    Args:
-        start: Position of the body at t = 0 [m] (the centre its shape is given around).
-    """
-
-    def __init__(self, start: ArrayLike) -> None:
-        self._start = np.asarray(start, dtype=float).reshape(2)
-        self._times: list[float] = [0.0]
-        self._offsets: list[NDArray[np.float64]] = [np.zeros(2)]
-        self._velocity = np.zeros(2)
-
-    def clear(self) -> None:
-        """Forget every record but the start (a new episode)."""
-        self._times, self._offsets, self._velocity = [0.0], [np.zeros(2)], np.zeros(2)
-
-    def record(self, t: float, position: ArrayLike, velocity: ArrayLike) -> None:
-        """Where the body is at time t [m] and how fast it moves [m/s]."""
-        if t < self._times[-1]:
-            raise ValueError(f"Tracked.record: time {t} is before the last record")
-        offset = np.asarray(position, dtype=float).reshape(2) - self._start
-        if t == self._times[-1]:
-            self._offsets[-1] = offset
-        else:
-            self._times.append(t)
-            self._offsets.append(offset)
-            if len(self._times) > 4:  # only the recent past is ever asked for
-                del self._times[0], self._offsets[0]
-        self._velocity = np.asarray(velocity, dtype=float).reshape(2)
-
-    def offset(self, t: float) -> NDArray[np.float64]:
-        """Displacement of the last record at or before t [m]."""
-        for i in range(len(self._times) - 1, -1, -1):
-            if self._times[i] <= t:
-                return self._offsets[i].copy()
-        return self._offsets[0].copy()
-
-    def velocity(self, t: float) -> NDArray[np.float64]:
-        """The velocity last recorded [m/s]."""
-        return self._velocity.copy()
 
 
 @dataclass(frozen=True)
@@ -270,26 +108,6 @@ class Snapshot:
         return tuple(v + s for v, s in zip(self._base, self.shift, strict=True))
 
 
-class _Motions:
-    """Displacements of several obstacles: straight-line ones as one array operation."""
-
-    def __init__(self, motions: list[Motion]) -> None:
-        self.velocity = np.array(
-            [(m.vx, m.vy) if isinstance(m, ConstantVelocity) else (0.0, 0.0) for m in motions],
-            dtype=float,
-        ).reshape(-1, 2)
-        self.other = [
-            (i, m) for i, m in enumerate(motions) if not isinstance(m, ConstantVelocity | Static)
-        ]
-
-    def at(self, t: float) -> NDArray[np.float64]:
-        """Displacements (k, 2) at time t [m]."""
-        out: NDArray[np.float64] = self.velocity * t
-        for i, m in self.other:
-            out[i] = m.offset(t)
-        return out
-
-
 def _point_in_polygon(p: NDArray[np.float64], poly: NDArray[np.float64]) -> bool:
     x, y = float(p[0]), float(p[1])
     inside = False
@@ -347,17 +165,19 @@ class World:
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self._occ = _raycast.pad(grid.occupied)
         self._blocks = _raycast.blocks(grid.occupied)
+        self._near: NDArray[np.uint8] | None = None
         self._cache: tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]] | None = None
         # Shapes at t = 0 and, for straight-line motions, their velocities: a snapshot is then
         # a few array operations; only other motions (waypoints) are evaluated one by one.
         circles = [o for o in self.obstacles if isinstance(o, Circle)]
         polys = [o for o in self.obstacles if isinstance(o, Polygon)]
         self._circles0 = np.array([(*o.center, o.radius) for o in circles], float).reshape(-1, 3)
+        self._grid_radii = self._circles0[:, 2] / grid.resolution
         self._circle_motion = [o.motion for o in circles]
-        self._circle_moves = _Motions(self._circle_motion)
+        self._circle_moves = Motions(self._circle_motion)
         self._poly0 = [np.asarray(o.vertices, dtype=float) for o in polys]
         self._poly_motion = [o.motion for o in polys]
-        self._poly_moves = _Motions(self._poly_motion)
+        self._poly_moves = Motions(self._poly_motion)
         edges = [np.hstack([v, np.roll(v, -1, axis=0)]) for v in self._poly0]
         self._segments0 = np.vstack(edges) if edges else np.zeros((0, 4))
         self._seg_owner = np.repeat(np.arange(len(polys)), [len(v) for v in self._poly0])
@@ -366,11 +186,27 @@ class World:
         c, s = math.cos(yaw), math.sin(yaw)
         self._to_grid = np.array([[c, -s], [s, c]]) / grid.resolution
         self._grid_origin = np.array([x0, y0])
+        # polygons that all stand still have the same edges at every instant
+        fixed = all(isinstance(m, Static) for m in self._poly_motion)
+        self._fixed_polygons = self._polygons(0.0) if fixed else None
 
     @property
     def blocks(self) -> NDArray[np.uint8]:
         """Coarse blocks the ray caster skips empty space with (see :func:`_raycast.blocks`)."""
         return self._blocks
+
+    @property
+    def _nearest(self) -> NDArray[np.uint8]:
+        # Distance from each cell's centre to the nearest occupied box, rounded up [cells]; 255
+        # for 255 or more.  One byte a cell (4 MB for 2000 x 2000), computed at the first use.
+        if self._near is None:
+            occupied = self.grid.occupied
+            near = np.full(occupied.shape, 255, dtype=np.uint8)
+            if occupied.any():
+                d = np.ceil(np.sqrt(_edt.squared_box_edt(np.ascontiguousarray(occupied))))
+                near = np.minimum(d, 255.0).astype(np.uint8)
+            self._near = near
+        return self._near
 
     @property
     def occupancy(self) -> NDArray[np.uint8]:
@@ -403,27 +239,36 @@ class World:
     def _shapes(self, t: float) -> tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]]:
         # One snapshot per instant: the laser, the IR sensors and the clearance share it; a
         # world whose obstacles all stand still has one snapshot for all time.
-        if self._cache is not None and (self._cache[0] == t or self._static):
-            return self._cache
+        cache = self._cache
+        if cache is not None and (cache[0] == t or self._static):
+            return cache
+        to_grid, origin = self._to_grid, self._grid_origin
         circles = self._circles0.copy()
+        gc = np.empty_like(circles)
         if len(circles):
             circles[:, :2] += self._circle_moves.at(t)
+            gc[:, :2] = (circles[:, :2] - origin) @ to_grid
+            gc[:, 2] = self._grid_radii
+        segments, shift, gs = self._fixed_polygons or self._polygons(t)
+        snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
+        self._cache = (t, snap, gc, gs)
+        return self._cache
+
+    def _polygons(
+        self, t: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        # The polygons' edges at time t [m], their shifts [m] and the edges in grid units [cells].
         segments = self._segments0.copy()
+        gs = np.empty_like(segments)
         shift = np.zeros((0, 2))
         if len(self._poly0):
             shift = self._poly_moves.at(t)
-            segments[:, :2] += shift[self._seg_owner]
-            segments[:, 2:] += shift[self._seg_owner]
-        snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
-        to_grid, origin = self._to_grid, self._grid_origin
-        gc = np.empty_like(circles)
-        gc[:, :2] = (circles[:, :2] - origin) @ to_grid
-        gc[:, 2] = circles[:, 2] / self.grid.resolution
-        gs = np.empty_like(segments)
-        gs[:, :2] = (segments[:, :2] - origin) @ to_grid
-        gs[:, 2:] = (segments[:, 2:] - origin) @ to_grid
-        self._cache = (t, snap, gc, gs)
-        return self._cache
+            moved = shift[self._seg_owner]
+            segments[:, :2] += moved
+            segments[:, 2:] += moved
+            gs[:, :2] = (segments[:, :2] - self._grid_origin) @ self._to_grid
+            gs[:, 2:] = (segments[:, 2:] - self._grid_origin) @ self._to_grid
+        return segments, shift, gs
 
     def invalidate(self) -> None:
         """Forget the cached snapshot (after a :class:`Tracked` body was recorded anew)."""
@@ -447,7 +292,16 @@ class World:
         p = np.asarray(point, dtype=float).reshape(2)
         gx, gy = self.grid.point_to_grid(float(p[0]), float(p[1]))
         res = self.grid.resolution
-        d = _raycast.grid_clearance(self._occ, gx, gy, max_distance / res) * res
+        reach = max_distance / res
+        r, c = math.floor(gy), math.floor(gx)
+        rows, cols = self.grid.shape
+        if 0 <= r < rows and 0 <= c < cols:
+            # the nearest occupied box is within the cell's own distance plus half its diagonal:
+            # searching no further finds the same box, and the same distance
+            near = int(self._nearest[r, c])
+            if near < 255:
+                reach = min(reach, near + 0.7072)
+        d = _raycast.grid_clearance(self._occ, gx, gy, reach) * res
         snap = self.snapshot(t)
         if len(snap.circles):
             gap = np.hypot(*(snap.circles[:, :2] - p).T) - snap.circles[:, 2]
