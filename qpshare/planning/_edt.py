@@ -88,23 +88,67 @@ def _line(
         out[q] = best
 
 
+_STRIP = 64
+"""Columns one thread sweeps together in the first pass (rows are contiguous in memory)."""
+
+
+@njit(cache=True, parallel=True)
+def _columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+    # First pass for binary features, along the columns: the nearest feature's row in every
+    # cell's column (-1 for none), the one above on a tie, as the lower envelope of parabolas
+    # rooted at the features picks it.  Two sweeps over the rows, a strip of columns at a time,
+    # read the grid in memory order instead of column by column.
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in prange((cols + _STRIP - 1) // _STRIP):
+        c0 = s * _STRIP
+        c1 = min(c0 + _STRIP, cols)
+        last = np.full(c1 - c0, -1, dtype=np.int64)
+        for r in range(rows):
+            for c in range(c0, c1):
+                if features[r, c]:
+                    last[c - c0] = r
+                near[r, c] = last[c - c0]
+        for c in range(c0, c1):
+            last[c - c0] = -1
+        for r in range(rows - 1, -1, -1):
+            for c in range(c0, c1):
+                if features[r, c]:
+                    last[c - c0] = r
+                up = near[r, c]
+                down = last[c - c0]
+                if up < 0 or (down >= 0 and down - r < r - up):
+                    near[r, c] = down
+    return near
+
+
+@njit(cache=True)
+def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> float:
+    # The first pass's squared distance in a column: between centres, or to the nearest square
+    # (g(n) = (|n| - 1/2)^2, 0 on the feature itself); inf without a feature.
+    p = near[r, c]
+    if p < 0:
+        return np.inf
+    d = abs(r - p)
+    if not box:
+        return float(d * d)
+    if d == 0:
+        return 0.0
+    return (d - 0.5) * (d - 0.5)
+
+
 @njit(cache=True, parallel=True)
 def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     rows, cols = features.shape
-    first = np.empty((cols, rows))
-    for c in prange(cols):
-        f = np.empty(rows)
-        v = np.empty(rows, dtype=np.int64)
-        z = np.empty(rows + 1)
-        for r in range(rows):
-            f[r] = 0.0 if features[r, c] else np.inf
-        _line(f, first[c], v, z, box)
-    across = np.ascontiguousarray(first.T)
+    near = _columns(features)
     out = np.empty((rows, cols))
     for r in prange(rows):
+        f = np.empty(cols)
+        for c in range(cols):
+            f[c] = _column_distance(near, r, c, box)
         v = np.empty(cols, dtype=np.int64)
         z = np.empty(cols + 1)
-        _line(across[r], out[r], v, z, box)
+        _line(f, out[r], v, z, box)
     return out
 
 
@@ -169,25 +213,51 @@ def nearest_feature(features: NDArray[np.bool_]) -> tuple[NDArray[np.float64], N
         (squared distance [cells²], flat index of the nearest True cell), both (rows, cols).
     """
     rows, cols = features.shape
-    first = np.empty((cols, rows))
-    row_of = np.empty((cols, rows), dtype=np.int64)
-    for c in prange(cols):
-        f = np.empty(rows)
-        v = np.empty(rows, dtype=np.int64)
-        z = np.empty(rows + 1)
-        for r in range(rows):
-            f[r] = 0.0 if features[r, c] else np.inf
-        _nearest_1d(f, first[c], row_of[c], v, z)
-    across = np.ascontiguousarray(first.T)
-    rows_t = np.ascontiguousarray(row_of.T)
+    near = _columns(features)
     out = np.empty((rows, cols))
     index = np.empty((rows, cols), dtype=np.int64)
     for r in prange(rows):
+        f = np.empty(cols)
+        for c in range(cols):
+            f[c] = _column_distance(near, r, c, False)
         v = np.empty(cols, dtype=np.int64)
         z = np.empty(cols + 1)
         col = np.empty(cols, dtype=np.int64)
-        _nearest_1d(across[r], out[r], col, v, z)
+        _nearest_1d(f, out[r], col, v, z)
         for c in range(cols):
             p = col[c]
-            index[r, c] = rows_t[r, p] * cols + p if p >= 0 else -1
+            index[r, c] = near[r, p] * cols + p if p >= 0 else -1
     return out, index
+
+
+@njit(cache=True, parallel=True)
+def extend_from_nearest(
+    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+) -> None:
+    """Give every other cell its nearest True cell's value plus ``penalty`` per cell, in place.
+
+    The same as ``values[~f] = values.flat[i[~f]] + penalty * sqrt(sq[~f])`` with ``sq, i`` from
+    :func:`nearest_feature`, bit for bit, without its two full-size arrays.
+
+    Args:
+        features: Boolean array (rows, cols) with at least one True cell.
+        values: Array (rows, cols), read at the True cells and written at the others.
+        penalty: Value per cell of distance to the nearest True cell.
+    """
+    rows, cols = features.shape
+    near = _columns(features)
+    for r in prange(rows):
+        if features[r].all():
+            continue
+        f = np.empty(cols)
+        for c in range(cols):
+            f[c] = _column_distance(near, r, c, False)
+        v = np.empty(cols, dtype=np.int64)
+        z = np.empty(cols + 1)
+        sq = np.empty(cols)
+        col = np.empty(cols, dtype=np.int64)
+        _nearest_1d(f, sq, col, v, z)
+        for c in range(cols):
+            if not features[r, c]:
+                p = col[c]
+                values[r, c] = values[near[r, p], p] + penalty * math.sqrt(sq[c])

@@ -146,13 +146,10 @@ class NavigationFunction:
         # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
         # per cell, so with the penalty above twice every value each such cell has a lower
         # neighbour, and the field leads out.
-        outside = ~reach
-        if outside.any():
-            sq, nearest = _edt.nearest_feature(reach)
-            penalty = 2.0 * (self._phi_max / res + 1.0)
-            off = phi.reshape(-1)[nearest[outside]] + penalty * np.sqrt(sq[outside])
-            phi[outside] = off
-        self._phi = phi * res
+        if not reach.all():
+            _edt.extend_from_nearest(reach, phi, 2.0 * (self._phi_max / res + 1.0))
+        phi *= res
+        self._phi = phi
         self._phi.setflags(write=False)
         if start is not None:
             self.check_reachable(start)
