@@ -73,6 +73,67 @@ def _padded(
 
 
 @njit(cache=True)
+def _cost_range(
+    passable: NDArray[np.bool_], cost: NDArray[np.float64], sources: NDArray[np.int64]
+) -> tuple[float, float]:
+    """The smallest and the largest cost among passable cells and sources."""
+    flat_pas = passable.reshape(-1)
+    flat_cost = cost.reshape(-1)
+    lo = np.inf
+    hi = 0.0
+    for i in range(flat_pas.shape[0]):
+        if flat_pas[i]:
+            c = flat_cost[i]
+            lo = min(lo, c)
+            hi = max(hi, c)
+    for i in range(sources.shape[0]):
+        lo = min(lo, flat_cost[sources[i]])
+        hi = max(hi, flat_cost[sources[i]])
+    return lo, hi
+
+
+@njit(cache=True)
+def _padded_eikonal(
+    passable: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    dist: NDArray[np.float64],
+    sources: NDArray[np.int64],
+    uniform: bool,
+) -> tuple[
+    NDArray[np.bool_],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+]:
+    """:func:`_padded` without the cost range, and without the cost when it is uniform."""
+    rows, cols = passable.shape
+    pc = cols + 2
+    n = (rows + 2) * pc
+    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
+    flat2 = np.empty((rows + 2, pc))
+    flat2[0, :] = np.inf
+    flat2[-1, :] = np.inf
+    flat2[:, 0] = np.inf
+    flat2[:, -1] = np.inf
+    for r in range(rows):
+        for c in range(cols):
+            pas2[r + 1, c + 1] = passable[r, c]
+            flat2[r + 1, c + 1] = dist[r, c]
+    if uniform:
+        cst = np.empty(1)
+    else:
+        cst2 = np.ones((rows + 2, pc))
+        cst2[1:-1, 1:-1] = cost
+        cst = cst2.reshape(n)
+    src = np.empty(sources.shape[0], dtype=np.int64)
+    for i in range(sources.shape[0]):
+        r = sources[i] // cols
+        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
+    return pas2.reshape(n), cst, flat2.reshape(n), flat2, src
+
+
+@njit(cache=True)
 def _new_queue(spread: float, n: int) -> tuple[NDArray[np.int32], NDArray[np.int64], int]:
     """A circular bucket queue: enough buckets (a power of two) to hold ``spread`` bucket widths.
 
@@ -250,7 +311,10 @@ def eikonal(
     if sources.shape[0] == 0:
         return
     pc = passable.shape[1] + 2
-    pas, cst, flat, flat2, src, lo, hi = _padded(passable, cost, dist, sources)
+    lo, hi = _cost_range(passable, cost, sources)
+    # A uniform cost (no clearance term) is read from a register, not from a padded copy.
+    uniform = lo == hi
+    pas, cst, flat, flat2, src = _padded_eikonal(passable, cost, dist, sources, uniform)
     n = flat.shape[0]
     width = lo / _SQRT2
     inv_width = 1.0 / width
@@ -284,7 +348,7 @@ def eikonal(
                     continue
                 a = min(flat[w - pc], flat[w + pc])
                 b = min(flat[w - 1], flat[w + 1])
-                f = cst[w]
+                f = lo if uniform else cst[w]
                 if abs(a - b) < f:
                     t = 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
                 else:
