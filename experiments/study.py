@@ -1,9 +1,12 @@
 """The comparison study: run (or resume) it, then write its summary table and figures.
 
-Full mode runs 200 episodes per map family, each driven by six user models and four
-coordinators, into ``experiments/results/study.csv`` (resumable: run again to continue); the
+Full mode runs 200 episodes per map family (``--episodes``), each driven by six user models and
+the seven coordinators of the study (the old four, ``qp-nomap``, ``paper+map`` and the default
+``qp``), into ``experiments/results/study.csv`` (resumable: run again to continue); the
 summary goes to ``experiments/results/study_summary.md`` and the figures to
-``experiments/figures/``.  Quick mode runs a tiny batch into a temporary file.
+``experiments/figures/``.  Every table is given over all episodes and over the solvable ones
+(the goal reachable by the chair's disc in the true world, static obstacles included:
+:func:`qpshare.apps.analysis.with_solvable`).  Quick mode runs a tiny batch into a temporary file.
 
 Full mode runs on a local Dask cluster (``--workers``), or on a running scheduler
 (``--scheduler ADDRESS``); quick mode runs in this process.
@@ -19,7 +22,13 @@ from pathlib import Path
 
 from _common import ROOT, parser, report
 
-from qpshare.apps.analysis import load_results, summarise, to_markdown
+from qpshare.apps.analysis import (
+    coordinator_table,
+    load_results,
+    summarise,
+    to_markdown,
+    with_solvable,
+)
 from qpshare.apps.plotting import study_figures
 from qpshare.apps.study import run_study
 
@@ -52,8 +61,13 @@ def main(argv: list[str] | None = None) -> list[Path]:
             scheduler=args.scheduler,
         )
         summary_path = RESULTS / "study_summary.md"
-    df = load_results(csv_path)
-    text = "## By coordinator\n\n" + to_markdown(summarise(df))
+    df = with_solvable(load_results(csv_path), base_seed=0)
+    solvable = df.drop_duplicates(["family", "episode"])["solvable"]
+    text = (
+        f"{int(solvable.sum())} of {len(solvable)} episodes are solvable by the chair's disc.\n\n"
+        "## Headline\n\n" + coordinator_table(df)
+    )
+    text += "\n## By coordinator\n\n" + to_markdown(summarise(df))
     text += "\n## By user model and coordinator\n\n" + to_markdown(
         summarise(df, by=("user", "coordinator"))
     )

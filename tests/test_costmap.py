@@ -156,14 +156,14 @@ def test_qp_reaches_the_goal_on_every_shared_map(real_map: Path) -> None:
     chair = ChairParams()
     free = np.argwhere(grid.distance_to_boxes() > chair.radius + DEFAULT_MARGIN + 0.3)
     done = 0
-    while done < 2:
+    while done < 4:
         a, b = grid.cell_to_world(free[rng.integers(len(free), size=2)])
         if not 3.0 < np.hypot(*(a - b)) < 8.0:
             continue
         start = (float(a[0]) - chair.d, float(a[1]), 0.0)
         try:
             sim = _sim(grid, World(grid, []), "qp", start, (float(b[0]), float(b[1])), 0.01)
-        except Exception:  # the planner does not accept the pair (another component)
+        except GoalError:  # the planner does not accept the pair (another component)
             continue
         sim.duration = 80.0
         ep = sim.run(int(rng.integers(1 << 30)))

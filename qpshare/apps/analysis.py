@@ -19,6 +19,7 @@ __all__ = [
     "summarise",
     "to_markdown",
     "wilson",
+    "with_solvable",
 ]
 
 _GRID = ("delta", "phi_limit_deg", "gamma_limit_deg", "barrier_gain", "c_min")
@@ -48,6 +49,27 @@ def load_results(path: str | Path) -> pd.DataFrame:
     return df
 
 
+def with_solvable(df: pd.DataFrame, base_seed: int = 0) -> pd.DataFrame:
+    """The rows with a ``solvable`` column: can the chair's disc reach the episode's goal at all.
+
+    Decided per episode on the true world, the static obstacles included
+    (:func:`qpshare.apps.study.episodes.episode_solvable`); every run of an episode shares it.
+
+    Args:
+        df: Rows from :func:`load_results`.
+        base_seed: The study's seed (its sidecar's ``seed``).
+
+    Returns:
+        The same frame, with the column added.
+    """
+    from qpshare.apps.study.episodes import episode_solvable
+
+    pairs = df[["family", "episode"]].drop_duplicates().itertuples(index=False)
+    known = {(f, int(e)): episode_solvable(str(f), int(e), base_seed) for f, e in pairs}
+    df["solvable"] = [known[(f, int(e))] for f, e in zip(df["family"], df["episode"], strict=True)]
+    return df
+
+
 def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
     """Wilson score interval of a rate (the 95% one by default)."""
     if n == 0:
@@ -66,7 +88,9 @@ def summarise(df: pd.DataFrame, by: tuple[str, ...] = ("coordinator",)) -> pd.Da
     of the runs that reached it, median minimum clearance, mean fidelity to the user, the share
     of ticks whose executed velocity violates a row of the paper, and the median solve time.
     Runs that raised are left out of every figure (with a column ``errors`` counting them when
-    the file has an ``error`` column).
+    the file has an ``error`` column).  With a ``solvable`` column (:func:`with_solvable`) the
+    runs on solvable episodes are counted again on their own: ``solvable_runs``, ``success_solv``,
+    ``collision_solv`` and ``stalled_solv``.
 
     Args:
         df: Rows from :func:`load_results`.
@@ -96,6 +120,16 @@ def summarise(df: pd.DataFrame, by: tuple[str, ...] = ("coordinator",)) -> pd.Da
                 "solve_us": 1e6 * g["solve_time_median"].median(),
             }
         )
+        if "solvable" in df:
+            s = g[g["solvable"]]
+            row.update(
+                {
+                    "solvable_runs": len(s),
+                    "success_solv": s["reached"].mean() if len(s) else math.nan,
+                    "collision_solv": s["collided"].mean() if len(s) else math.nan,
+                    "stalled_solv": s["stalled"].mean() if len(s) else math.nan,
+                }
+            )
         if "error" in df:
             row["errors"] = len(every) - n
         out.append(row)
@@ -117,6 +151,9 @@ def coordinator_table(df: pd.DataFrame) -> str:
     by = ("coordinator", *(c for c in _GRID if c in df))
     collided = "collisions at fault" if df.attrs.get("collisions_at_fault") else "collisions"
     head = ["coordinator", *by[1:], "runs", "success", collided, "stalled", "clearance"]
+    solv = "solvable" in df
+    if solv:
+        head += ["solvable runs", "success (solvable)", "stalled (solvable)"]
     head.append("errors")
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for key, g in df.groupby(list(by), sort=True, dropna=False):
@@ -133,6 +170,15 @@ def coordinator_table(df: pd.DataFrame) -> str:
             cells.append(f"{r['min_clearance'].median():.3f} m")
         else:
             cells += ["–"] * 4
+        if solv:
+            s = r[r["solvable"]]
+            cells.append(str(len(s)))
+            if len(s):
+                slo, shi = wilson(int(s["reached"].sum()), len(s))
+                cells.append(f"{100 * s['reached'].mean():.1f}% ({100 * slo:.0f}–{100 * shi:.0f})")
+                cells.append(f"{100 * s['stalled'].mean():.1f}%")
+            else:
+                cells += ["–"] * 2
         cells.append(str(len(g) - n))
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -186,8 +232,8 @@ def to_markdown(summary: pd.DataFrame) -> str:
                 cells.append(
                     f"{100 * v:.1f}% ({100 * r['success_lo']:.0f}–{100 * r['success_hi']:.0f})"
                 )
-            elif c in ("collision", "stalled", "violated_ticks"):
-                cells.append(f"{100 * v:.1f}%")
+            elif c in ("collision", "stalled", "violated_ticks") or c.endswith("_solv"):
+                cells.append("–" if math.isnan(v) else f"{100 * v:.1f}%")
             elif isinstance(v, float):
                 cells.append("–" if math.isnan(v) else f"{v:.3g}")
             else:

@@ -128,13 +128,14 @@ def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> floa
     # (g(n) = (|n| - 1/2)^2, 0 on the feature itself); inf without a feature.
     p = near[r, c]
     if p < 0:
-        return np.inf
+        return math.inf
     d = abs(r - p)
     if not box:
         return float(d * d)
     if d == 0:
         return 0.0
-    return (d - 0.5) * (d - 0.5)
+    half: float = (d - 0.5) * (d - 0.5)
+    return half
 
 
 @njit(cache=True, parallel=True)

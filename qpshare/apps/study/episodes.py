@@ -9,12 +9,14 @@ episode, so the comparison is paired.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy import ndimage
 
 from qpshare.control.chair import ChairParams
 from qpshare.errors import GoalError, QPShareError
@@ -31,7 +33,9 @@ __all__ = [
     "STUDY_COORDINATORS",
     "USERS",
     "EpisodePlan",
+    "episode_solvable",
     "plan_episode",
+    "solvable",
     "user_spec",
 ]
 
@@ -44,7 +48,17 @@ FAMILIES: dict[str, str] = {
 """Map families: two built-in maps and two real ones."""
 
 USERS = ("autonomous", "consistent", "deviating", "careless", "noisy", "tremor")
-STUDY_COORDINATORS = ("paper", "qp-paper", "qp-limits", "qp-barrier")
+STUDY_COORDINATORS = (
+    "paper",
+    "qp-paper",
+    "qp-limits",
+    "qp-barrier",
+    "qp-nomap",
+    "paper+map",
+    "qp",
+)
+"""The old four (the paper's heuristic and three QPs without the mapping layer), ``qp-nomap``
+(the default's rows without the layer), ``paper+map`` and the default ``qp`` (= ``qp+map``)."""
 _NAV = {"clearance_weight": 2.0, "clearance_distance": 0.8}
 STALL_TIME = DEFAULT_STALL_TIME
 """An episode in which q moves less than 5 cm in this long ends as "stalled" (a deadlock)."""
@@ -253,3 +267,90 @@ def user_spec(user: str, plan: EpisodePlan) -> dict[str, Any]:
             return {"type": "careless", "target": list(c), "start": start, "stop": start + 5.0}
         return {"type": "careless", "start": start, "stop": start + 3.0}
     raise QPShareError(f"unknown user model '{user}'; choose one of {USERS}")
+
+
+_FINE = 0.025
+"""Cell size [m] at most of the grid on which solvability is decided."""
+
+
+@lru_cache(maxsize=8)
+def _fine_static(family: str) -> tuple[OccupancyGrid, NDArray[np.float64], NDArray[np.float64]]:
+    # The true map refined to cells of at most _FINE (an occupied cell stays a solid square, now
+    # made of k x k smaller ones), its exact distance to the squares, and its cell centres.
+    grid = _grid(family)
+    k = max(1, math.ceil(grid.resolution / _FINE - 1e-9))
+    occ = np.kron(grid.occupied, np.ones((k, k), dtype=bool))
+    fine = OccupancyGrid(occ, resolution=grid.resolution / k, origin=grid.origin)
+    distance = fine.distance_to_boxes(unknown_as_obstacle=False)
+    rows, cols = occ.shape
+    centres = fine.cell_to_world(np.indices((rows, cols)).transpose(1, 2, 0))
+    return fine, distance, centres
+
+
+def solvable(
+    family: str,
+    start: Sequence[float],
+    goal: Sequence[float],
+    circles: Sequence[tuple[float, float, float]],
+    radius: float,
+) -> bool:
+    """Whether the chair's disc can move from start to goal in the true world.
+
+    The true world is the map's occupied cells as solid squares (unknown cells are open, as the
+    simulated world has them) and the static circles.  The decision is made on the map refined to
+    cells of at most 2.5 cm: a refined cell is free when the disc centred there clears every
+    obstacle by half a refined cell, so the polyline through 4-connected free centres is a
+    collision-free path for the disc (the distance is 1-Lipschitz).  It is a proof of
+    solvability that can miss only a passage whose half-width exceeds the disc's radius by less
+    than 2.5 cm (half a refined cell for the segments, half for where the centres fall).  No
+    clearance margin is added: that margin is the planner's choice, not the task's.
+
+    Args:
+        family: Map family.
+        start: Start of the disc's centre (x, y) [m].
+        goal: Goal (x, y) [m].
+        circles: Static circles (x, y, radius) [m].
+        radius: Disc radius [m].
+
+    Returns:
+        True when such a path exists.
+    """
+    fine, static, centres = _fine_static(family)
+    distance = static
+    for x, y, r in circles:
+        distance = np.minimum(distance, np.hypot(centres[..., 0] - x, centres[..., 1] - y) - r)
+    free = distance > radius + 0.5 * fine.resolution
+    ends = fine.world_to_cell(np.array([start, goal], dtype=float))
+    if not np.all(fine.contains(ends)):
+        return False
+    (r0, c0), (r1, c1) = ends
+    if not (free[r0, c0] and free[r1, c1]):
+        return False
+    labels, _ = ndimage.label(free)
+    return bool(labels[r0, c0] == labels[r1, c1])
+
+
+def _static_circles(spec: dict[str, Any]) -> list[tuple[float, float, float]]:
+    out = []
+    for o in spec["obstacles"]:
+        c = o.get("circle")
+        if c is not None and "waypoints" not in c and "velocity" not in c:
+            out.append((float(c["center"][0]), float(c["center"][1]), float(c["radius"])))
+    return out
+
+
+@lru_cache(maxsize=4096)
+def episode_solvable(family: str, episode: int, base_seed: int = 0) -> bool:
+    """:func:`solvable` for one study episode, its static circles included (the walker is not).
+
+    Args:
+        family: Map family.
+        episode: Index.
+        base_seed: Seed of the study.
+
+    Returns:
+        Whether the goal can be reached by the chair's disc in the episode's true world.
+    """
+    plan = plan_episode(family, episode, base_seed)
+    radius = ChairParams().radius
+    return solvable(family, plan.path[0], plan.spec["goal"], _static_circles(plan.spec), radius)
