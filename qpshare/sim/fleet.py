@@ -27,6 +27,7 @@ from qpshare.control.coordinators import Coordinator
 from qpshare.control.memory import ReturnMemory
 from qpshare.control.tick import Agent
 from qpshare.planning.navigation import NavigationFunction
+from qpshare.planning.replan import Replanner
 from qpshare.sim.simulator import Episode, Simulator
 from qpshare.sim.users import Autonomous, User
 from qpshare.sim.world import Circle, Tracked, World
@@ -63,6 +64,8 @@ class ChairSpec:
         nav: Navigation function to its goal, or None.
         chair: Its parameters.
         memory: Its memory of returns (see :class:`~qpshare.sim.simulator.Simulator`).
+        planner: Its mapping layer and replanned navigation function (to ``nav``'s goal), or
+            None for the static plan ``nav``.
     """
 
     name: str
@@ -72,6 +75,7 @@ class ChairSpec:
     nav: NavigationFunction | None = None
     chair: ChairParams = field(default_factory=ChairParams)
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
+    planner: Replanner | None = None
 
 
 @dataclass
@@ -175,6 +179,7 @@ class Fleet:
                     stop_on_collision=stop_on_collision,
                     agents=self._tracker(i),
                     memory=spec.memory,
+                    planner=spec.planner,
                     **simulator_options,
                 )
             )

@@ -28,10 +28,13 @@ from numpy.typing import NDArray
 from qpshare.control.behaviours import BarrierBehaviour, CorridorCentering, DistanceBand, Formation
 from qpshare.control.chair import ChairParams, ChairState
 from qpshare.control.coordinators import QPCoordinator
+from qpshare.planning.costmap import Costmap
 from qpshare.planning.grid import OccupancyGrid
-from qpshare.planning.navigation import NavigationFunction
+from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
+from qpshare.planning.replan import Replanner
 from qpshare.sim.fleet import ChairSpec, Companion, Fleet, FleetEpisode
-from qpshare.sim.scenarios import COORDINATORS, load_scenario, make_coordinator
+from qpshare.sim.scenarios import COORDINATORS, Scenario, load_scenario, make_coordinator
+from qpshare.sim.scenarios.parts import uses_map
 from qpshare.sim.users import Consistent, Noisy
 from qpshare.sim.world import Circle, ConstantVelocity, Static, Waypoints, World
 
@@ -143,16 +146,36 @@ def _qp(
     chair: ChairParams,
     where: str,
 ) -> QPCoordinator:
-    if isinstance(spec, str):
-        if spec not in COORDINATORS:
-            raise ValueError(f"coordinator: expected one of {sorted(COORDINATORS)}, got {spec!r}")
-        spec = COORDINATORS[spec]
-    coordinator = make_coordinator(dict(spec), chair, where)
+    coordinator = make_coordinator(_spec(spec), chair, where)
     if not isinstance(coordinator, QPCoordinator):
         raise ValueError(
             f"{where}: behaviours need a QP coordinator, got {type(coordinator).__name__}"
         )
     return replace(coordinator, behaviours=tuple(behaviours))
+
+
+def _spec(spec: str | dict[str, Any]) -> dict[str, Any]:
+    if isinstance(spec, str):
+        if spec not in COORDINATORS:
+            raise ValueError(f"coordinator: expected one of {sorted(COORDINATORS)}, got {spec!r}")
+        return dict(COORDINATORS[spec])
+    return dict(spec)
+
+
+def _planner(spec: str | dict[str, Any], nav: NavigationFunction, sc: Scenario) -> Replanner | None:
+    # The mapping layer and replanning for a coordinator that asks for them, as a scenario has.
+    if not uses_map(_spec(spec)):
+        return None
+    return Replanner(
+        sc.grid,
+        nav.goal,
+        robot_radius=nav.robot_radius,
+        margin=nav.margin,
+        clearance_weight=sc.clearance_weight,
+        clearance_distance=sc.clearance_distance,
+        costmap=Costmap(sc.grid, noise_std=max(sc.laser.noise_std, sc.ir.noise_std)),
+        nav=nav,
+    )
 
 
 def follow_companion(
@@ -161,7 +184,7 @@ def follow_companion(
     d_min: float = 0.9,
     d_max: float = 2.0,
     gain: float = 1.0,
-    coordinator: str | dict[str, Any] = "qp-nomap",
+    coordinator: str | dict[str, Any] = "qp",
     band: bool = True,
     walking_speed: float = 0.5,
     user_speed: float = 0.55,
@@ -176,7 +199,8 @@ def follow_companion(
         d_min: Nearest the chair's q may come to the caregiver's centre [m].
         d_max: Farthest it may fall behind [m].
         gain: Barrier gain of the band [1/s].
-        coordinator: A preset of :data:`~qpshare.sim.scenarios.COORDINATORS` (a QP) or a spec.
+        coordinator: A preset of :data:`~qpshare.sim.scenarios.COORDINATORS` (a QP) or a spec;
+            the default ``qp`` has the mapping layer and replanning, as the scenarios do.
         band: Whether the chair has the distance band at all (off: the same run without it).
         walking_speed: The caregiver's speed [m/s].
         user_speed: The user's stick deflection (times v_max for the speed asked).
@@ -199,13 +223,17 @@ def follow_companion(
     )
     behaviours = [DistanceBand("carer", d_min, d_max, gain)] if band else []
     user = Noisy(Consistent(angle=0.0, gain=user_speed), user_noise)
+    nav = sc.navigation()
+    if nav is None:
+        raise ValueError(f"{setting.scenario}: the companion map's scenario needs a goal")
     chair = ChairSpec(
         "chair",
         sc.start,
         _qp(coordinator, behaviours, sc.chair, map_name),
         user,
-        sc.navigation(),
+        nav,
         sc.chair,
+        planner=_planner(coordinator, nav, sc),
     )
     return Fleet(
         World(sc.grid, obstacles),
@@ -235,7 +263,10 @@ def doorway_formation(
         tolerance: Radius of the slot [m].
         corridor_tolerance: How far the leader may stray from the corridor's middle [m].
         gain: Barrier gain of the behaviours [1/s].
-        coordinator: A QP preset or spec, for both chairs.
+        coordinator: A QP preset or spec, for both chairs.  The default stays ``qp-nomap``:
+            with ``qp`` (barrier clearance 0.01 m on the map's exact squares) the follower,
+            pulled toward its slot beside the doorway's jamb, deadlocks in front of the door
+            in two of the seeds 0-2.
         formation: Whether the behaviours are on (off: the same run without them).
         leader_speed: The leader's user's stick deflection along the plan.
         duration: Time limit [s].
@@ -256,6 +287,7 @@ def doorway_formation(
                 sc.grid,
                 g,
                 robot_radius=sc.chair.radius,
+                margin=DEFAULT_MARGIN if uses_map(_spec(coordinator)) else 0.0,
                 clearance_weight=sc.clearance_weight,
                 clearance_distance=sc.clearance_distance,
                 start=q0,
@@ -270,6 +302,7 @@ def doorway_formation(
         Consistent(angle=0.0, gain=leader_speed),
         navs[0],
         sc.chair,
+        planner=_planner(coordinator, navs[0], sc),
     )
     follower = ChairSpec(
         "follower",
@@ -277,6 +310,7 @@ def doorway_formation(
         _qp(coordinator, follow_b, sc.chair, "follower"),
         nav=navs[1],
         chair=sc.chair,
+        planner=_planner(coordinator, navs[1], sc),
     )
     return Fleet(World(sc.grid), [leader, follower], dt=sc.tick, duration=duration, stall_time=15.0)
 
