@@ -62,9 +62,11 @@ def main(argv: list[str] | None = None) -> list[Path]:
         )
         summary_path = RESULTS / "study_summary.md"
     df = with_solvable(load_results(csv_path), base_seed=0)
-    solvable = df.drop_duplicates(["family", "episode"])["solvable"]
+    episodes = df.drop_duplicates(["family", "episode"])
+    solvable, known = episodes["solvable"], episodes["solvable_known"]
     text = (
-        f"{int(solvable.sum())} of {len(solvable)} episodes are solvable by the chair's disc.\n\n"
+        f"{int(solvable.sum())} of {len(solvable)} episodes are solvable by the chair's disc; "
+        f"{int((solvable & ~known).sum())} of them only through cells the map marks unknown.\n\n"
         "## Headline\n\n" + coordinator_table(df)
     )
     text += "\n## By coordinator\n\n" + to_markdown(summarise(df))

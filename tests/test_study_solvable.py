@@ -21,7 +21,7 @@ from qpshare.planning.grid import OccupancyGrid
 from qpshare.planning.navigation import NavigationFunction
 
 
-def _planner_reaches(family: str, episode: int) -> bool:
+def _planner_reaches(family: str, episode: int, unknown_open: bool = True) -> bool:
     # Reference: every cell that the circle touches becomes a solid square (more than the circle
     # covers), and the planner's own grown grid with no margin decides reachability.
     plan = plan_episode(family, episode)
@@ -34,10 +34,15 @@ def _planner_reaches(family: str, episode: int) -> bool:
         dx = np.maximum(np.abs(centres[..., 0] - x) - half, 0.0)
         dy = np.maximum(np.abs(centres[..., 1] - y) - half, 0.0)
         occ |= np.hypot(dx, dy) < r
-    truth = OccupancyGrid(occ, resolution=grid.resolution, origin=grid.origin)
+    truth = OccupancyGrid(
+        occ, resolution=grid.resolution, origin=grid.origin, unknown=grid.unknown & ~occ
+    )
     try:
         nav = NavigationFunction(
-            truth, plan.spec["goal"], robot_radius=ChairParams().radius, unknown_as_obstacle=False
+            truth,
+            plan.spec["goal"],
+            robot_radius=ChairParams().radius,
+            unknown_as_obstacle=not unknown_open,
         )
     except GoalError:
         return False
@@ -49,6 +54,15 @@ def test_solvable_agrees_with_the_planner_on_the_rasterised_world(family: str) -
     ours = [episode_solvable(family, e) for e in range(10)]
     assert ours == [_planner_reaches(family, e) for e in range(10)]
     assert any(ours) and not all(ours)  # both kinds occur, so the comparison means something
+
+
+def test_unknown_cells_are_open_in_the_true_world_and_walls_to_what_the_map_knows() -> None:
+    # Willow's episodes 2 and 4 pass a circle only through cells the map marks unknown.
+    for e in range(5):
+        for unknown_open in (True, False):
+            ours = episode_solvable("willow", e, 0, unknown_open)
+            assert ours == _planner_reaches("willow", e, unknown_open), (e, unknown_open)
+    assert episode_solvable("willow", 2) and not episode_solvable("willow", 2, 0, False)
 
 
 def test_solvable_follows_the_width_of_the_passage() -> None:

@@ -54,6 +54,8 @@ def with_solvable(df: pd.DataFrame, base_seed: int = 0) -> pd.DataFrame:
 
     Decided per episode on the true world, the static obstacles included
     (:func:`qpshare.apps.study.episodes.episode_solvable`); every run of an episode shares it.
+    Beside it, ``solvable_known``: the same with the map's unknown cells counted as walls, as the
+    planner counts them (the simulated world has them open).
 
     Args:
         df: Rows from :func:`load_results`.
@@ -65,8 +67,11 @@ def with_solvable(df: pd.DataFrame, base_seed: int = 0) -> pd.DataFrame:
     from qpshare.apps.study.episodes import episode_solvable
 
     pairs = df[["family", "episode"]].drop_duplicates().itertuples(index=False)
-    known = {(f, int(e)): episode_solvable(str(f), int(e), base_seed) for f, e in pairs}
-    df["solvable"] = [known[(f, int(e))] for f, e in zip(df["family"], df["episode"], strict=True)]
+    keys = [(str(f), int(e)) for f, e in pairs]
+    keyed = list(zip(df["family"].astype(str), df["episode"].astype(int), strict=True))
+    for column, unknown_open in (("solvable", True), ("solvable_known", False)):
+        known = {k: episode_solvable(*k, base_seed, unknown_open) for k in keys}
+        df[column] = [known[k] for k in keyed]
     return df
 
 

@@ -274,12 +274,15 @@ _FINE = 0.025
 
 
 @lru_cache(maxsize=8)
-def _fine_static(family: str) -> tuple[OccupancyGrid, NDArray[np.float64], NDArray[np.float64]]:
+def _fine_static(
+    family: str, unknown_open: bool = True
+) -> tuple[OccupancyGrid, NDArray[np.float64], NDArray[np.float64]]:
     # The true map refined to cells of at most _FINE (an occupied cell stays a solid square, now
     # made of k x k smaller ones), its exact distance to the squares, and its cell centres.
     grid = _grid(family)
     k = max(1, math.ceil(grid.resolution / _FINE - 1e-9))
-    occ = np.kron(grid.occupied, np.ones((k, k), dtype=bool))
+    solid = grid.occupied if unknown_open else grid.blocked(True)
+    occ = np.kron(solid, np.ones((k, k), dtype=bool))
     fine = OccupancyGrid(occ, resolution=grid.resolution / k, origin=grid.origin)
     distance = fine.distance_to_boxes(unknown_as_obstacle=False)
     rows, cols = occ.shape
@@ -293,6 +296,7 @@ def solvable(
     goal: Sequence[float],
     circles: Sequence[tuple[float, float, float]],
     radius: float,
+    unknown_open: bool = True,
 ) -> bool:
     """Whether the chair's disc can move from start to goal in the true world.
 
@@ -311,11 +315,13 @@ def solvable(
         goal: Goal (x, y) [m].
         circles: Static circles (x, y, radius) [m].
         radius: Disc radius [m].
+        unknown_open: Unknown cells are open, as in the simulated world; False counts them as
+            walls, as the planner does (what the map knows rather than what is there).
 
     Returns:
         True when such a path exists.
     """
-    fine, static, centres = _fine_static(family)
+    fine, static, centres = _fine_static(family, unknown_open)
     distance = static
     for x, y, r in circles:
         distance = np.minimum(distance, np.hypot(centres[..., 0] - x, centres[..., 1] - y) - r)
@@ -340,17 +346,21 @@ def _static_circles(spec: dict[str, Any]) -> list[tuple[float, float, float]]:
 
 
 @lru_cache(maxsize=4096)
-def episode_solvable(family: str, episode: int, base_seed: int = 0) -> bool:
+def episode_solvable(
+    family: str, episode: int, base_seed: int = 0, unknown_open: bool = True
+) -> bool:
     """:func:`solvable` for one study episode, its static circles included (the walker is not).
 
     Args:
         family: Map family.
         episode: Index.
         base_seed: Seed of the study.
+        unknown_open: As for :func:`solvable`.
 
     Returns:
         Whether the goal can be reached by the chair's disc in the episode's true world.
     """
     plan = plan_episode(family, episode, base_seed)
     radius = ChairParams().radius
-    return solvable(family, plan.path[0], plan.spec["goal"], _static_circles(plan.spec), radius)
+    circles = _static_circles(plan.spec)
+    return solvable(family, plan.path[0], plan.spec["goal"], circles, radius, unknown_open)
