@@ -140,7 +140,7 @@ class NavigationFunction:
         self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
         reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
-        self._phi_max = float(phi[reach].max()) * res
+        self._phi_max = float(np.max(phi, where=reach, initial=0.0)) * res
 
         # Cells off the plan: the value of the nearest reachable cell plus a penalty per cell of
         # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
