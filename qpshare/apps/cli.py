@@ -260,9 +260,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             "one 361-beam laser scan, 1000 x 1000 grid at 5 cm, 8 m, 10 moving circles and "
             "40 segments (median µs):"
         )
-        print(f"  qpshare Laser.scan      {r['qpshare'] * 1e6:9.1f}  (target <= 150)")
+        print(f"  qpshare Laser.scan      {r['qpshare'] * 1e6:9.1f}  (target <= 40)")
         print(f"  numpy exact traversal   {r['numpy'] * 1e6:9.1f}")
-        print(f"  ratio numpy / qpshare   {r['ratio']:9.1f}x (target >= 10x)")
+        print(f"  ratio numpy / qpshare   {r['ratio']:9.1f}x (target >= 55x)")
     if args.what in ("solvers", "all"):
         _measuring("the QP backends")
         print(bench.solvers_report(bench.bench_solvers(n=args.problems, progress=True)))
@@ -288,7 +288,25 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         from qpshare.apps.bench.replan import report
 
         print(report())
+    if args.what == "readme":
+        _readme_table(args.write, args.quick)
     return 0
+
+
+def _readme_table(write: Path | None, quick: bool) -> None:
+    from qpshare.apps.bench import readme
+
+    load = readme.load_average()
+    table = readme.render(readme.measure(quick=quick, progress=_measuring), load)
+    if write is None:
+        print(table)
+        return
+    try:
+        text = write.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise QPShareError(f"{write}: cannot read it ({exc.strerror or exc})") from exc
+    write.write_text(readme.replace_table(text, table), encoding="utf-8")
+    print(f"wrote the benchmark table into {write}")
 
 
 BENCHMARKS = {
@@ -299,6 +317,7 @@ BENCHMARKS = {
     "tick": "the parts of one control tick of a scenario",
     "replay": "replaying a 361-beam CARMEN log: parse, tick and decision, in scans per second",
     "replan": "repairing phi after a new obstacle on nav2_warehouse against a rebuild and scipy",
+    "readme": "the README's table of headline figures (not part of all; --write README.md)",
 }
 
 
@@ -439,6 +458,10 @@ def _parser() -> argparse.ArgumentParser:
     bench.add_argument("--scenario", default="paper_room", help="scenario of the tick (paper_room)")
     bench.add_argument("--size", type=int, default=2000, help="grid cells per side (2000)")
     bench.add_argument("--repeats", type=int, default=5, help="timed repeats (5)")
+    bench.add_argument(
+        "--write", type=Path, metavar="README", help="readme: replace the table in this file"
+    )
+    bench.add_argument("--quick", action="store_true", help="readme: small sizes (a smoke run)")
     bench.set_defaults(func=_cmd_bench)
     return parser
 
