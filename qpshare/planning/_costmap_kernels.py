@@ -40,13 +40,17 @@ def _box_distance(static: NDArray[np.bool_], x: float, y: float, reach: int) -> 
     return best
 
 
+STATIC = -np.inf
+"""The log-odds the layer stores for a static cell: never occupied, never decayed, never traced."""
+
+
 @njit(cache=True)
-def integrate_scan(
+def integrate_scans(
     static: NDArray[np.bool_],
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
-    ox: float,
-    oy: float,
+    origins: NDArray[np.float64],
+    starts: NDArray[np.int64],
     ends_x: NDArray[np.float64],
     ends_y: NDArray[np.float64],
     hit: NDArray[np.bool_],
@@ -59,19 +63,23 @@ def integrate_scan(
     threshold: float,
     explain: float,
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
-    """Clear every cell a beam crosses and mark the cell of every unexplained return.
+    """Clear every cell the beams of several scans cross and mark every unexplained return.
 
-    Each beam runs from the sensor at (ox, oy) to its end point; the cells it crosses before the
-    end lose ``l_miss`` of log-odds, and when ``hit`` the end cell gains ``l_hit`` unless the
-    return lies within ``explain`` of a static occupied square (then it is the known wall, seen
-    with noise, and the layer learns nothing from it).  Static occupied cells never change.
+    Scan s has the beams ``starts[s]`` to ``starts[s + 1]`` and its sensor at ``origins[s]``;
+    the scans are integrated in turn.  Each beam runs from its sensor to its end point; the cells
+    it crosses before the end lose ``l_miss`` of log-odds, and when ``hit`` the end cell gains
+    ``l_hit`` unless the return lies within ``explain`` of a static occupied square (then it is
+    the known wall, seen with noise, and the layer learns nothing from it).  Static cells hold
+    :data:`STATIC` and never change; a cell crossed at the lower clamp is left as it is (its
+    stamp is read only while its log-odds are positive).
 
     Args:
         static: Static occupied (and unknown) cells (rows, cols).
-        evidence: Log-odds of the layer, flat (rows * cols,), updated in place.
+        evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
+            updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
-        ox: Sensor x [cells].
-        oy: Sensor y [cells].
+        origins: Sensor (x, y) of each scan (m, 2) [cells].
+        starts: First beam of each scan and the number of beams (m + 1,).
         ends_x: Beam end x (n,) [cells].
         ends_y: Beam end y (n,) [cells].
         hit: Whether the beam ended on an obstacle (n,); a beam without a return clears only.
@@ -85,75 +93,96 @@ def integrate_scan(
         explain: Distance to the static map within which a return is the known wall [cells].
 
     Returns:
-        (flat indices of cells that became occupied, of cells that stopped being occupied,
-        per beam whether its return was unexplained by the static map); the index arrays are
-        ``[-1]`` when more cells changed than the kernel keeps track of.
+        (flat indices of cells that became occupied, of cells that stopped being occupied, per
+        beam whether its return was unexplained by the static map); each scan adds its cells
+        in beam order, or ``[-1]`` when more of its cells changed than it keeps track of
+        (``8 n + 64`` for n beams).
     """
     rows, cols = static.shape
     n = ends_x.shape[0]
-    cap = 8 * n + 64
-    became = np.empty(cap, dtype=np.int64)
-    n_became = 0
-    left = np.empty(cap, dtype=np.int64)
-    n_left = 0
+    m = origins.shape[0]
+    floor_ = np.float32(l_min)  # what the clamp reads back as
+    became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
+    left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
+    n_became_all = 0
+    n_left_all = 0
     unexplained = np.zeros(n, dtype=np.bool_)
     reach = int(math.ceil(explain)) + 1
-    for b in range(n):
-        ex = ends_x[b]
-        ey = ends_y[b]
-        end_c = int(math.floor(ex))
-        end_r = int(math.floor(ey))
-        mark = hit[b] and _box_distance(static, ex, ey, reach) > explain
-        unexplained[b] = mark
-        # Amanatides & Woo: walk the cells the segment crosses, in order.
-        c = int(math.floor(ox))
-        r = int(math.floor(oy))
-        dx = ex - ox
-        dy = ey - oy
-        step_c = 1 if dx > 0 else -1
-        step_r = 1 if dy > 0 else -1
-        t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
-        t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
-        t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
-        t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
-        guard = abs(end_c - c) + abs(end_r - r) + 2
-        while guard > 0:
-            guard -= 1
-            last = c == end_c and r == end_r
-            if 0 <= r < rows and 0 <= c < cols and not static[r, c]:
-                i = r * cols + c
-                before = _decayed(evidence, stamp, i, t, rate)
-                if last and mark:
-                    after = min(before + l_hit, l_max)
-                elif last and hit[b]:
-                    after = before
+    for s in range(m):
+        ox = origins[s, 0]
+        oy = origins[s, 1]
+        cap = 8 * (starts[s + 1] - starts[s]) + 64
+        b0 = n_became_all
+        l0 = n_left_all
+        n_became = 0
+        n_left = 0
+        for b in range(starts[s], starts[s + 1]):
+            ex = ends_x[b]
+            ey = ends_y[b]
+            end_c = int(math.floor(ex))
+            end_r = int(math.floor(ey))
+            hit_b = hit[b]
+            mark = hit_b and _box_distance(static, ex, ey, reach) > explain
+            unexplained[b] = mark
+            # Amanatides & Woo: walk the cells the segment crosses, in order.
+            c = int(math.floor(ox))
+            r = int(math.floor(oy))
+            dx = ex - ox
+            dy = ey - oy
+            step_c = 1 if dx > 0 else -1
+            step_r = 1 if dy > 0 else -1
+            t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
+            t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
+            t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
+            t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
+            guard = abs(end_c - c) + abs(end_r - r) + 2
+            while guard > 0:
+                guard -= 1
+                last = c == end_c and r == end_r
+                if 0 <= r < rows and 0 <= c < cols:
+                    i = r * cols + c
+                    stored = evidence[i]
+                    if stored != STATIC and (last or stored != floor_):
+                        before = float(stored)
+                        if before > 0.0 and rate > 0.0:
+                            before *= math.exp(-rate * (t - stamp[i]))
+                        if last and mark:
+                            after = min(before + l_hit, l_max)
+                        elif last and hit_b:
+                            after = before
+                        else:
+                            after = max(before - l_miss, l_min)
+                        evidence[i] = after
+                        stamp[i] = t
+                        if before < threshold <= after:
+                            if n_became < cap:
+                                became[b0 + n_became] = i
+                            n_became += 1
+                        elif after < threshold <= before:
+                            if n_left < cap:
+                                left[l0 + n_left] = i
+                            n_left += 1
+                if last:
+                    break
+                if t_c < t_r:
+                    if t_c > 1.0:
+                        break
+                    t_c += t_dc
+                    c += step_c
                 else:
-                    after = max(before - l_miss, l_min)
-                evidence[i] = after
-                stamp[i] = t
-                if before < threshold <= after:
-                    if n_became < cap:
-                        became[n_became] = i
-                    n_became += 1
-                elif after < threshold <= before:
-                    if n_left < cap:
-                        left[n_left] = i
-                    n_left += 1
-            if last:
-                break
-            if t_c < t_r:
-                if t_c > 1.0:
-                    break
-                t_c += t_dc
-                c += step_c
-            else:
-                if t_r > 1.0:
-                    break
-                t_r += t_dr
-                r += step_r
-    if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell touched
-        return np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int64), unexplained
-    return became[:n_became].copy(), left[:n_left].copy(), unexplained
+                    if t_r > 1.0:
+                        break
+                    t_r += t_dr
+                    r += step_r
+        if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell
+            became[b0] = -1
+            left[l0] = -1
+            n_became_all = b0 + 1
+            n_left_all = l0 + 1
+        else:
+            n_became_all = b0 + n_became
+            n_left_all = l0 + n_left
+    return became[:n_became_all].copy(), left[:n_left_all].copy(), unexplained
 
 
 @njit(cache=True)

@@ -88,6 +88,7 @@ class Costmap:
         self._threshold = float(threshold)
         self._rate = 0.0 if math.isinf(half_life) else math.log(2.0) / float(half_life)
         self._evidence = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.float32)
+        self._evidence[self._static.ravel()] = _k.STATIC
         self._stamp = np.zeros(grid.shape[0] * grid.shape[1])
         self._time = 0.0
         self._returns = np.zeros((0, 2))
@@ -117,6 +118,7 @@ class Costmap:
     def clear(self) -> None:
         """Forget everything the layer learnt."""
         self._evidence[:] = 0.0
+        self._evidence[self._static.ravel()] = _k.STATIC
         self._stamp[:] = 0.0
         self._time = 0.0
         self._returns = np.zeros((0, 2))
@@ -140,42 +142,46 @@ class Costmap:
             raise ValueError(f"time: expected >= {self._time} s, got {time!r}")
         self._time = float(time)
         grid = self._grid
-        kept: list[NDArray[np.float64]] = []
-        l_hit, l_miss, l_min, l_max = self._params
-        for scan in scans:
-            r = np.asarray(scan.ranges, dtype=float)
+        ends: list[NDArray[np.float64]] = []
+        hits: list[NDArray[np.bool_]] = []
+        origins = np.empty((len(scans), 2))
+        starts = np.zeros(len(scans) + 1, dtype=np.int64)
+        for s, scan in enumerate(scans):
+            r = scan.ranges
             use = ~np.isnan(r)
-            hit = np.isfinite(r) | (r == -np.inf)
             length = np.where(np.isfinite(r), r, np.where(r < 0, scan.range_min, scan.range_max))
             x, y, heading = scan.origin
             a = scan.angles[use] + heading
-            ends = np.stack([x + length[use] * np.cos(a), y + length[use] * np.sin(a)], axis=1)
-            g = np.ascontiguousarray(grid.world_to_grid(ends))
-            o = grid.world_to_grid(np.array([x, y]))
-            became, left, unexplained = _k.integrate_scan(
-                self._static,
-                self._evidence,
-                self._stamp,
-                float(o[0]),
-                float(o[1]),
-                np.ascontiguousarray(g[:, 0]),
-                np.ascontiguousarray(g[:, 1]),
-                np.ascontiguousarray(hit[use]),
-                self._time,
-                self._rate,
-                l_hit,
-                l_miss,
-                l_min,
-                l_max,
-                self._threshold,
-                self._explain,
-            )
-            kept.append(ends[unexplained])
-            if len(became):
-                self._became.append(became)
-            if len(left):
-                self._left.append(left)
-        self._returns = np.vstack(kept) if kept else np.zeros((0, 2))
+            ends.append(np.stack([x + length[use] * np.cos(a), y + length[use] * np.sin(a)], 1))
+            hits.append((np.isfinite(r) | (r == -np.inf))[use])
+            origins[s] = grid.point_to_grid(float(x), float(y))
+            starts[s + 1] = starts[s] + len(a)
+        world = np.concatenate(ends) if ends else np.zeros((0, 2))
+        g = grid.world_to_grid(world)
+        l_hit, l_miss, l_min, l_max = self._params
+        became, left, unexplained = _k.integrate_scans(
+            self._static,
+            self._evidence,
+            self._stamp,
+            origins,
+            starts,
+            np.ascontiguousarray(g[:, 0]),
+            np.ascontiguousarray(g[:, 1]),
+            np.concatenate(hits) if hits else np.zeros(0, dtype=bool),
+            self._time,
+            self._rate,
+            l_hit,
+            l_miss,
+            l_min,
+            l_max,
+            self._threshold,
+            self._explain,
+        )
+        self._returns = world[unexplained]
+        if len(became):
+            self._became.append(became)
+        if len(left):
+            self._left.append(left)
 
     def occupied(self) -> NDArray[np.bool_]:
         """Cells the layer holds occupied now (never a static cell)."""
