@@ -25,19 +25,28 @@ def _decayed(
 
 
 @njit(cache=True)
-def _box_distance(static: NDArray[np.bool_], x: float, y: float, reach: int) -> float:
-    # Distance [cells] from a grid point to the nearest static occupied square within `reach`.
+def _explained(
+    static: NDArray[np.bool_], near: NDArray[np.bool_], x: float, y: float, explain: float
+) -> bool:
+    """Whether a grid point lies within ``explain`` [cells] of a static occupied square.
+
+    ``near`` marks the cells with a static cell within ``ceil(explain) + 1`` rows and columns;
+    elsewhere no square is that close and nothing needs measuring.
+    """
     rows, cols = static.shape
+    reach = int(math.ceil(explain)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
-    best = np.inf
+    if 0 <= r0 < rows and 0 <= c0 < cols and not near[r0, c0]:
+        return False
     for r in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
         for c in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
             if static[r, c]:
                 dx = max(c - x, 0.0, x - c - 1.0)
                 dy = max(r - y, 0.0, y - r - 1.0)
-                best = min(best, math.hypot(dx, dy))
-    return best
+                if math.hypot(dx, dy) <= explain:
+                    return True
+    return False
 
 
 STATIC = -np.inf
@@ -47,6 +56,7 @@ STATIC = -np.inf
 @njit(cache=True)
 def integrate_scans(
     static: NDArray[np.bool_],
+    near: NDArray[np.bool_],
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
     origins: NDArray[np.float64],
@@ -75,6 +85,7 @@ def integrate_scans(
 
     Args:
         static: Static occupied (and unknown) cells (rows, cols).
+        near: Cells with a static cell within ``ceil(explain) + 1`` rows and columns (rows, cols).
         evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
             updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
@@ -107,7 +118,6 @@ def integrate_scans(
     n_became_all = 0
     n_left_all = 0
     unexplained = np.zeros(n, dtype=np.bool_)
-    reach = int(math.ceil(explain)) + 1
     for s in range(m):
         ox = origins[s, 0]
         oy = origins[s, 1]
@@ -122,7 +132,7 @@ def integrate_scans(
             end_c = int(math.floor(ex))
             end_r = int(math.floor(ey))
             hit_b = hit[b]
-            mark = hit_b and _box_distance(static, ex, ey, reach) > explain
+            mark = hit_b and not _explained(static, near, ex, ey, explain)
             unexplained[b] = mark
             # Amanatides & Woo: walk the cells the segment crosses, in order.
             c = int(math.floor(ox))
@@ -164,16 +174,14 @@ def integrate_scans(
                             n_left += 1
                 if last:
                     break
-                if t_c < t_r:
-                    if t_c > 1.0:
-                        break
-                    t_c += t_dc
-                    c += step_c
-                else:
-                    if t_r > 1.0:
-                        break
-                    t_r += t_dr
-                    r += step_r
+                # the same steps as an if/else on t_c < t_r, as selects (that branch is a coin toss)
+                along_c = t_c < t_r
+                if (t_c if along_c else t_r) > 1.0:
+                    break
+                t_c = t_c + t_dc if along_c else t_c
+                t_r = t_r if along_c else t_r + t_dr
+                c += step_c if along_c else 0
+                r += 0 if along_c else step_r
         if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell
             became[b0] = -1
             left[l0] = -1

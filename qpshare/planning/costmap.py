@@ -25,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
 from qpshare.control.scan import Scan
 from qpshare.planning import _costmap_kernels as _k
@@ -84,6 +85,10 @@ class Costmap:
         inner = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
         self._rim = np.ascontiguousarray(self._static & ~inner)
         self._explain = max(explain_sigmas * noise_std / grid.resolution, 0.5)
+        reach = math.ceil(self._explain) + 1
+        self._near = np.ascontiguousarray(
+            ndimage.binary_dilation(self._static, np.ones((2 * reach + 1,) * 2, dtype=bool))
+        )
         self._params = (float(l_hit), float(l_miss), float(l_min), float(l_max))
         self._threshold = float(threshold)
         self._rate = 0.0 if math.isinf(half_life) else math.log(2.0) / float(half_life)
@@ -161,6 +166,7 @@ class Costmap:
         l_hit, l_miss, l_min, l_max = self._params
         became, left, unexplained = _k.integrate_scans(
             self._static,
+            self._near,
             self._evidence,
             self._stamp,
             origins,
