@@ -110,19 +110,23 @@ def bench_behaviours(n: int = 2000, seed: int = 2) -> dict[str, float]:
 class _Timed:
     """Forwards everything to an object, timing calls of one method into a list [s]."""
 
-    def __init__(self, inner: Any, method: str, into: list[float]) -> None:
-        self._inner, self._method, self._into = inner, method, into
+    def __init__(
+        self, inner: Any, method: str, into: list[float], results: list[Any] | None = None
+    ) -> None:
+        self._inner, self._method, self._into, self._results = inner, method, into, results
 
     def __getattr__(self, name: str) -> Any:
         attr = getattr(self._inner, name)
         if name != self._method:
             return attr
-        into = self._into
+        into, results = self._into, self._results
 
         def timed(*args: Any, **kwargs: Any) -> Any:
             t0 = time.perf_counter()
             out = attr(*args, **kwargs)
             into.append(time.perf_counter() - t0)
+            if results is not None:
+                results.append(out)
             return out
 
         return timed
@@ -152,7 +156,11 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
     (``laser`` and ``IR``: the simulated sensors; ``mapping layer``: the planner's update and
     squares; ``memory``; ``gradient``: ∇φ and φ at q; ``tick builder``: ``build_tick``;
     ``decision``: ``coordinator.decide``).  ``sum of parts`` is the sum of the parts' medians;
-    ``control tick`` is the whole tick without the simulated laser and IR.
+    ``control tick`` is the whole tick without the simulated laser and IR.  A replan (the repair
+    or rebuild of φ) is an event, not a tick's cost: ``mapping layer`` and ``whole tick`` are also
+    given over the ticks without one (``... no replan``) and the ticks with one (``... replan``),
+    with ``replan ticks`` counting the latter (the seeded episodes replan on the same ticks in
+    both runs).
 
     Args:
         scenario: Built-in scenario name.
@@ -161,7 +169,9 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
 
     Returns:
         ``"NAME p50"`` and ``"NAME p99"`` for each part, ``whole tick``, ``control tick`` and
-        ``simulator step``, ``sum of parts p50``, and ``ticks`` (all episodes together).
+        ``simulator step``, ``sum of parts p50``, ``ticks`` (all episodes together), and for
+        ``mapping layer`` and ``whole tick`` the same split by replanning (0 where no tick is in a
+        group), with ``replan ticks``.
     """
     from qpshare.sim import simulator as simmod
     from qpshare.sim.scenarios import load_scenario
@@ -170,6 +180,7 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
     control: list[float] = []
     steps: list[float] = []
     parts: dict[str, list[float]] = {k: [] for k in TICK_PARTS}
+    replanned: list[bool] = []
     for k in range(runs):
         sim = load_scenario(scenario).simulator()
         steps.extend(_episode(sim, seed + k))
@@ -181,7 +192,8 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
         update: list[float] = []
         squares: list[float] = []
         if sim.planner is not None:
-            planner = _Timed(_Timed(sim.planner, "update", update), "squares", squares)
+            flags: list[bool] = []
+            planner = _Timed(_Timed(sim.planner, "update", update, flags), "squares", squares)
             sim.planner = planner  # type: ignore[assignment]
         if sim.memory is not None:
             sim.memory = _Timed(sim.memory, "update", parts["memory"])  # type: ignore[assignment]
@@ -200,6 +212,9 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
         n = len(log["t_gradient"])
         if update:
             parts["mapping layer"].extend(np.asarray(update) + np.asarray(squares))
+            replanned.extend(bool(f) for f in flags)
+        else:
+            replanned.extend([False] * n)
         sensors = np.asarray(parts["laser"][n_laser:]) + np.asarray(parts["IR"][-n:])
         control.extend((log["t_sense"] + log["t_gradient"] + log["t_decide"]) - sensors)
     out: dict[str, float] = {}
@@ -210,6 +225,15 @@ def bench_tick(scenario: str = "paper_room", seed: int = 0, runs: int = 5) -> di
     out["simulator step p50"] = float(np.median(steps))
     out["simulator step p99"] = float(np.percentile(steps, 99))
     out["ticks"] = float(len(whole))
+    split = np.asarray(replanned, dtype=bool)
+    groups = (("mapping layer", parts["mapping layer"]), ("whole tick", whole))
+    for name, values in groups:
+        v = np.asarray(values)
+        for label, sel in ((" no replan", ~split), (" replan", split)):
+            chosen = v[sel] if len(v) == len(split) else v[:0]
+            out[f"{name}{label} p50"] = float(np.median(chosen)) if len(chosen) else 0.0
+            out[f"{name}{label} p99"] = float(np.percentile(chosen, 99)) if len(chosen) else 0.0
+    out["replan ticks"] = float(split.sum())
     return out
 
 
@@ -236,4 +260,11 @@ def tick_report(figures: dict[str, float], scenario: str) -> str:
             f"  {name:22s} {figures[name + ' p50'] * 1e6:8.1f} {figures[name + ' p99'] * 1e6:8.1f}"
         )
     lines.append(f"  {'sum of parts':22s} {figures['sum of parts p50'] * 1e6:8.1f}")
+    if "replan ticks" in figures:
+        lines.append(f"  split by replanning ({int(figures['replan ticks'])} ticks replan φ):")
+        for name in ("mapping layer", "whole tick"):
+            for label in (" no replan", " replan"):
+                key = name + label
+                p50, p99 = figures[key + " p50"] * 1e6, figures[key + " p99"] * 1e6
+                lines.append(f"  {key:22s} {p50:8.1f} {p99:8.1f}")
     return "\n".join(lines)
