@@ -59,11 +59,12 @@ def integrate_scans(
     near: NDArray[np.bool_],
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
-    origins: NDArray[np.float64],
+    sensors: NDArray[np.float64],
     starts: NDArray[np.int64],
-    ends_x: NDArray[np.float64],
-    ends_y: NDArray[np.float64],
-    hit: NDArray[np.bool_],
+    ranges: NDArray[np.float64],
+    cos_a: NDArray[np.float64],
+    sin_a: NDArray[np.float64],
+    frame: NDArray[np.float64],
     t: float,
     rate: float,
     l_hit: float,
@@ -72,14 +73,15 @@ def integrate_scans(
     l_max: float,
     threshold: float,
     explain: float,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
     """Clear every cell the beams of several scans cross and mark every unexplained return.
 
-    Scan s has the beams ``starts[s]`` to ``starts[s + 1]`` and its sensor at ``origins[s]``;
-    the scans are integrated in turn.  Each beam runs from its sensor to its end point; the cells
-    it crosses before the end lose ``l_miss`` of log-odds, and when ``hit`` the end cell gains
-    ``l_hit`` unless the return lies within ``explain`` of a static occupied square (then it is
-    the known wall, seen with noise, and the layer learns nothing from it).  Static cells hold
+    Scan s has the beams ``starts[s]`` to ``starts[s + 1]``, taken from ``sensors[s]``; the scans
+    are integrated in turn.  A beam ends at its range, at ``range_max`` for ``+inf`` (no return)
+    and at ``range_min`` for ``-inf`` (a return too close to measure).  The cells it crosses
+    before the end lose ``l_miss`` of log-odds, and on a return the end cell gains ``l_hit``
+    unless the return lies within ``explain`` of a static occupied square (then it is the known
+    wall, seen with noise, and the layer learns nothing from it).  Static cells hold
     :data:`STATIC` and never change; a cell crossed at the lower clamp is left as it is (its
     stamp is read only while its log-odds are positive).
 
@@ -89,11 +91,12 @@ def integrate_scans(
         evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
             updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
-        origins: Sensor (x, y) of each scan (m, 2) [cells].
+        sensors: Each scan's sensor x [m], y [m], range_min [m] and range_max [m] (m, 4).
         starts: First beam of each scan and the number of beams (m + 1,).
-        ends_x: Beam end x (n,) [cells].
-        ends_y: Beam end y (n,) [cells].
-        hit: Whether the beam ended on an obstacle (n,); a beam without a return clears only.
+        ranges: Range of each beam, none ``nan`` (n,) [m].
+        cos_a: Cosine of each beam's world angle (n,).
+        sin_a: Sine of each beam's world angle (n,).
+        frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
         t: Time now [s].
         rate: Decay rate of positive evidence [1/s].
         l_hit: Log-odds added by a return.
@@ -104,36 +107,49 @@ def integrate_scans(
         explain: Distance to the static map within which a return is the known wall [cells].
 
     Returns:
-        (flat indices of cells that became occupied, of cells that stopped being occupied, per
-        beam whether its return was unexplained by the static map); each scan adds its cells
+        (flat indices of cells that became occupied, of cells that stopped being occupied, the
+        world points (k, 2) [m] of the returns the static map does not explain, in beam order);
+        each scan adds its cells
         in beam order, or ``[-1]`` when more of its cells changed than it keeps track of
         (``8 n + 64`` for n beams).
     """
     rows, cols = static.shape
-    n = ends_x.shape[0]
-    m = origins.shape[0]
+    n = ranges.shape[0]
+    m = sensors.shape[0]
+    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
     floor_ = np.float32(l_min)  # what the clamp reads back as
     became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
     left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
     n_became_all = 0
     n_left_all = 0
-    unexplained = np.zeros(n, dtype=np.bool_)
+    returns = np.empty((n, 2))
+    n_returns = 0
     for s in range(m):
-        ox = origins[s, 0]
-        oy = origins[s, 1]
+        sx = sensors[s, 0]
+        sy = sensors[s, 1]
+        ox = (rc * (sx - gx0) + rs * (sy - gy0)) / res
+        oy = ((-rs) * (sx - gx0) + rc * (sy - gy0)) / res
         cap = 8 * (starts[s + 1] - starts[s]) + 64
         b0 = n_became_all
         l0 = n_left_all
         n_became = 0
         n_left = 0
         for b in range(starts[s], starts[s + 1]):
-            ex = ends_x[b]
-            ey = ends_y[b]
+            length = ranges[b]
+            hit_b = length != np.inf
+            if not math.isfinite(length):
+                length = sensors[s, 2] if length < 0 else sensors[s, 3]
+            wx = sx + length * cos_a[b]
+            wy = sy + length * sin_a[b]
+            ex = (rc * (wx - gx0) + rs * (wy - gy0)) / res
+            ey = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
             end_c = int(math.floor(ex))
             end_r = int(math.floor(ey))
-            hit_b = hit[b]
             mark = hit_b and not _explained(static, near, ex, ey, explain)
-            unexplained[b] = mark
+            if mark:
+                returns[n_returns, 0] = wx
+                returns[n_returns, 1] = wy
+                n_returns += 1
             # Amanatides & Woo: walk the cells the segment crosses, in order.
             c = int(math.floor(ox))
             r = int(math.floor(oy))
@@ -190,7 +206,7 @@ def integrate_scans(
         else:
             n_became_all = b0 + n_became
             n_left_all = l0 + n_left
-    return became[:n_became_all].copy(), left[:n_left_all].copy(), unexplained
+    return became[:n_became_all].copy(), left[:n_left_all].copy(), returns[:n_returns].copy()
 
 
 @njit(cache=True)

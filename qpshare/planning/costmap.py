@@ -84,6 +84,10 @@ class Costmap:
         padded = np.pad(self._static, 1, constant_values=True)
         inner = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
         self._rim = np.ascontiguousarray(self._static & ~inner)
+        yaw = grid.origin[2]
+        self._frame = np.array(
+            [math.cos(yaw), math.sin(yaw), grid.origin[0], grid.origin[1], grid.resolution]
+        )
         self._explain = max(explain_sigmas * noise_std / grid.resolution, 0.5)
         reach = math.ceil(self._explain) + 1
         self._near = np.ascontiguousarray(
@@ -146,34 +150,34 @@ class Costmap:
         if not time >= self._time:
             raise ValueError(f"time: expected >= {self._time} s, got {time!r}")
         self._time = float(time)
-        grid = self._grid
-        ends: list[NDArray[np.float64]] = []
-        hits: list[NDArray[np.bool_]] = []
-        origins = np.empty((len(scans), 2))
-        starts = np.zeros(len(scans) + 1, dtype=np.int64)
+        m = len(scans)
+        sensors = np.empty((m, 4))
+        starts = np.zeros(m + 1, dtype=np.int64)
+        ranges: list[NDArray[np.float64]] = []
+        cos_a: list[NDArray[np.float64]] = []
+        sin_a: list[NDArray[np.float64]] = []
         for s, scan in enumerate(scans):
             r = scan.ranges
             use = ~np.isnan(r)
-            length = np.where(np.isfinite(r), r, np.where(r < 0, scan.range_min, scan.range_max))
             x, y, heading = scan.origin
             a = scan.angles[use] + heading
-            ends.append(np.stack([x + length[use] * np.cos(a), y + length[use] * np.sin(a)], 1))
-            hits.append((np.isfinite(r) | (r == -np.inf))[use])
-            origins[s] = grid.point_to_grid(float(x), float(y))
+            ranges.append(r[use])
+            cos_a.append(np.cos(a))
+            sin_a.append(np.sin(a))
+            sensors[s] = (x, y, scan.range_min, scan.range_max)
             starts[s + 1] = starts[s] + len(a)
-        world = np.concatenate(ends) if ends else np.zeros((0, 2))
-        g = grid.world_to_grid(world)
         l_hit, l_miss, l_min, l_max = self._params
-        became, left, unexplained = _k.integrate_scans(
+        became, left, self._returns = _k.integrate_scans(
             self._static,
             self._near,
             self._evidence,
             self._stamp,
-            origins,
+            sensors,
             starts,
-            np.ascontiguousarray(g[:, 0]),
-            np.ascontiguousarray(g[:, 1]),
-            np.concatenate(hits) if hits else np.zeros(0, dtype=bool),
+            np.concatenate(ranges) if m else np.zeros(0),
+            np.concatenate(cos_a) if m else np.zeros(0),
+            np.concatenate(sin_a) if m else np.zeros(0),
+            self._frame,
             self._time,
             self._rate,
             l_hit,
@@ -183,7 +187,6 @@ class Costmap:
             self._threshold,
             self._explain,
         )
-        self._returns = world[unexplained]
         if len(became):
             self._became.append(became)
         if len(left):
