@@ -217,3 +217,103 @@ def test_bench_replan_times_the_repair_the_rebuild_and_scipy() -> None:
     assert len(result.repair_times) == len(result.rebuild_times) == len(result.scipy_times) == 1
     assert result.shadow_cells[0] > 0
     assert "repair" in result.report()
+
+
+def _crossed(o: np.ndarray, e: np.ndarray, shape: tuple[int, int]) -> list[tuple[int, int]]:
+    """Cells (r, c) whose open box the grid segment o→e passes through, by entry (brute force)."""
+    found = []
+    d = e - o
+    for r in range(shape[0]):
+        for c in range(shape[1]):
+            lo, hi = 0.0, 1.0
+            for k, (a, b) in enumerate(((c, c + 1.0), (r, r + 1.0))):
+                if d[k] == 0.0:
+                    if not a < o[k] < b:
+                        lo, hi = 1.0, 0.0
+                else:
+                    t0, t1 = sorted(((a - o[k]) / d[k], (b - o[k]) / d[k]))
+                    lo, hi = max(lo, t0), min(hi, t1)
+            if lo < hi or (r, c) == (int(np.floor(e[1])), int(np.floor(e[0]))):
+                found.append((lo, r, c))
+    return [(r, c) for _, r, c in sorted(found)]
+
+
+def test_the_layer_matches_a_brute_force_replay_of_random_scans() -> None:
+    # independent of the kernel: cells from exact segment/box clipping, the static test over every
+    # static square, evidence kept per cell in float32 with the clamps and the decay on read
+    rng = np.random.default_rng(7)
+    shape, res, noise = (24, 28), 0.1, 0.02
+    static = rng.random(shape) < 0.06
+    grid = OccupancyGrid(static, resolution=res, origin=(0.3, -0.2, 0.0))
+    costmap = Costmap(grid, noise_std=noise, half_life=1.5)
+    l_hit, l_miss, threshold, l_max, l_min = 0.85, 0.4, 1.2, 3.5, -2.0
+    rate = np.log(2.0) / 1.5
+    explain = max(3.0 * noise / res, 0.5)
+    boxes = np.argwhere(static)
+    evidence = np.zeros(shape, dtype=np.float32)
+    stamp = np.zeros(shape)
+    free = np.argwhere(~static)
+    sensors = []
+    for _ in range(2):  # laser and IR in one update, integrated in turn
+        r0, c0 = free[rng.integers(len(free))]
+        pose = (0.3 + (c0 + rng.random()) * res, -0.2 + (r0 + rng.random()) * res, 0.0)
+        sensors.append((pose, rng.uniform(-np.pi, np.pi, 12), rng.uniform(0.15, 1.8, 12)))
+    marked = cleared = 0
+    for tick in range(60):
+        t = 0.1 * tick
+        scans = []
+        for pose, angles, base in sensors:  # returns that repeat (with noise) build evidence
+            ranges = base + rng.normal(0.0, noise, 12)
+            ranges[rng.random(12) < 0.2] = np.inf
+            ranges[rng.random(12) < 0.1] = -np.inf
+            ranges[rng.random(12) < 0.1] = np.nan
+            scans.append(Scan(angles, ranges, pose, 0.1, 1.5))
+        costmap.update(scans, t)
+        became_ref, left_ref, returns_ref = [], [], []
+        for scan in scans:
+            o = grid.world_to_grid(np.array(scan.origin[:2]))
+            for a, rr in zip(scan.angles, scan.ranges, strict=True):
+                if np.isnan(rr):
+                    continue
+                length = rr if np.isfinite(rr) else (scan.range_min if rr < 0 else scan.range_max)
+                w = np.array(scan.origin[:2]) + length * np.array([np.cos(a), np.sin(a)])
+                e = grid.world_to_grid(w)
+                dx = np.maximum.reduce(
+                    [boxes[:, 1] - e[0], 0 * boxes[:, 1], e[0] - boxes[:, 1] - 1]
+                )
+                dy = np.maximum.reduce(
+                    [boxes[:, 0] - e[1], 0 * boxes[:, 0], e[1] - boxes[:, 0] - 1]
+                )
+                mark = rr != np.inf and not (np.hypot(dx, dy) <= explain).any()
+                if mark:
+                    returns_ref.append(w)
+                end = (int(np.floor(e[1])), int(np.floor(e[0])))
+                for r, c in _crossed(o, e, shape):
+                    if static[r, c]:
+                        continue
+                    before = float(evidence[r, c])
+                    if before > 0.0:
+                        before *= np.exp(-rate * (t - stamp[r, c]))
+                    if (r, c) == end and mark:
+                        after = min(before + l_hit, l_max)
+                    elif (r, c) == end and rr != np.inf:
+                        after = before
+                    else:
+                        after = max(before - l_miss, l_min)
+                    evidence[r, c], stamp[r, c] = after, t
+                    if before < threshold <= after:
+                        became_ref.append(r * shape[1] + c)
+                    elif after < threshold <= before:
+                        left_ref.append(r * shape[1] + c)
+        became, left = costmap.take_changes()
+        marked += len(became_ref)
+        cleared += len(left_ref)
+        assert became.tolist() == became_ref
+        assert left.tolist() == left_ref
+        np.testing.assert_array_equal(costmap.returns, np.array(returns_ref).reshape(-1, 2))
+        now = np.where(evidence > 0, evidence * np.exp(-rate * (t - stamp)), evidence)
+        assert np.array_equal(costmap.occupied(), now >= threshold)
+    assert marked > 0 and cleared > 0  # the replay marked cells and cleared some again
+    costmap.clear()
+    assert not costmap.occupied().any()
+    assert costmap.take_changes()[0].size == 0
