@@ -162,13 +162,15 @@ def integrate_scans(
             t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
             t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
             guard = abs(end_c - c) + abs(end_r - r) + 2
+            # the walk stays in the box of its end cells: inside the grid when both ends are
+            inside = 0 <= r < rows and 0 <= c < cols and 0 <= end_r < rows and 0 <= end_c < cols
             while guard > 0:
                 guard -= 1
                 last = c == end_c and r == end_r
-                if 0 <= r < rows and 0 <= c < cols:
+                if inside or (0 <= r < rows and 0 <= c < cols):
                     i = r * cols + c
                     stored = evidence[i]
-                    if stored != STATIC and (last or stored != floor_):
+                    if (stored != floor_ or last) and stored != STATIC:
                         before = float(stored)
                         if before > 0.0 and rate > 0.0:
                             before *= math.exp(-rate * (t - stamp[i]))
