@@ -235,9 +235,10 @@ def nearest_squares(
     t: float,
     rate: float,
     threshold: float,
-    x: float,
-    y: float,
+    qx: float,
+    qy: float,
     reach: float,
+    frame: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Nearest points of the static rim squares and the layer's occupied squares near a point.
 
@@ -249,14 +250,18 @@ def nearest_squares(
         t: Time now [s].
         rate: Decay rate [1/s].
         threshold: Occupied log-odds.
-        x: Grid x of the point [cells].
-        y: Grid y of the point [cells].
+        qx: World x of the point [m].
+        qy: World y of the point [m].
         reach: Distance within which squares count [cells].
+        frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
 
     Returns:
-        Grid points (k, 2), one per square within reach: the square's point nearest (x, y).
+        World points (k, 2) [m], one per square within reach: the square's point nearest q.
     """
     rows, cols = rim.shape
+    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
+    x = (rc * (qx - gx0) + rs * (qy - gy0)) / res
+    y = ((-rs) * (qx - gx0) + rc * (qy - gy0)) / res
     k = int(math.ceil(reach)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
@@ -273,7 +278,9 @@ def nearest_squares(
             px = min(max(x, float(c)), c + 1.0)
             py = min(max(y, float(r)), r + 1.0)
             if math.hypot(px - x, py - y) <= reach:
-                out[m, 0] = px
-                out[m, 1] = py
+                gx = px * res
+                gy = py * res
+                out[m, 0] = gx0 + rc * gx - rs * gy
+                out[m, 1] = gy0 + rs * gx + rc * gy
                 m += 1
     return out[:m].copy()

@@ -219,21 +219,19 @@ class Costmap:
         Returns:
             World points (k, 2) [m].
         """
-        grid = self._grid
         p = np.asarray(q, dtype=float).reshape(2)
-        gx, gy = grid.point_to_grid(float(p[0]), float(p[1]))
-        near = _k.nearest_squares(
+        return _k.nearest_squares(
             self._rim,
             self._evidence,
             self._stamp,
             self._time,
             self._rate,
             self._threshold,
-            gx,
-            gy,
-            reach / grid.resolution,
+            float(p[0]),
+            float(p[1]),
+            reach / self._grid.resolution,
+            self._frame,
         )
-        return grid.grid_to_world(near)
 
     def obstacle_points(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
         """The points the obstacle rows are made of near q: :attr:`returns` and :meth:`squares`.
