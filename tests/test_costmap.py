@@ -317,3 +317,20 @@ def test_the_layer_matches_a_brute_force_replay_of_random_scans() -> None:
     costmap.clear()
     assert not costmap.occupied().any()
     assert costmap.take_changes()[0].size == 0
+
+
+def test_bench_tick_splits_the_ticks_that_replan_from_the_others() -> None:
+    from qpshare.apps.bench.control import bench_tick, tick_report
+    from qpshare.sim.scenarios import load_scenario
+
+    figures = bench_tick("paper_room", runs=1)
+    sim = load_scenario("paper_room").simulator()
+    sim.reset(0)
+    while not sim.done:
+        sim.step()
+    assert sim.planner is not None and sim.planner.replans > 0
+    assert figures["replan ticks"] == sim.planner.replans  # counted apart, same seeded episode
+    for name in ("mapping layer", "whole tick"):
+        for group in ("no replan", "replan"):
+            assert 0.0 < figures[f"{name} {group} p50"] <= figures[f"{name} {group} p99"]
+    assert "whole tick replan" in tick_report(figures, "paper_room")
