@@ -25,31 +25,46 @@ def _decayed(
 
 
 @njit(cache=True)
-def _box_distance(static: NDArray[np.bool_], x: float, y: float, reach: int) -> float:
-    # Distance [cells] from a grid point to the nearest static occupied square within `reach`.
+def _explained(
+    static: NDArray[np.bool_], near: NDArray[np.bool_], x: float, y: float, explain: float
+) -> bool:
+    """Whether a grid point lies within ``explain`` [cells] of a static occupied square.
+
+    ``near`` marks the cells with a static cell within ``ceil(explain) + 1`` rows and columns;
+    elsewhere no square is that close and nothing needs measuring.
+    """
     rows, cols = static.shape
+    reach = int(math.ceil(explain)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
-    best = np.inf
+    if 0 <= r0 < rows and 0 <= c0 < cols and not near[r0, c0]:
+        return False
     for r in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
         for c in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
             if static[r, c]:
                 dx = max(c - x, 0.0, x - c - 1.0)
                 dy = max(r - y, 0.0, y - r - 1.0)
-                best = min(best, math.hypot(dx, dy))
-    return best
+                if math.hypot(dx, dy) <= explain:
+                    return True
+    return False
+
+
+STATIC = -np.inf
+"""The log-odds the layer stores for a static cell: never occupied, never decayed, never traced."""
 
 
 @njit(cache=True)
-def integrate_scan(
+def integrate_scans(
     static: NDArray[np.bool_],
+    near: NDArray[np.bool_],
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
-    ox: float,
-    oy: float,
-    ends_x: NDArray[np.float64],
-    ends_y: NDArray[np.float64],
-    hit: NDArray[np.bool_],
+    sensors: NDArray[np.float64],
+    starts: NDArray[np.int64],
+    ranges: NDArray[np.float64],
+    cos_a: NDArray[np.float64],
+    sin_a: NDArray[np.float64],
+    frame: NDArray[np.float64],
     t: float,
     rate: float,
     l_hit: float,
@@ -58,23 +73,30 @@ def integrate_scan(
     l_max: float,
     threshold: float,
     explain: float,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.bool_]]:
-    """Clear every cell a beam crosses and mark the cell of every unexplained return.
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    """Clear every cell the beams of several scans cross and mark every unexplained return.
 
-    Each beam runs from the sensor at (ox, oy) to its end point; the cells it crosses before the
-    end lose ``l_miss`` of log-odds, and when ``hit`` the end cell gains ``l_hit`` unless the
-    return lies within ``explain`` of a static occupied square (then it is the known wall, seen
-    with noise, and the layer learns nothing from it).  Static occupied cells never change.
+    Scan s has the beams ``starts[s]`` to ``starts[s + 1]``, taken from ``sensors[s]``; the scans
+    are integrated in turn.  A beam ends at its range, at ``range_max`` for ``+inf`` (no return)
+    and at ``range_min`` for ``-inf`` (a return too close to measure).  The cells it crosses
+    before the end lose ``l_miss`` of log-odds, and on a return the end cell gains ``l_hit``
+    unless the return lies within ``explain`` of a static occupied square (then it is the known
+    wall, seen with noise, and the layer learns nothing from it).  Static cells hold
+    :data:`STATIC` and never change; a cell crossed at the lower clamp is left as it is (its
+    stamp is read only while its log-odds are positive).
 
     Args:
         static: Static occupied (and unknown) cells (rows, cols).
-        evidence: Log-odds of the layer, flat (rows * cols,), updated in place.
+        near: Cells with a static cell within ``ceil(explain) + 1`` rows and columns (rows, cols).
+        evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
+            updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
-        ox: Sensor x [cells].
-        oy: Sensor y [cells].
-        ends_x: Beam end x (n,) [cells].
-        ends_y: Beam end y (n,) [cells].
-        hit: Whether the beam ended on an obstacle (n,); a beam without a return clears only.
+        sensors: Each scan's sensor x [m], y [m], range_min [m] and range_max [m] (m, 4).
+        starts: First beam of each scan and the number of beams (m + 1,).
+        ranges: Range of each beam, none ``nan`` (n,) [m].
+        cos_a: Cosine of each beam's world angle (n,).
+        sin_a: Sine of each beam's world angle (n,).
+        frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
         t: Time now [s].
         rate: Decay rate of positive evidence [1/s].
         l_hit: Log-odds added by a return.
@@ -85,75 +107,108 @@ def integrate_scan(
         explain: Distance to the static map within which a return is the known wall [cells].
 
     Returns:
-        (flat indices of cells that became occupied, of cells that stopped being occupied,
-        per beam whether its return was unexplained by the static map); the index arrays are
-        ``[-1]`` when more cells changed than the kernel keeps track of.
+        (flat indices of cells that became occupied, of cells that stopped being occupied, the
+        world points (k, 2) [m] of the returns the static map does not explain, in beam order);
+        each scan adds its cells
+        in beam order, or ``[-1]`` when more of its cells changed than it keeps track of
+        (``8 n + 64`` for n beams).
     """
     rows, cols = static.shape
-    n = ends_x.shape[0]
-    cap = 8 * n + 64
-    became = np.empty(cap, dtype=np.int64)
-    n_became = 0
-    left = np.empty(cap, dtype=np.int64)
-    n_left = 0
-    unexplained = np.zeros(n, dtype=np.bool_)
-    reach = int(math.ceil(explain)) + 1
-    for b in range(n):
-        ex = ends_x[b]
-        ey = ends_y[b]
-        end_c = int(math.floor(ex))
-        end_r = int(math.floor(ey))
-        mark = hit[b] and _box_distance(static, ex, ey, reach) > explain
-        unexplained[b] = mark
-        # Amanatides & Woo: walk the cells the segment crosses, in order.
-        c = int(math.floor(ox))
-        r = int(math.floor(oy))
-        dx = ex - ox
-        dy = ey - oy
-        step_c = 1 if dx > 0 else -1
-        step_r = 1 if dy > 0 else -1
-        t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
-        t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
-        t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
-        t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
-        guard = abs(end_c - c) + abs(end_r - r) + 2
-        while guard > 0:
-            guard -= 1
-            last = c == end_c and r == end_r
-            if 0 <= r < rows and 0 <= c < cols and not static[r, c]:
-                i = r * cols + c
-                before = _decayed(evidence, stamp, i, t, rate)
-                if last and mark:
-                    after = min(before + l_hit, l_max)
-                elif last and hit[b]:
-                    after = before
-                else:
-                    after = max(before - l_miss, l_min)
-                evidence[i] = after
-                stamp[i] = t
-                if before < threshold <= after:
-                    if n_became < cap:
-                        became[n_became] = i
-                    n_became += 1
-                elif after < threshold <= before:
-                    if n_left < cap:
-                        left[n_left] = i
-                    n_left += 1
-            if last:
-                break
-            if t_c < t_r:
-                if t_c > 1.0:
+    n = ranges.shape[0]
+    m = sensors.shape[0]
+    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
+    floor_ = np.float32(l_min)  # what the clamp reads back as
+    became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
+    left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
+    n_became_all = 0
+    n_left_all = 0
+    returns = np.empty((n, 2))
+    n_returns = 0
+    for s in range(m):
+        sx = sensors[s, 0]
+        sy = sensors[s, 1]
+        ox = (rc * (sx - gx0) + rs * (sy - gy0)) / res
+        oy = ((-rs) * (sx - gx0) + rc * (sy - gy0)) / res
+        cap = 8 * (starts[s + 1] - starts[s]) + 64
+        b0 = n_became_all
+        l0 = n_left_all
+        n_became = 0
+        n_left = 0
+        for b in range(starts[s], starts[s + 1]):
+            length = ranges[b]
+            hit_b = length != np.inf
+            if not math.isfinite(length):
+                length = sensors[s, 2] if length < 0 else sensors[s, 3]
+            wx = sx + length * cos_a[b]
+            wy = sy + length * sin_a[b]
+            ex = (rc * (wx - gx0) + rs * (wy - gy0)) / res
+            ey = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
+            end_c = int(math.floor(ex))
+            end_r = int(math.floor(ey))
+            mark = hit_b and not _explained(static, near, ex, ey, explain)
+            if mark:
+                returns[n_returns, 0] = wx
+                returns[n_returns, 1] = wy
+                n_returns += 1
+            # Amanatides & Woo: walk the cells the segment crosses, in order.
+            c = int(math.floor(ox))
+            r = int(math.floor(oy))
+            dx = ex - ox
+            dy = ey - oy
+            step_c = 1 if dx > 0 else -1
+            step_r = 1 if dy > 0 else -1
+            t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
+            t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
+            t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
+            t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
+            guard = abs(end_c - c) + abs(end_r - r) + 2
+            # the walk stays in the box of its end cells: inside the grid when both ends are
+            inside = 0 <= r < rows and 0 <= c < cols and 0 <= end_r < rows and 0 <= end_c < cols
+            while guard > 0:
+                guard -= 1
+                last = c == end_c and r == end_r
+                if inside or (0 <= r < rows and 0 <= c < cols):
+                    i = r * cols + c
+                    stored = evidence[i]
+                    if (stored != floor_ or last) and stored != STATIC:
+                        before = float(stored)
+                        if before > 0.0 and rate > 0.0:
+                            before *= math.exp(-rate * (t - stamp[i]))
+                        if last and mark:
+                            after = min(before + l_hit, l_max)
+                        elif last and hit_b:
+                            after = before
+                        else:
+                            after = max(before - l_miss, l_min)
+                        evidence[i] = after
+                        stamp[i] = t
+                        if before < threshold <= after:
+                            if n_became < cap:
+                                became[b0 + n_became] = i
+                            n_became += 1
+                        elif after < threshold <= before:
+                            if n_left < cap:
+                                left[l0 + n_left] = i
+                            n_left += 1
+                if last:
                     break
-                t_c += t_dc
-                c += step_c
-            else:
-                if t_r > 1.0:
+                # the same steps as an if/else on t_c < t_r, as selects (that branch is a coin toss)
+                along_c = t_c < t_r
+                if (t_c if along_c else t_r) > 1.0:
                     break
-                t_r += t_dr
-                r += step_r
-    if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell touched
-        return np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int64), unexplained
-    return became[:n_became].copy(), left[:n_left].copy(), unexplained
+                t_c = t_c + t_dc if along_c else t_c
+                t_r = t_r if along_c else t_r + t_dr
+                c += step_c if along_c else 0
+                r += 0 if along_c else step_r
+        if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell
+            became[b0] = -1
+            left[l0] = -1
+            n_became_all = b0 + 1
+            n_left_all = l0 + 1
+        else:
+            n_became_all = b0 + n_became
+            n_left_all = l0 + n_left
+    return became[:n_became_all].copy(), left[:n_left_all].copy(), returns[:n_returns].copy()
 
 
 @njit(cache=True)
@@ -180,9 +235,10 @@ def nearest_squares(
     t: float,
     rate: float,
     threshold: float,
-    x: float,
-    y: float,
+    qx: float,
+    qy: float,
     reach: float,
+    frame: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Nearest points of the static rim squares and the layer's occupied squares near a point.
 
@@ -194,14 +250,18 @@ def nearest_squares(
         t: Time now [s].
         rate: Decay rate [1/s].
         threshold: Occupied log-odds.
-        x: Grid x of the point [cells].
-        y: Grid y of the point [cells].
+        qx: World x of the point [m].
+        qy: World y of the point [m].
         reach: Distance within which squares count [cells].
+        frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
 
     Returns:
-        Grid points (k, 2), one per square within reach: the square's point nearest (x, y).
+        World points (k, 2) [m], one per square within reach: the square's point nearest q.
     """
     rows, cols = rim.shape
+    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
+    x = (rc * (qx - gx0) + rs * (qy - gy0)) / res
+    y = ((-rs) * (qx - gx0) + rc * (qy - gy0)) / res
     k = int(math.ceil(reach)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
@@ -218,7 +278,9 @@ def nearest_squares(
             px = min(max(x, float(c)), c + 1.0)
             py = min(max(y, float(r)), r + 1.0)
             if math.hypot(px - x, py - y) <= reach:
-                out[m, 0] = px
-                out[m, 1] = py
+                gx = px * res
+                gy = py * res
+                out[m, 0] = gx0 + rc * gx - rs * gy
+                out[m, 1] = gy0 + rs * gx + rc * gy
                 m += 1
     return out[:m].copy()

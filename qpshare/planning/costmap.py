@@ -25,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
 from qpshare.control.scan import Scan
 from qpshare.planning import _costmap_kernels as _k
@@ -83,11 +84,20 @@ class Costmap:
         padded = np.pad(self._static, 1, constant_values=True)
         inner = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
         self._rim = np.ascontiguousarray(self._static & ~inner)
+        yaw = grid.origin[2]
+        self._frame = np.array(
+            [math.cos(yaw), math.sin(yaw), grid.origin[0], grid.origin[1], grid.resolution]
+        )
         self._explain = max(explain_sigmas * noise_std / grid.resolution, 0.5)
+        reach = math.ceil(self._explain) + 1
+        self._near = np.ascontiguousarray(
+            ndimage.binary_dilation(self._static, np.ones((2 * reach + 1,) * 2, dtype=bool))
+        )
         self._params = (float(l_hit), float(l_miss), float(l_min), float(l_max))
         self._threshold = float(threshold)
         self._rate = 0.0 if math.isinf(half_life) else math.log(2.0) / float(half_life)
         self._evidence = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.float32)
+        self._evidence[self._static.ravel()] = _k.STATIC
         self._stamp = np.zeros(grid.shape[0] * grid.shape[1])
         self._time = 0.0
         self._returns = np.zeros((0, 2))
@@ -117,6 +127,7 @@ class Costmap:
     def clear(self) -> None:
         """Forget everything the layer learnt."""
         self._evidence[:] = 0.0
+        self._evidence[self._static.ravel()] = _k.STATIC
         self._stamp[:] = 0.0
         self._time = 0.0
         self._returns = np.zeros((0, 2))
@@ -139,43 +150,47 @@ class Costmap:
         if not time >= self._time:
             raise ValueError(f"time: expected >= {self._time} s, got {time!r}")
         self._time = float(time)
-        grid = self._grid
-        kept: list[NDArray[np.float64]] = []
-        l_hit, l_miss, l_min, l_max = self._params
-        for scan in scans:
-            r = np.asarray(scan.ranges, dtype=float)
+        m = len(scans)
+        sensors = np.empty((m, 4))
+        starts = np.zeros(m + 1, dtype=np.int64)
+        ranges: list[NDArray[np.float64]] = []
+        cos_a: list[NDArray[np.float64]] = []
+        sin_a: list[NDArray[np.float64]] = []
+        for s, scan in enumerate(scans):
+            r = scan.ranges
             use = ~np.isnan(r)
-            hit = np.isfinite(r) | (r == -np.inf)
-            length = np.where(np.isfinite(r), r, np.where(r < 0, scan.range_min, scan.range_max))
             x, y, heading = scan.origin
             a = scan.angles[use] + heading
-            ends = np.stack([x + length[use] * np.cos(a), y + length[use] * np.sin(a)], axis=1)
-            g = np.ascontiguousarray(grid.world_to_grid(ends))
-            o = grid.world_to_grid(np.array([x, y]))
-            became, left, unexplained = _k.integrate_scan(
-                self._static,
-                self._evidence,
-                self._stamp,
-                float(o[0]),
-                float(o[1]),
-                np.ascontiguousarray(g[:, 0]),
-                np.ascontiguousarray(g[:, 1]),
-                np.ascontiguousarray(hit[use]),
-                self._time,
-                self._rate,
-                l_hit,
-                l_miss,
-                l_min,
-                l_max,
-                self._threshold,
-                self._explain,
-            )
-            kept.append(ends[unexplained])
-            if len(became):
-                self._became.append(became)
-            if len(left):
-                self._left.append(left)
-        self._returns = np.vstack(kept) if kept else np.zeros((0, 2))
+            ranges.append(r[use])
+            cos_a.append(np.cos(a))
+            sin_a.append(np.sin(a))
+            sensors[s] = (x, y, scan.range_min, scan.range_max)
+            starts[s + 1] = starts[s] + len(a)
+        l_hit, l_miss, l_min, l_max = self._params
+        became, left, self._returns = _k.integrate_scans(
+            self._static,
+            self._near,
+            self._evidence,
+            self._stamp,
+            sensors,
+            starts,
+            np.concatenate(ranges) if m else np.zeros(0),
+            np.concatenate(cos_a) if m else np.zeros(0),
+            np.concatenate(sin_a) if m else np.zeros(0),
+            self._frame,
+            self._time,
+            self._rate,
+            l_hit,
+            l_miss,
+            l_min,
+            l_max,
+            self._threshold,
+            self._explain,
+        )
+        if len(became):
+            self._became.append(became)
+        if len(left):
+            self._left.append(left)
 
     def occupied(self) -> NDArray[np.bool_]:
         """Cells the layer holds occupied now (never a static cell)."""
@@ -204,21 +219,19 @@ class Costmap:
         Returns:
             World points (k, 2) [m].
         """
-        grid = self._grid
         p = np.asarray(q, dtype=float).reshape(2)
-        gx, gy = grid.point_to_grid(float(p[0]), float(p[1]))
-        near = _k.nearest_squares(
+        return _k.nearest_squares(
             self._rim,
             self._evidence,
             self._stamp,
             self._time,
             self._rate,
             self._threshold,
-            gx,
-            gy,
-            reach / grid.resolution,
+            float(p[0]),
+            float(p[1]),
+            reach / self._grid.resolution,
+            self._frame,
         )
-        return grid.grid_to_world(near)
 
     def obstacle_points(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
         """The points the obstacle rows are made of near q: :attr:`returns` and :meth:`squares`.
