@@ -25,6 +25,7 @@ from qpshare.control.memory import ReturnMemory
 from qpshare.control.scan import Scan
 from qpshare.control.sensing import DEFAULT_POLICY, SensorPolicy
 from qpshare.control.tick import Agent, Decision, Mode, Tick
+from qpshare.control.tracking import MotionTracker
 from qpshare.planning.navigation import NavigationFunction
 from qpshare.planning.replan import Replanner
 from qpshare.sim.contact import at_fault, contact_normal
@@ -88,6 +89,9 @@ class Simulator:
         planner: The mapping layer and replanned navigation function; when given, the memory
             keeps only the returns the static map does not explain, the static and layer
             squares near the chair join them, and ``nav`` supplies only the goal and the metrics.
+        tracker: Estimates how the current returns move; the predicted points of those that
+            approach the chair join the tick's obstacles (scenarios wire one with the mapping
+            layer).  None treats every return as still.
     """
 
     world: World
@@ -109,6 +113,7 @@ class Simulator:
     agents: Callable[[float], Sequence[Agent]] | None = None
     people: Crowd | None = None
     planner: Replanner | None = None
+    tracker: MotionTracker | None = None
 
     def __post_init__(self) -> None:
         self.last_scan: Scan | None = None
@@ -153,6 +158,8 @@ class Simulator:
         self._clearance = self.world.clearance(self.q, self.chair.radius, 0.0, max_distance=1.5)
         if self.memory is not None:
             self.memory.clear()
+        if self.tracker is not None:
+            self.tracker.clear()
         reset = getattr(self.coordinator, "reset", None)
         if callable(reset):
             reset()  # a backend benched in the last episode gets another chance
@@ -213,10 +220,17 @@ class Simulator:
         if self.planner is not None:  # the memory keeps only what the static map does not explain
             self.planner.update((laser, ir), q, self.time)
             returns = self.planner.costmap.returns
+        ahead = (
+            None
+            if self.tracker is None
+            else self.tracker.update(returns, q, self.time, self.chair.radius)
+        )
         if self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)
         if self.planner is not None:
             returns = np.vstack([returns, self.planner.squares(q)])
+        if ahead is not None and len(ahead):
+            returns = np.vstack([returns, ahead])
         t1 = time.perf_counter()
         gradient = None
         phi = math.nan

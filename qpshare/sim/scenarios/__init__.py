@@ -20,6 +20,7 @@ import yaml
 from numpy.typing import NDArray
 
 from qpshare.control.chair import ChairParams, ChairState
+from qpshare.control.tracking import MotionTracker
 from qpshare.errors import GoalError, MapError, QPShareError, ScenarioError, one_line
 from qpshare.planning.builtin_maps import BUILTIN_MAPS, builtin_map
 from qpshare.planning.costmap import Costmap
@@ -156,7 +157,8 @@ class Scenario:
             duration: Time limit [s].
 
         Returns:
-            The scenario (its ``simulator()`` wires the mapping layer for the map variants).
+            The scenario (its ``simulator()`` wires the mapping layer and the tracker of
+            moving returns for the map variants).
         """
         return cls(
             name=coordinator,
@@ -204,7 +206,13 @@ class Scenario:
         return nav.descend(ChairState(*self.start).q(self.chair.d))
 
     def simulator(self) -> Simulator:
-        """A fresh simulator of the scenario (call ``run(seed)`` on it)."""
+        """A fresh simulator of the scenario (call ``run(seed)`` on it).
+
+        A coordinator on the mapping layer (``map: true``) gets the replanner and the tracker
+        of moving returns (:class:`~qpshare.control.tracking.MotionTracker`): the layer takes
+        out the returns the static map explains, so what the tracker follows is what is not on
+        the map.
+        """
         where = self.source or self.name
         crowd = Crowd(self.people, self.grid, inattentive=self.inattentive) if self.people else None
         world = World(self.grid, [*self.obstacles, *(crowd.obstacles if crowd else ())])
@@ -240,6 +248,7 @@ class Scenario:
             stall_time=self.stall_time,
             people=crowd,
             planner=planner,
+            tracker=None if planner is None else MotionTracker(),
         )
 
 

@@ -1,0 +1,259 @@
+"""Where the returns that move toward the chair will be: a tracker of moving returns.
+
+The obstacle rows treat every return as still, so a chair that is braking for a person who
+walks toward it is still moving toward them when they meet: the barrier lets q approach a
+return at a speed that falls to zero at the clearance, but the person closes the rest of the gap
+and the acceleration limits do not let the chair reverse in time.  The tracker estimates how each
+nearby return moves between scans and hands back, for the returns that approach q, the point
+where they will be ``horizon`` seconds on (no nearer than the edge of the chair's disc).  Added to
+a tick's obstacle points, those make the rows keep the disc away from where the person will be,
+so the chair stops or backs away in time (and is struck, if at all, at rest or moving away).
+
+The estimate, for each current return p (world frame, within ``reach`` of q):
+
+1. Followed back scan by scan over the last ``baseline`` seconds: at each hop, the nearest
+   return o of the scan before, gated at what a body moving at ``max_speed`` (plus range
+   noise) can travel in a tick.  Short hops keep a body walking past another on its own
+   returns.  A chain ends at its first miss and needs half the baseline to give a velocity.
+2. Of each hop only the part across the surface counts: the displacement minus its component
+   along the surface's tangent at o (the line through o's two nearest neighbours; where o has
+   none, the newer return's).  A surface seen from a moving chair is sampled at other points
+   in each scan, so only the motion across it is observable; that is also the part that brings
+   it nearer.  A return without neighbours keeps the whole displacement.
+3. The component-wise median of those velocities over p's ``neighbours`` nearest current returns
+   within ``cluster`` of p (at least ``support`` of them with a velocity), so that one wrong
+   association at an occlusion edge, or a lone return, does not count.
+4. A return counts as approaching when that velocity, clipped to ``max_speed``, closes on q at
+   more than ``min_speed``.  Over a 0.25 s baseline the range noise of a laser (σ = 1 cm) gives a
+   static wall a speed of about 0.06 m/s per point and less after the median: a wall under noise
+   gives no prediction.  Slower bodies (below ``min_speed``) are left to the rows, which then
+   still have the chair's deceleration to spare.
+
+The tracker keeps only the scans of the last ``baseline`` (and a tick) and only returns within
+``reach``, so its memory is bounded.  It belongs to the control layer: a real chair feeds it the
+same world-frame returns it feeds :class:`~qpshare.control.memory.ReturnMemory`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+__all__ = ["MotionTracker"]
+
+
+@dataclass(frozen=True)
+class _Scan:
+    """One tick's returns, their k-d tree and the unit tangent of the surface at each."""
+
+    time: float
+    points: NDArray[np.float64]
+    tree: cKDTree
+    tangents: NDArray[np.float64]
+
+    @classmethod
+    def of(cls, t: float, pts: NDArray[np.float64], cluster: float) -> _Scan:
+        """The scan, with the unit tangent of the surface at each return.
+
+        The tangent runs through the return's two nearest neighbours within ``cluster`` [m];
+        it is zero for a return with fewer (that return keeps its whole displacement).
+        """
+        tree = cKDTree(pts)
+        tangents = np.zeros_like(pts)
+        if len(pts) >= 3:
+            nd, nj = tree.query(pts, k=3, distance_upper_bound=cluster)
+            surface = np.isfinite(nd[:, 2])
+            a = pts[np.where(surface, nj[:, 1], 0)]
+            b = pts[np.where(surface, nj[:, 2], 0)]
+            tangent = a - b
+            length = np.hypot(*tangent.T)
+            surface &= length > 0.0
+            tangents[surface] = tangent[surface] / length[surface, None]
+        return cls(t, pts, tree, tangents)
+
+
+@dataclass
+class MotionTracker:
+    """Velocities of nearby returns between scans, and the predicted points of approaching ones.
+
+    Attributes:
+        horizon: τ, how far ahead an approaching return is predicted [s]; the default is the
+            default chair's stopping time from full speed, v_max / a_max.
+        baseline: Velocities are measured against the scan about this much older [s].
+        max_speed: Fastest body to expect: the association gate and the clip of a velocity
+            [m/s].
+        min_speed: Closing speed on q above which a return counts as approaching [m/s].
+        reach: Only returns within this distance of q are tracked [m].
+        neighbours: The velocity of a return is the median over this many nearest returns.
+        cluster: ... that lie within this distance of it [m].
+        support: ... of which at least this many must have a velocity: a body is seen by
+            several returns (a person 3 m away spans about 19 beams of 0.5°), a lone return
+            that comes and goes at an edge of the map is not one.
+        noise: Range noise allowed for in the gate [m].
+        samples: Points on the way of each approaching return, at τ/samples, ..., τ: the
+            chair must not close on any place the body will pass through.
+    """
+
+    horizon: float = 0.8
+    baseline: float = 0.25
+    max_speed: float = 2.0
+    min_speed: float = 0.5
+    reach: float = 3.0
+    neighbours: int = 5
+    support: int = 3
+    cluster: float = 0.3
+    noise: float = 0.05
+    samples: int = 4
+    _scans: deque[_Scan] = field(default_factory=deque, init=False, repr=False)
+    velocities: NDArray[np.float64] = field(
+        default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
+    )
+    """The velocity (k, 2) [m/s] of each return of the last update (NaN: not associated)."""
+
+    def __post_init__(self) -> None:
+        for name in ("horizon", "baseline", "max_speed", "reach", "cluster"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"MotionTracker.{name}: expected a positive number, got {value}")
+        for name in ("min_speed", "noise"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(
+                    f"MotionTracker.{name}: expected a non-negative number, got {value}"
+                )
+        if self.samples < 1:
+            raise ValueError(f"MotionTracker.samples: expected >= 1, got {self.samples}")
+        if self.support < 1:
+            raise ValueError(f"MotionTracker.support: expected >= 1, got {self.support}")
+        if self.neighbours < 1:
+            raise ValueError(f"MotionTracker.neighbours: expected >= 1, got {self.neighbours}")
+
+    def clear(self) -> None:
+        """Forget every scan (a new episode, or a jump of the pose)."""
+        self._scans.clear()
+        self.velocities = np.zeros((0, 2))
+
+    def update(
+        self, points: ArrayLike, q: ArrayLike, t: float, radius: float
+    ) -> NDArray[np.float64]:
+        """Take this tick's returns and give back where the approaching ones will be.
+
+        Args:
+            points: World points (k, 2) of the returns sensed at time t [m].
+            q: The chair's controlled point [m].
+            t: Time [s]; a time earlier than the last starts the tracker again.
+            radius: The chair's disc: predicted points stop this far from q [m].
+
+        Returns:
+            Predicted world points (m, 2) of the approaching returns [m]; empty when nothing
+            approaches (or no older scan is at hand yet).
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        p_q = np.asarray(q, dtype=float).reshape(2)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
+        t = float(t)
+        if self._scans and self._scans[-1].time > t:  # time went back: start again
+            self._scans.clear()
+        scan = _Scan.of(t, pts, self.cluster)
+        self._scans.append(scan)
+        while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
+            self._scans.popleft()
+        if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
+            self.velocities = np.full((len(pts), 2), np.nan)
+            return np.zeros((0, 2))
+        self.velocities = self._smooth(pts, scan.tree, self._chain(pts))
+        return self._predict(pts, self.velocities, p_q, radius)
+
+    def _chain(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Velocity of each return across the surfaces, followed back scan by scan.
+
+        Each hop is the nearest return of the scan before, gated at what ``max_speed`` (and
+        the noise) allows in that tick, so a body moving past another is followed by its own
+        returns; only the displacement across the older surface counts.  A chain ends at its
+        first miss and gives a velocity when it reaches back half the baseline or more (a body
+        that has just come out from behind a door has one after three ticks).
+        """
+        at = pts.copy()
+        at_tangent = self._scans[-1].tangents
+        moved = np.zeros_like(pts)
+        alive = np.ones(len(pts), dtype=bool)
+        since = np.full(len(pts), self._scans[-1].time)
+        later = self._scans[-1].time
+        for scan in reversed(list(self._scans)[:-1]):
+            if not len(scan.points) or not alive.any():
+                break
+            gate = self.max_speed * (later - scan.time) + self.noise
+            dist, j = scan.tree.query(at, k=1, distance_upper_bound=gate)
+            alive &= np.isfinite(dist)
+            j = np.where(alive, j, 0)
+            o = scan.points[j]
+            hop = at - o
+            # the older surface's tangent, else the newer one's: a wall sampled sparsely at a
+            # grazing angle has its samples slide along it, which is not motion
+            unit = scan.tangents[j]
+            unit = np.where(np.any(unit != 0.0, axis=1)[:, None], unit, at_tangent)
+            hop -= np.sum(hop * unit, axis=1)[:, None] * unit
+            moved += np.where(alive[:, None], hop, 0.0)
+            at = np.where(alive[:, None], o, at)
+            at_tangent = np.where(alive[:, None], scan.tangents[j], at_tangent)
+            since = np.where(alive, scan.time, since)
+            later = scan.time
+        age = self._scans[-1].time - since
+        out = np.full_like(pts, np.nan)
+        long = age >= 0.5 * self.baseline - 1e-9
+        out[long] = moved[long] / age[long, None]
+        return out
+
+    def _smooth(
+        self, pts: NDArray[np.float64], tree: cKDTree, raw: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The component-wise median of the velocities of each return's neighbours."""
+        k = min(max(self.neighbours, self.support), len(pts))
+        if k < self.support:
+            return np.full((len(pts), 2), np.nan)
+        near_d, near_j = tree.query(pts, k=k, distance_upper_bound=self.cluster)
+        near_d = np.reshape(near_d, (len(pts), k))
+        near_j = np.reshape(near_j, (len(pts), k))
+        ok = np.isfinite(near_d)
+        stack = np.where(ok[..., None], raw[np.where(ok, near_j, 0)], np.nan)
+        enough = np.sum(np.isfinite(stack[..., 0]), axis=1) >= self.support
+        out = np.full((len(pts), 2), np.nan)
+        if enough.any():
+            out[enough] = np.nanmedian(stack[enough], axis=1)
+        return out
+
+    def _predict(
+        self,
+        pts: NDArray[np.float64],
+        vel: NDArray[np.float64],
+        q: NDArray[np.float64],
+        radius: float,
+    ) -> NDArray[np.float64]:
+        """Points on the way (p + v τ) of the returns that close on q above ``min_speed``."""
+        known = np.all(np.isfinite(vel), axis=1)
+        if not known.any():
+            return np.zeros((0, 2))
+        p, v = pts[known], vel[known]
+        speed = np.hypot(*v.T)
+        v = v * np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-12))[:, None]
+        to_q = q - p
+        gap = np.hypot(*to_q.T)
+        e = to_q / np.maximum(gap, 1e-12)[:, None]
+        closing = np.sum(v * e, axis=1)
+        coming = closing > self.min_speed
+        if not coming.any():
+            return np.zeros((0, 2))
+        p, v, closing, gap = p[coming], v[coming], closing[coming], gap[coming]
+        # no farther than the edge of the disc along the way to q
+        tau = np.minimum(self.horizon, np.maximum(gap - radius, 0.0) / closing)
+        steps = np.arange(1, self.samples + 1) / self.samples
+        out: NDArray[np.float64] = (
+            p[:, None, :] + v[:, None, :] * (tau[:, None] * steps)[..., None]
+        ).reshape(-1, 2)
+        return out

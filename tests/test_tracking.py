@@ -1,0 +1,218 @@
+"""The tracker of moving returns against closed forms, and in closed loop against a walker."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from qpshare.control.chair import ChairParams
+from qpshare.control.tracking import MotionTracker
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.sim.people import Crowd, Person
+from qpshare.sim.scenarios import COORDINATORS, make_coordinator
+from qpshare.sim.simulator import Simulator
+from qpshare.sim.users import Careless
+from qpshare.sim.world import World
+
+DT = 0.05
+RADIUS = 0.35
+BEAMS = np.linspace(-math.pi / 2, math.pi / 2, 361)
+
+
+def _ray_circle(
+    origin: NDArray[np.float64], heading: float, centre: NDArray[np.float64], r: float
+) -> NDArray[np.float64]:
+    """Where the beams of a 180° laser at ``origin`` first meet a circle (closed form)."""
+    d = np.stack([np.cos(BEAMS + heading), np.sin(BEAMS + heading)], axis=1)
+    oc = origin - centre
+    b = d @ oc
+    disc = b * b - (oc @ oc - r * r)
+    t = -b - np.sqrt(np.maximum(disc, 0.0))
+    hit = (disc > 0.0) & (t > 0.0)
+    out: NDArray[np.float64] = origin + d[hit] * t[hit, None]
+    return out
+
+
+def _noisy(
+    points: NDArray[np.float64], origin: NDArray[np.float64], rng: np.random.Generator
+) -> NDArray[np.float64]:
+    """Range noise of 1 cm along each beam."""
+    rel = points - origin
+    r = np.hypot(*rel.T)
+    out: NDArray[np.float64] = origin + rel * ((r + rng.normal(0.0, 0.01, len(r))) / r)[:, None]
+    return out
+
+
+def test_a_point_moving_at_a_known_velocity_is_predicted_on_its_way() -> None:
+    tracker = MotionTracker(support=1)
+    q = np.zeros(2)
+    v = np.array([-1.0, 0.2])
+    start = np.array([3.0, 0.0])
+    for k in range(6):
+        out = tracker.update(start + v * k * DT, q, k * DT, RADIUS)
+    p = start + v * 5 * DT
+    np.testing.assert_allclose(tracker.velocities, v[None, :], atol=1e-12)
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    np.testing.assert_allclose(out, p + v * (tracker.horizon * steps)[:, None], atol=1e-12)
+
+
+def test_no_velocity_before_half_the_baseline() -> None:
+    tracker = MotionTracker(support=1)
+    q = np.zeros(2)
+    for k in range(3):  # 0.1 s of history < baseline / 2 = 0.125 s
+        out = tracker.update([[2.0 - k * DT, 0.0]], q, k * DT, RADIUS)
+    assert len(out) == 0 and np.isnan(tracker.velocities).all()
+    out = tracker.update([[2.0 - 3 * DT, 0.0]], q, 3 * DT, RADIUS)
+    np.testing.assert_allclose(tracker.velocities, [[-1.0, 0.0]], atol=1e-12)
+    assert len(out) == tracker.samples
+
+
+def test_near_the_disc_the_prediction_stops_at_its_edge() -> None:
+    tracker = MotionTracker(support=1)
+    q = np.array([1.0, 1.0])
+    for k in range(6):
+        out = tracker.update([[1.8 - 1.2 * k * DT, 1.0]], q, k * DT, RADIUS)
+    # 0.5 m from q, closing at 1.2 m/s: τ = (0.5 − 0.35)/1.2 s < horizon
+    p = 1.8 - 1.2 * 5 * DT
+    np.testing.assert_allclose(out[-1], [1.0 + RADIUS, 1.0], atol=1e-12)
+    assert np.all(out[:, 0] <= p + 1e-12) and np.all(out[:, 0] >= 1.0 + RADIUS - 1e-12)
+
+
+@pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-0.4, 0.0)])
+def test_receding_passing_and_slow_points_give_nothing(v: tuple[float, float]) -> None:
+    tracker = MotionTracker(support=1)
+    q = np.zeros(2)
+    start = np.array([2.0, 0.0])
+    outs = [tracker.update(start + np.array(v) * k * DT, q, k * DT, RADIUS) for k in range(10)]
+    assert all(len(o) == 0 for o in outs)
+    np.testing.assert_allclose(tracker.velocities, [v], atol=1e-12)  # measured, not predicted
+
+
+def test_a_static_wall_under_range_noise_from_a_moving_chair_gives_nothing() -> None:
+    rng = np.random.default_rng(1)
+    tracker = MotionTracker()
+    xs = np.arange(-20.0, 60.0, 0.01)
+    speeds = []
+    for k in range(1000):
+        q = np.array([0.8 * k * DT, 0.0])  # driving along the wall at 0.8 m/s
+        # a wall 0.9 m to the left, seen by 1° beams from q
+        ang = np.radians(np.arange(1.0, 180.0, 1.0))
+        hits = q + np.stack([0.9 / np.tan(ang), np.full(len(ang), 0.9)], axis=1)
+        hits = hits[np.abs(hits[:, 0] - q[0]) < 3.0]
+        assert xs[0] < hits[:, 0].min()
+        out = tracker.update(_noisy(hits, q, rng), q, k * DT, RADIUS)
+        assert len(out) == 0, f"tick {k}"
+        speeds.append(np.nanmax(np.hypot(*tracker.velocities.T)) if k > 5 else 0.0)
+    assert max(speeds) < tracker.min_speed / 2
+
+
+def test_a_translating_circle_is_seen_to_close_and_a_still_one_is_not() -> None:
+    rng = np.random.default_rng(2)
+    moving, still = MotionTracker(), MotionTracker()
+    centre0 = np.array([3.0, 0.6])
+    v = np.array([-1.2, -0.3])
+    closing = []
+    for k in range(30):
+        t = k * DT
+        q = np.array([0.5 * t, 0.0])  # the chair drives on at 0.5 m/s
+        c = centre0 + v * t
+        seen = _noisy(_ray_circle(q, 0.0, c, 0.25), q, rng)
+        out = moving.update(seen, q, t, RADIUS)
+        pts = _noisy(_ray_circle(q, 0.0, np.array([2.5, -0.8]), 0.3), q, rng)
+        assert len(still.update(pts, q, t, RADIUS)) == 0
+        if k >= 3:
+            assert len(out) > 0
+            e = (q - c) / np.hypot(*(q - c))
+            front = int(np.argmin(np.hypot(*(seen - q).T)))  # the return nearest the chair
+            closing.append(float(moving.velocities[front] @ e) / float(v @ e))
+    # the part of the motion toward the chair, within 25 % (median over the ticks)
+    assert abs(float(np.median(closing)) - 1.0) < 0.25
+
+
+def test_a_body_walking_past_a_still_one_keeps_its_own_velocity() -> None:
+    rng = np.random.default_rng(3)
+    tracker = MotionTracker()
+    q = np.zeros(2)
+    for k in range(12):
+        t = k * DT
+        person = _ray_circle(q, 0.0, np.array([1.8 - 1.0 * t, 0.45]), 0.25)
+        post = _ray_circle(q, 0.0, np.array([1.6, 0.0]), 0.12)  # 0.1 m from the walker's side
+        pts = _noisy(np.vstack([person, post]), q, rng)
+        out = tracker.update(pts, q, t, RADIUS)
+    assert len(out) > 0
+    assert len(out) <= tracker.samples * len(person)
+
+
+def test_a_segment_moving_across_itself_shows_only_that_motion() -> None:
+    """Of a rigid segment only the motion across it is observable: v_est = (v·n) n."""
+    tracker = MotionTracker()
+    q = np.zeros(2)
+    v = np.array([-1.0, 0.2])
+    segment = np.stack([np.full(11, 2.0), np.linspace(-0.1, 0.1, 11)], axis=1)  # along y
+    for k in range(6):
+        out = tracker.update(segment + v * k * DT, q, k * DT, RADIUS)
+    np.testing.assert_allclose(tracker.velocities, [[-1.0, 0.0]] * 11, atol=1e-9)
+    p = segment + v * 5 * DT
+    ahead = p + np.array([-tracker.horizon, 0.0])
+    np.testing.assert_allclose(out[tracker.samples - 1 :: tracker.samples], ahead, atol=1e-9)
+
+
+def test_a_lone_return_is_not_a_body() -> None:
+    tracker = MotionTracker()
+    outs = [tracker.update([[2.0 - k * DT, 0.0]], np.zeros(2), k * DT, RADIUS) for k in range(8)]
+    assert all(len(o) == 0 for o in outs) and np.isnan(tracker.velocities).all()
+
+
+def test_time_going_back_starts_again_and_memory_is_bounded() -> None:
+    tracker = MotionTracker(support=1)
+    q = np.zeros(2)
+    for k in range(500):
+        tracker.update([[2.0, 0.01 * k]], q, k * DT, RADIUS)
+        assert len(tracker._scans) <= math.ceil(tracker.baseline / DT) + 1
+    tracker.update([[2.0, 0.0]], q, 0.0, RADIUS)
+    assert len(tracker._scans) == 1
+    out = tracker.update([[np.nan, 0.0], [2.0, np.inf], [9.0, 0.0]], q, DT, RADIUS)
+    assert len(out) == 0 and tracker.velocities.shape == (0, 2)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [{"horizon": 0.0}, {"baseline": math.nan}, {"min_speed": -1.0}, {"samples": 0}, {"support": 0}],
+)
+def test_bad_parameters_name_themselves(kwargs: dict[str, float]) -> None:
+    with pytest.raises(ValueError, match=next(iter(kwargs))):
+        MotionTracker(**kwargs)  # type: ignore[arg-type]
+
+
+def _head_on(tracked: bool) -> dict[str, object]:
+    """A careless user drives at an inattentive person who walks straight at the chair."""
+    occ = np.zeros((80, 240), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    grid = OccupancyGrid(occ, resolution=0.05)
+    crowd = Crowd(
+        [Person((9.0, 2.0), ((0.5, 2.0),), speed=1.2, start_time=1.0, attentive=False)], grid
+    )
+    chair = ChairParams()
+    sim = Simulator(
+        World(grid, crowd.obstacles),
+        make_coordinator(COORDINATORS["qp-nomap"], chair),
+        (1.0, 2.0, 0.0),
+        None,
+        Careless(target=(11.0, 2.0)),
+        chair,
+        duration=10.0,
+        people=crowd,
+        tracker=MotionTracker() if tracked else None,
+    )
+    return sim.run(seed=0).metrics
+
+
+def test_with_the_tracker_a_walker_head_on_strikes_a_chair_that_has_stopped() -> None:
+    untracked = _head_on(False)
+    assert untracked["collisions_at_fault"] == 1  # the rows alone treat the walker as still
+    tracked = _head_on(True)
+    assert tracked["collisions_at_fault"] == 0
+    assert tracked["collisions_struck"] == 1
