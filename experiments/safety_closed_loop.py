@@ -3,12 +3,17 @@
 Seeded episodes on the built-in scenarios (one of them on the shared Willow Garage map): the
 scenario's start and goal, two to five unmodelled circles on the straight line between them, and
 a person crossing it by the social force (30 % of them inattentive: they walk into the chair).
-Careless, noisy and tremor users (the last two wrap a careless one) drive each episode twice,
-once through the default ``qp`` coordinator and once through a pass-through coordinator that
-filters nothing, so the figure means something.  Episodes run in turn until the wall-time
-budget is spent; the results go to ``experiments/results/safety_closed_loop.{json,md}``.
+Careless, noisy and tremor users (the last two wrap a careless one) drive each episode through
+the default ``qp`` coordinator (``qp+map``: the mapping layer, replanning and the tracker of
+moving returns, wired as :meth:`~qpshare.sim.scenarios.Scenario.simulator` wires them), and every
+``--passthrough-every``-th seed also through a pass-through coordinator that filters nothing, so
+the figure means something.
 
-    python experiments/safety_closed_loop.py --budget 480
+Episodes run in chunks on a process pool; each finished episode is appended to a JSON-lines
+file, so an interrupted run resumes where it stopped (``--fresh`` starts again).  The summary goes
+to ``experiments/results/safety_closed_loop.{json,md}``.
+
+    python experiments/safety_closed_loop.py --episodes 15000 --workers 2
 """
 
 from __future__ import annotations
@@ -16,6 +21,9 @@ from __future__ import annotations
 import json
 import time
 from collections import defaultdict
+from collections.abc import Iterable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -29,14 +37,18 @@ from _common import ROOT, maps_dir, parser, report
 from qpshare.control.chair import ChairState
 from qpshare.control.coordinators_passthrough import PassThroughCoordinator
 from qpshare.errors import QPShareError
-from qpshare.sim.people import Crowd, Person
-from qpshare.sim.scenarios import COORDINATORS, Scenario, load_scenario, make_coordinator
+from qpshare.sim.people import Person
+from qpshare.sim.scenarios import Scenario, load_scenario
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.users import Careless, Noisy, Tremor, User
 from qpshare.sim.world import Circle, World
 
 USERS = ("careless", "noisy", "tremor")
 ARMS = ("qp", "passthrough")
+INATTENTIVE = 0.3
+DURATION = 40.0
+
+_SCENARIOS: dict[str, Scenario] = {}
 
 
 def _user(kind: str, goal: tuple[float, float]) -> User:
@@ -48,11 +60,26 @@ def _user(kind: str, goal: tuple[float, float]) -> User:
     return base
 
 
-def _episode(scenario: Scenario, seed: int) -> tuple[list[Circle], Crowd | None]:
+def _scenario(name: str) -> Scenario:
+    """The scenario, loaded once per process (its navigation function with it)."""
+    if name not in _SCENARIOS:
+        scenario = load_scenario(name)
+        scenario.navigation()
+        _SCENARIOS[name] = scenario
+    return _SCENARIOS[name]
+
+
+def assignment(seed: int, names: list[str]) -> tuple[str, str]:
+    """The scenario and the user of a seed (they cycle, so every chunk mixes them)."""
+    return names[seed % len(names)], USERS[(seed // len(names)) % len(USERS)]
+
+
+def draw(scenario: Scenario, seed: int) -> tuple[list[Circle], Person | None]:
     """Circles on the line from start to goal and a crossing person, drawn from the seed."""
     rng = np.random.default_rng(seed)
     free = World(scenario.grid)
     q0 = ChairState(*scenario.start).q(scenario.chair.d)
+    assert scenario.goal is not None
     goal = np.asarray(scenario.goal, dtype=float)
     circles: list[Circle] = []
     for _ in range(int(rng.integers(2, 6))):
@@ -73,91 +100,202 @@ def _episode(scenario: Scenario, seed: int) -> tuple[list[Circle], Crowd | None]
             speed=float(rng.uniform(0.8, 1.3)),
             start_time=float(rng.uniform(0.0, 8.0)),
         )
-        return circles, Crowd([person], scenario.grid, inattentive=0.3)
+        return circles, person
     return circles, None
 
 
-def run(budget: float, names: list[str]) -> dict[str, Any]:
-    """Episodes until ``budget`` seconds of wall time are spent."""
-    scenarios = {n: load_scenario(n) for n in names}
-    counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
-    qp_collisions: list[dict[str, Any]] = []
+def simulator(name: str, user: str, seed: int, arm: str) -> tuple[Simulator, bool]:
+    """The simulator of one episode, and whether it has a person in it."""
+    base = _scenario(name)
+    assert base.goal is not None
+    circles, person = draw(base, seed)
+    scenario = replace(
+        base,
+        obstacles=[*base.obstacles, *circles],
+        people=(person,) if person is not None else (),
+        inattentive=INATTENTIVE,
+        duration=min(base.duration, DURATION),
+        stall_time=10.0,
+    )
+    scenario._nav = base._nav  # replace() drops the cached navigation function
+    sim = scenario.simulator()
+    sim.user = _user(user, base.goal)
+    if arm == "passthrough":
+        sim.coordinator = PassThroughCoordinator(scenario.chair)
+        sim.planner = None
+    return sim, person is not None
+
+
+def episode(name: str, user: str, seed: int, arm: str) -> dict[str, Any]:
+    """Run one episode and keep what the summary needs."""
     t0 = time.perf_counter()
-    seed = 0
-    while time.perf_counter() - t0 < budget:
-        name = names[seed % len(names)]
-        user = USERS[(seed // len(names)) % len(USERS)]
-        scenario = scenarios[name]
-        assert scenario.goal is not None
-        for arm in ARMS:
-            circles, crowd = _episode(scenario, seed)
-            coordinator = (
-                make_coordinator(COORDINATORS["qp"], scenario.chair)
-                if arm == "qp"
-                else PassThroughCoordinator(scenario.chair)
-            )
-            sim = Simulator(
-                World(scenario.grid, [*circles, *(crowd.obstacles if crowd else ())]),
-                coordinator,
-                scenario.start,
-                scenario.navigation(),
-                _user(user, scenario.goal),
-                scenario.chair,
-                dt=scenario.tick,
-                duration=min(scenario.duration, 40.0),
-                stall_time=10.0,
-                people=crowd,
-            )
-            m = sim.run(seed=seed).metrics
-            key = f"{arm}/{user}"
-            c = counts[key]
-            c["episodes"] += 1
-            c["ticks"] += int(m["ticks"])
-            c["at_fault"] += int(m["collisions_at_fault"])
-            c["struck"] += int(m["collisions_struck"])
-            c["episodes_at_fault"] += int(m["collisions_at_fault"] > 0)
-            c["episodes_struck"] += int(m["collisions_struck"] > 0)
-            c["reached"] += int(bool(m["reached"]))
-            if arm == "qp" and m["collisions"]:
-                qp_collisions.append(
-                    {
-                        "scenario": name,
-                        "user": user,
-                        "seed": seed,
-                        "time": m["time"],
-                        "at_fault": m["collisions_at_fault"],
-                        "person": crowd is not None,
-                    }
-                )
-        seed += 1
+    sim, has_person = simulator(name, user, seed, arm)
+    m = sim.run(seed=seed).metrics
     return {
-        "scenarios": names,
-        "budget_s": budget,
+        "scenario": name,
+        "user": user,
+        "seed": seed,
+        "arm": arm,
+        "ticks": int(m["ticks"]),
+        "time": float(m["time"]),
+        "reason": m["reason"],
+        "reached": bool(m["reached"]),
+        "at_fault": int(m["collisions_at_fault"]),
+        "struck": int(m["collisions_struck"]),
+        "person": has_person,
         "wall_s": time.perf_counter() - t0,
-        "paired_episodes": seed,
-        "counts": {k: dict(v) for k, v in sorted(counts.items())},
-        "qp_collisions": qp_collisions,
     }
 
 
-def _markdown(res: dict[str, Any]) -> str:
+def _chunk(tasks: list[tuple[str, str, int, str]]) -> list[dict[str, Any]]:
+    return [episode(*t) for t in tasks]
+
+
+def tasks(
+    names: list[str], episodes: int, passthrough_every: int, done: set[tuple[int, str]]
+) -> list[tuple[str, str, int, str]]:
+    """Every (scenario, user, seed, arm) still to run, seeds in order."""
+    out = []
+    for seed in range(episodes):
+        name, user = assignment(seed, names)
+        for arm in ARMS:
+            if arm == "passthrough" and seed % passthrough_every:
+                continue
+            if (seed, arm) not in done:
+                out.append((name, user, seed, arm))
+    return out
+
+
+def _chunks(items: list[Any], size: int) -> Iterator[list[Any]]:
+    for i in range(0, len(items), size):
+        yield items[i : i + size]
+
+
+def read_records(path: Path) -> list[dict[str, Any]]:
+    """The episodes of an earlier run (a torn last line from a kill is skipped)."""
+    if not path.is_file():
+        return []
+    out = []
+    for line in path.read_text().splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+def run(
+    names: list[str],
+    episodes: int,
+    passthrough_every: int,
+    workers: int,
+    budget: float,
+    store: Path,
+    chunk: int = 10,
+) -> tuple[list[dict[str, Any]], float]:
+    """Run what is not yet in ``store`` until done or ``budget`` seconds of wall time are spent.
+
+    Returns:
+        Every record in the store (earlier and new) and the wall time spent now [s].
+    """
+    records = read_records(store)
+    done = {(int(r["seed"]), str(r["arm"])) for r in records}
+    todo = tasks(names, episodes, passthrough_every, done)
+    t0 = time.perf_counter()
+    store.parent.mkdir(parents=True, exist_ok=True)
+    with store.open("a") as out:
+
+        def keep(batch: Iterable[dict[str, Any]]) -> None:
+            for r in batch:
+                records.append(r)
+                out.write(json.dumps(r) + "\n")
+            out.flush()
+
+        if workers <= 1:
+            for part in _chunks(todo, chunk):
+                if time.perf_counter() - t0 > budget:
+                    break
+                keep(_chunk(part))
+        else:
+            parts = _chunks(todo, chunk)
+            with ProcessPoolExecutor(workers) as pool:
+                pending: set[Future[list[dict[str, Any]]]] = set()
+                while True:
+                    while len(pending) < 2 * workers and time.perf_counter() - t0 < budget:
+                        batch = next(parts, None)
+                        if batch is None:
+                            break
+                        pending.add(pool.submit(_chunk, batch))
+                    if not pending:
+                        break
+                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        keep(f.result())
+                    n = len(records)
+                    print(f"\r{n} episodes, {time.perf_counter() - t0:.0f} s", end="", flush=True)
+            print()
+    return records, time.perf_counter() - t0
+
+
+def summarise(records: list[dict[str, Any]], names: list[str], wall: float) -> dict[str, Any]:
+    """Counts per arm and user, and every collision of ``qp``."""
+    counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
+    for r in sorted(records, key=lambda r: (r["seed"], r["arm"])):
+        c = counts[f"{r['arm']}/{r['user']}"]
+        c["episodes"] += 1
+        c["ticks"] += r["ticks"]
+        c["at_fault"] += r["at_fault"]
+        c["struck"] += r["struck"]
+        c["episodes_at_fault"] += int(r["at_fault"] > 0)
+        c["episodes_struck"] += int(r["struck"] > 0)
+        c["reached"] += int(r["reached"])
+        c["with_person"] += int(r["person"])
+    qp = [r for r in records if r["arm"] == "qp"]
+    passthrough = [r for r in records if r["arm"] == "passthrough"]
+    return {
+        "scenarios": names,
+        "wall_s_last_session": wall,
+        "qp_episodes": len(qp),
+        "passthrough_episodes": len(passthrough),
+        "qp_at_fault_episodes": sum(r["at_fault"] > 0 for r in qp),
+        "passthrough_at_fault_episodes": sum(r["at_fault"] > 0 for r in passthrough),
+        "ticks": sum(r["ticks"] for r in records),
+        "counts": {k: dict(v) for k, v in sorted(counts.items())},
+        "qp_collisions": sorted(
+            (
+                {k: r[k] for k in ("scenario", "user", "seed", "time", "at_fault", "person")}
+                for r in qp
+                if r["at_fault"] or r["struck"]
+            ),
+            key=lambda r: r["seed"],
+        ),
+    }
+
+
+def markdown(res: dict[str, Any], passthrough_every: int) -> str:
+    """The summary as a Markdown page."""
     lines = [
         "# Safety closed loop (issue 11): at-fault vs struck collisions",
         "",
-        f"{res['paired_episodes']} seeded episodes, each driven by `qp` and by a pass-through "
-        f"coordinator, on {', '.join(res['scenarios'])}; {res['wall_s']:.0f} s of wall time.",
-        "Each episode ends at its first collision (or the goal, a stall, 40 s).",
+        f"{res['qp_episodes']} seeded episodes through `qp` (qp+map, with the tracker of moving "
+        f"returns) and {res['passthrough_episodes']} of them (every {passthrough_every}th "
+        f"seed) also through a pass-through coordinator, on {', '.join(res['scenarios'])}.",
+        "Each episode ends at its first collision (or the goal, a 10 s stall, 40 s).",
         "",
-        "| coordinator | user | episodes | ticks | at fault | struck | reached |",
-        "|---|---|---:|---:|---:|---:|---:|",
+        f"- `qp`: **{res['qp_at_fault_episodes']}** episodes with an at-fault collision.",
+        f"- pass-through: K = **{res['passthrough_at_fault_episodes']}** of "
+        f"{res['passthrough_episodes']} episodes with an at-fault collision.",
+        "",
+        "| coordinator | user | episodes | with a person | ticks | at fault | struck | reached |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
     ]
     for key, c in res["counts"].items():
         arm, user = key.split("/")
         lines.append(
-            f"| {arm} | {user} | {c['episodes']} | {c['ticks']} | {c['at_fault']} | "
-            f"{c['struck']} | {c['reached']} |"
+            f"| {arm} | {user} | {c['episodes']} | {c['with_person']} | {c['ticks']} | "
+            f"{c['at_fault']} | {c['struck']} | {c['reached']} |"
         )
-    lines += ["", "Collisions of `qp` (scenario, user, seed, time [s], at fault):", ""]
+    lines += ["", "Collisions of `qp` (scenario, user, seed, time [s], whose):", ""]
     lines += [
         f"- {c['scenario']} {c['user']} seed {c['seed']} at {c['time']:.2f} s: "
         f"{'at fault' if c['at_fault'] else 'struck'}"
@@ -170,13 +308,14 @@ def _figure(res: dict[str, Any], path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 3.5), dpi=120)
     keys = list(res["counts"])
     x = np.arange(len(keys))
-    fault = [res["counts"][k]["at_fault"] for k in keys]
-    struck = [res["counts"][k]["struck"] for k in keys]
+    fault = [res["counts"][k]["episodes_at_fault"] for k in keys]
+    struck = [res["counts"][k]["episodes_struck"] for k in keys]
     ax.bar(x - 0.2, fault, 0.4, label="at fault (chair moving toward it)", color="tab:red")
     ax.bar(x + 0.2, struck, 0.4, label="struck (at rest or moving away)", color="tab:blue")
     ax.set_xticks(x, [k.replace("/", "\n") for k in keys])
-    ax.set_ylabel("collisions")
-    ax.set_title(f"{res['paired_episodes']} paired episodes")
+    ax.set_ylabel("episodes")
+    ax.set_yscale("symlog")
+    ax.set_title(f"{res['qp_episodes']} qp, {res['passthrough_episodes']} pass-through episodes")
     ax.legend()
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
@@ -188,27 +327,36 @@ def _figure(res: dict[str, Any], path: Path) -> Path:
 def main() -> list[Path]:
     """Run and write the results and the figure."""
     p = parser(__doc__ or "")
-    p.add_argument("--budget", type=float, default=480.0, help="wall time to spend [s]")
+    p.add_argument("--episodes", type=int, default=15000, help="qp episodes (seeds 0..N-1)")
+    p.add_argument("--passthrough-every", type=int, default=5, help="pass-through seed stride")
+    p.add_argument("--workers", type=int, default=2, help="processes")
+    p.add_argument("--budget", type=float, default=float("inf"), help="wall time to spend [s]")
+    p.add_argument(
+        "--store", type=Path, default=None, help="JSON-lines store of the episodes (default out/)"
+    )
+    p.add_argument("--fresh", action="store_true", help="forget the episodes of an earlier run")
     args = p.parse_args()
     names = ["paper_room", "paper_room_user", "corridor_doorway"]
     if (maps_dir() / "willow_full_navtut").is_dir():
         names.append("willow_corridor")
-    try:
-        res = run(8.0 if args.quick else args.budget, names)
-    except QPShareError as exc:
-        raise SystemExit(str(exc)) from exc
     out_dir = args.out_dir
     results = out_dir if args.quick else ROOT / "experiments" / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
     results.mkdir(parents=True, exist_ok=True)
-    written = [
-        results / "safety_closed_loop.json",
-        results / "safety_closed_loop.md",
-    ]
+    store = args.store or (out_dir if args.quick else ROOT / "out") / "safety_closed_loop.jsonl"
+    if args.fresh or args.quick:
+        store.unlink(missing_ok=True)
+    episodes, workers = (8, 1) if args.quick else (args.episodes, args.workers)
+    try:
+        records, wall = run(names, episodes, args.passthrough_every, workers, args.budget, store)
+    except QPShareError as exc:
+        raise SystemExit(str(exc)) from exc
+    res = summarise(records, names, wall)
+    written = [results / "safety_closed_loop.json", results / "safety_closed_loop.md"]
     written[0].write_text(json.dumps(res, indent=2))
-    written[1].write_text(_markdown(res))
+    written[1].write_text(markdown(res, args.passthrough_every))
     written.append(_figure(res, out_dir / "safety_closed_loop.png"))
-    print(_markdown(res))
+    print(markdown(res, args.passthrough_every))
     return report(written)
 
 
