@@ -5,9 +5,12 @@ scenario's start and goal, two to five unmodelled circles on the straight line b
 a person crossing it by the social force (30 % of them inattentive: they walk into the chair).
 Careless, noisy and tremor users (the last two wrap a careless one) drive each episode through
 the default ``qp`` coordinator (``qp+map``: the mapping layer, replanning and the tracker of
-moving returns, wired as :meth:`~qpshare.sim.scenarios.Scenario.simulator` wires them), and every
+moving returns, wired as :meth:`~qpshare.sim.scenarios.Scenario.simulator` wires them); every
 ``--passthrough-every``-th seed also through a pass-through coordinator that filters nothing, so
-the figure means something.
+the figure means something, and every ``--untracked-every``-th through ``qp`` without the
+tracker.  The person's walk is kept clear of the walls and circles (the people avoid walls but
+could start outside the map and walk through a wall block, which is where the at-fault
+collisions of the first run came from: a person stepping out of a wall beside the chair).
 
 Episodes run in chunks on a process pool; each finished episode is appended to a JSON-lines
 file, so an interrupted run resumes where it stopped (``--fresh`` starts again).  The summary goes
@@ -28,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import matplotlib
+from numpy.typing import NDArray
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -44,9 +48,13 @@ from qpshare.sim.users import Careless, Noisy, Tremor, User
 from qpshare.sim.world import Circle, World
 
 USERS = ("careless", "noisy", "tremor")
-ARMS = ("qp", "passthrough")
+ARMS = ("qp", "qp-untracked", "passthrough")
 INATTENTIVE = 0.3
 DURATION = 40.0
+PERSON_CLEARANCE = 0.3
+"""A person's radius (0.25 m) and 5 cm: the free room a crossing keeps from walls and circles."""
+STEP = 0.05
+MIN_CROSSING = 1.0
 
 _SCENARIOS: dict[str, Scenario] = {}
 
@@ -74,8 +82,33 @@ def assignment(seed: int, names: list[str]) -> tuple[str, str]:
     return names[seed % len(names)], USERS[(seed // len(names)) % len(USERS)]
 
 
+def _free_reach(
+    world: World, start: NDArray[np.float64], direction: NDArray[np.float64], longest: float
+) -> float:
+    """How far from ``start`` along ``direction`` a person can walk in the world [m].
+
+    Every point on the way, in steps of 5 cm, lies inside the map with :data:`PERSON_CLEARANCE`
+    to the walls and the circles: the people avoid the walls but not the circles, and a person
+    who walked through either would step out of it next to the chair unseen.
+    """
+    grid = world.grid
+    reach = 0.0
+    for s in np.arange(STEP, longest + 1e-9, STEP):
+        p = start + s * direction
+        inside = bool(grid.contains(grid.world_to_cell(p.reshape(1, 2)))[0])
+        if not inside or world.distance(p, 0.0) <= PERSON_CLEARANCE:
+            break
+        reach = float(s)
+    return reach
+
+
 def draw(scenario: Scenario, seed: int) -> tuple[list[Circle], Person | None]:
-    """Circles on the line from start to goal and a crossing person, drawn from the seed."""
+    """Circles on the line from start to goal and a person crossing it, drawn from the seed.
+
+    The person crosses the line at a random point, from up to 2–4 m on one side to as far on
+    the other, each side cut short where the walk would meet a wall or a circle; no person when
+    less than :data:`MIN_CROSSING` remains.
+    """
     rng = np.random.default_rng(seed)
     free = World(scenario.grid)
     q0 = ChairState(*scenario.start).q(scenario.chair.d)
@@ -91,17 +124,24 @@ def draw(scenario: Scenario, seed: int) -> tuple[list[Circle], Person | None]:
             circles.append(Circle((float(c[0]), float(c[1])), r))
     mid = q0 + rng.uniform(0.3, 0.7) * (goal - q0)
     along = (goal - q0) / max(float(np.hypot(*(goal - q0))), 1e-9)
-    side = np.array([-along[1], along[0]]) * float(rng.uniform(2.0, 4.0))
-    a, b = mid + side, mid - side
-    if free.distance(a, 0.0) > 0.3 and free.distance(b, 0.0) > 0.3:
-        person = Person(
-            (float(a[0]), float(a[1])),
-            ((float(b[0]), float(b[1])),),
-            speed=float(rng.uniform(0.8, 1.3)),
-            start_time=float(rng.uniform(0.0, 8.0)),
-        )
-        return circles, person
-    return circles, None
+    normal = np.array([-along[1], along[0]])
+    side = float(rng.uniform(2.0, 4.0))
+    speed = float(rng.uniform(0.8, 1.3))
+    start_time = float(rng.uniform(0.0, 8.0))
+    world = World(scenario.grid, [*scenario.obstacles, *circles])
+    if world.distance(mid, 0.0) <= PERSON_CLEARANCE:
+        return circles, None
+    plus, minus = _free_reach(world, mid, normal, side), _free_reach(world, mid, -normal, side)
+    if plus + minus < MIN_CROSSING:
+        return circles, None
+    a, b = mid + plus * normal, mid - minus * normal
+    person = Person(
+        (float(a[0]), float(a[1])),
+        ((float(b[0]), float(b[1])),),
+        speed=speed,
+        start_time=start_time,
+    )
+    return circles, person
 
 
 def simulator(name: str, user: str, seed: int, arm: str) -> tuple[Simulator, bool]:
@@ -123,6 +163,8 @@ def simulator(name: str, user: str, seed: int, arm: str) -> tuple[Simulator, boo
     if arm == "passthrough":
         sim.coordinator = PassThroughCoordinator(scenario.chair)
         sim.planner = None
+    elif arm == "qp-untracked":
+        sim.tracker = None
     return sim, person is not None
 
 
@@ -152,14 +194,18 @@ def _chunk(tasks: list[tuple[str, str, int, str]]) -> list[dict[str, Any]]:
 
 
 def tasks(
-    names: list[str], episodes: int, passthrough_every: int, done: set[tuple[int, str]]
+    names: list[str], episodes: int, strides: dict[str, int], done: set[tuple[int, str]]
 ) -> list[tuple[str, str, int, str]]:
-    """Every (scenario, user, seed, arm) still to run, seeds in order."""
+    """Every (scenario, user, seed, arm) still to run, seeds in order.
+
+    ``strides`` gives each arm's seed stride (``qp`` runs every seed; 0 leaves an arm out).
+    """
     out = []
     for seed in range(episodes):
         name, user = assignment(seed, names)
         for arm in ARMS:
-            if arm == "passthrough" and seed % passthrough_every:
+            stride = strides.get(arm, 1)
+            if stride <= 0 or seed % stride:
                 continue
             if (seed, arm) not in done:
                 out.append((name, user, seed, arm))
@@ -187,7 +233,7 @@ def read_records(path: Path) -> list[dict[str, Any]]:
 def run(
     names: list[str],
     episodes: int,
-    passthrough_every: int,
+    strides: dict[str, int],
     workers: int,
     budget: float,
     store: Path,
@@ -200,7 +246,7 @@ def run(
     """
     records = read_records(store)
     done = {(int(r["seed"]), str(r["arm"])) for r in records}
-    todo = tasks(names, episodes, passthrough_every, done)
+    todo = tasks(names, episodes, strides, done)
     t0 = time.perf_counter()
     store.parent.mkdir(parents=True, exist_ok=True)
     with store.open("a") as out:
@@ -237,7 +283,9 @@ def run(
     return records, time.perf_counter() - t0
 
 
-def summarise(records: list[dict[str, Any]], names: list[str], wall: float) -> dict[str, Any]:
+def summarise(
+    records: list[dict[str, Any]], names: list[str], strides: dict[str, int], wall: float
+) -> dict[str, Any]:
     """Counts per arm and user, and every collision of ``qp``."""
     counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     for r in sorted(records, key=lambda r: (r["seed"], r["arm"])):
@@ -250,41 +298,52 @@ def summarise(records: list[dict[str, Any]], names: list[str], wall: float) -> d
         c["episodes_struck"] += int(r["struck"] > 0)
         c["reached"] += int(r["reached"])
         c["with_person"] += int(r["person"])
-    qp = [r for r in records if r["arm"] == "qp"]
-    passthrough = [r for r in records if r["arm"] == "passthrough"]
+    by_arm = {arm: [r for r in records if r["arm"] == arm] for arm in ARMS}
     return {
         "scenarios": names,
+        "strides": strides,
         "wall_s_last_session": wall,
-        "qp_episodes": len(qp),
-        "passthrough_episodes": len(passthrough),
-        "qp_at_fault_episodes": sum(r["at_fault"] > 0 for r in qp),
-        "passthrough_at_fault_episodes": sum(r["at_fault"] > 0 for r in passthrough),
+        "episodes": {arm: len(rs) for arm, rs in by_arm.items()},
+        "at_fault_episodes": {
+            arm: sum(r["at_fault"] > 0 for r in rs) for arm, rs in by_arm.items()
+        },
+        "struck_episodes": {arm: sum(r["struck"] > 0 for r in rs) for arm, rs in by_arm.items()},
+        "reached": {arm: sum(r["reached"] for r in rs) for arm, rs in by_arm.items()},
         "ticks": sum(r["ticks"] for r in records),
         "counts": {k: dict(v) for k, v in sorted(counts.items())},
-        "qp_collisions": sorted(
-            (
-                {k: r[k] for k in ("scenario", "user", "seed", "time", "at_fault", "person")}
-                for r in qp
-                if r["at_fault"] or r["struck"]
-            ),
-            key=lambda r: r["seed"],
-        ),
+        "collisions": {
+            arm: sorted(
+                (
+                    {k: r[k] for k in ("scenario", "user", "seed", "time", "at_fault", "person")}
+                    for r in by_arm[arm]
+                    if r["at_fault"] or r["struck"]
+                ),
+                key=lambda r: r["seed"],
+            )
+            for arm in ("qp", "qp-untracked")
+        },
     }
 
 
-def markdown(res: dict[str, Any], passthrough_every: int) -> str:
+def markdown(res: dict[str, Any]) -> str:
     """The summary as a Markdown page."""
+    n, fault, strides = res["episodes"], res["at_fault_episodes"], res["strides"]
     lines = [
         "# Safety closed loop (issue 11): at-fault vs struck collisions",
         "",
-        f"{res['qp_episodes']} seeded episodes through `qp` (qp+map, with the tracker of moving "
-        f"returns) and {res['passthrough_episodes']} of them (every {passthrough_every}th "
-        f"seed) also through a pass-through coordinator, on {', '.join(res['scenarios'])}.",
-        "Each episode ends at its first collision (or the goal, a 10 s stall, 40 s).",
+        f"{n['qp']} seeded episodes through `qp` (qp+map: the mapping layer, replanning and the "
+        f"tracker of moving returns) on {', '.join(res['scenarios'])}; every "
+        f"{strides['passthrough']}th seed also through a pass-through coordinator "
+        f"({n['passthrough']} episodes) and every {strides['qp-untracked']}th through `qp` "
+        f"without the tracker ({n['qp-untracked']}).  Careless, noisy and tremor users; a "
+        "person crossing (30 % inattentive) where the map leaves room for a crossing.  Each "
+        "episode ends at its first collision (or the goal, a 10 s stall, 40 s).",
         "",
-        f"- `qp`: **{res['qp_at_fault_episodes']}** episodes with an at-fault collision.",
-        f"- pass-through: K = **{res['passthrough_at_fault_episodes']}** of "
-        f"{res['passthrough_episodes']} episodes with an at-fault collision.",
+        f"- `qp`: **{fault['qp']}** of {n['qp']} episodes with an at-fault collision "
+        f"({res['struck_episodes']['qp']} struck, {res['reached']['qp']} reached the goal).",
+        f"- pass-through: K = **{fault['passthrough']}** of {n['passthrough']} episodes with an "
+        "at-fault collision.",
+        f"- `qp` without the tracker: {fault['qp-untracked']} of {n['qp-untracked']}.",
         "",
         "| coordinator | user | episodes | with a person | ticks | at fault | struck | reached |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
@@ -295,12 +354,13 @@ def markdown(res: dict[str, Any], passthrough_every: int) -> str:
             f"| {arm} | {user} | {c['episodes']} | {c['with_person']} | {c['ticks']} | "
             f"{c['at_fault']} | {c['struck']} | {c['reached']} |"
         )
-    lines += ["", "Collisions of `qp` (scenario, user, seed, time [s], whose):", ""]
-    lines += [
-        f"- {c['scenario']} {c['user']} seed {c['seed']} at {c['time']:.2f} s: "
-        f"{'at fault' if c['at_fault'] else 'struck'}"
-        for c in res["qp_collisions"]
-    ]
+    for arm in ("qp", "qp-untracked"):
+        lines += ["", f"Collisions of `{arm}` (scenario, user, seed, time [s], whose):", ""]
+        lines += [
+            f"- {c['scenario']} {c['user']} seed {c['seed']} at {c['time']:.2f} s: "
+            f"{'at fault' if c['at_fault'] else 'struck'}"
+            for c in res["collisions"][arm]
+        ]
     return "\n".join(lines) + "\n"
 
 
@@ -315,7 +375,8 @@ def _figure(res: dict[str, Any], path: Path) -> Path:
     ax.set_xticks(x, [k.replace("/", "\n") for k in keys])
     ax.set_ylabel("episodes")
     ax.set_yscale("symlog")
-    ax.set_title(f"{res['qp_episodes']} qp, {res['passthrough_episodes']} pass-through episodes")
+    n = res["episodes"]
+    ax.set_title(f"{n['qp']} qp, {n['passthrough']} pass-through episodes")
     ax.legend()
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
@@ -329,6 +390,9 @@ def main() -> list[Path]:
     p = parser(__doc__ or "")
     p.add_argument("--episodes", type=int, default=15000, help="qp episodes (seeds 0..N-1)")
     p.add_argument("--passthrough-every", type=int, default=5, help="pass-through seed stride")
+    p.add_argument(
+        "--untracked-every", type=int, default=10, help="seed stride of qp without the tracker"
+    )
     p.add_argument("--workers", type=int, default=2, help="processes")
     p.add_argument("--budget", type=float, default=float("inf"), help="wall time to spend [s]")
     p.add_argument(
@@ -347,16 +411,17 @@ def main() -> list[Path]:
     if args.fresh or args.quick:
         store.unlink(missing_ok=True)
     episodes, workers = (8, 1) if args.quick else (args.episodes, args.workers)
+    strides = {"qp": 1, "passthrough": args.passthrough_every, "qp-untracked": args.untracked_every}
     try:
-        records, wall = run(names, episodes, args.passthrough_every, workers, args.budget, store)
+        records, wall = run(names, episodes, strides, workers, args.budget, store)
     except QPShareError as exc:
         raise SystemExit(str(exc)) from exc
-    res = summarise(records, names, wall)
+    res = summarise(records, names, strides, wall)
     written = [results / "safety_closed_loop.json", results / "safety_closed_loop.md"]
     written[0].write_text(json.dumps(res, indent=2))
-    written[1].write_text(markdown(res, args.passthrough_every))
+    written[1].write_text(markdown(res))
     written.append(_figure(res, out_dir / "safety_closed_loop.png"))
-    print(markdown(res, args.passthrough_every))
+    print(markdown(res))
     return report(written)
 
 
