@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from _common import ROOT, parser, report
+from numpy.typing import NDArray
 
 from qpshare.sim.scenarios import load_scenario
 from qpshare.sim.simulator import Simulator
@@ -82,31 +84,66 @@ def soak_simulator(seed: int) -> Simulator:
     return sim
 
 
-def soak(ticks: int, every: int, seed: int = 0) -> dict[str, Any]:
-    """Run the soak and give back its samples."""
+def soak(
+    ticks: int,
+    every: int,
+    seed: int = 0,
+    budget: float = math.inf,
+    checkpoint: Callable[[dict[str, Any]], None] | None = None,
+) -> dict[str, Any]:
+    """Run the soak and give back its samples.
+
+    Args:
+        ticks: Ticks of the episode.
+        every: Ticks between RSS samples.
+        seed: Seed of the episode.
+        budget: Stop at the first sample after this much wall time [s] (the results say how
+            many ticks ran).
+        checkpoint: Called with the results so far at every 20th sample.
+    """
     sim = soak_simulator(seed)
     sim.reset(seed)
     times = np.empty(ticks, dtype=np.float32)
     samples: list[tuple[int, float]] = [(0, rss_mb())]
     collisions = 0
     t_start = time.perf_counter()
+    done = 0
     for k in range(ticks):
         t0 = time.perf_counter()
         sim.step()
         times[k] = time.perf_counter() - t0
-        if (k + 1) % every == 0:
+        done = k + 1
+        if done % every == 0:
             collisions = sim.episode().metrics["collisions"]
             sim._rows.clear()  # the episode's record, not the layer's state (see above)
-            samples.append((k + 1, rss_mb()))
-    wall = time.perf_counter() - t_start
+            samples.append((done, rss_mb()))
+            if checkpoint is not None and len(samples) % 20 == 0:
+                checkpoint(_results(times[:done], samples, sim.time, t_start, collisions))
+            if time.perf_counter() - t_start > budget:
+                break
+    return _results(times[:done], samples, sim.time, t_start, collisions)
+
+
+def _results(
+    times: NDArray[np.float32],
+    samples: list[tuple[int, float]],
+    sim_time: float,
+    t_start: float,
+    collisions: int,
+) -> dict[str, Any]:
     rss = np.array([s[1] for s in samples])
     ms = times.astype(np.float64) * 1e3
     half = len(samples) // 2
-    slope = float(np.polyfit([s[0] for s in samples[half:]], rss[half:], 1)[0]) * 1e6
+    slope = (
+        float(np.polyfit([s[0] for s in samples[half:]], rss[half:], 1)[0]) * 1e6
+        if len(samples) - half >= 2
+        else math.nan
+    )
+    parts = np.array_split(ms, min(10, len(ms)))
     return {
-        "ticks": ticks,
-        "sim_time_s": float(sim.time),
-        "wall_s": wall,
+        "ticks": len(ms),
+        "sim_time_s": float(sim_time),
+        "wall_s": time.perf_counter() - t_start,
         "collisions": int(collisions),
         "rss_mb": [[int(n), float(r)] for n, r in samples],
         "rss_start_mb": float(rss[0]),
@@ -117,12 +154,8 @@ def soak(ticks: int, every: int, seed: int = 0) -> dict[str, Any]:
         "tick_ms_p50": float(np.percentile(ms, 50)),
         "tick_ms_p99": float(np.percentile(ms, 99)),
         "tick_ms_max": float(ms.max()),
-        "tick_ms_p50_by_tenth": [
-            float(np.percentile(part, 50)) for part in np.array_split(ms, min(10, ticks))
-        ],
-        "tick_ms_p99_by_tenth": [
-            float(np.percentile(part, 99)) for part in np.array_split(ms, min(10, ticks))
-        ],
+        "tick_ms_p50_by_tenth": [float(np.percentile(part, 50)) for part in parts],
+        "tick_ms_p99_by_tenth": [float(np.percentile(part, 99)) for part in parts],
     }
 
 
@@ -177,16 +210,21 @@ def main() -> list[Path]:
     p = parser(__doc__ or "")
     p.add_argument("--ticks", type=int, default=1_000_000, help="ticks of the episode")
     p.add_argument("--every", type=int, default=10_000, help="ticks between RSS samples")
+    p.add_argument("--budget", type=float, default=math.inf, help="wall time to spend [s]")
     args = p.parse_args()
     ticks, every = (400, 100) if args.quick else (args.ticks, args.every)
-    res = soak(ticks, every)
     out_dir = args.out_dir
     results = out_dir if args.quick else ROOT / "experiments" / "results"
     out_dir.mkdir(parents=True, exist_ok=True)
     results.mkdir(parents=True, exist_ok=True)
     written = [results / "safety_soak.json", results / "safety_soak.md"]
-    written[0].write_text(json.dumps(res, indent=2))
-    written[1].write_text(markdown(res))
+
+    def write(res: dict[str, Any]) -> None:
+        written[0].write_text(json.dumps(res, indent=2))
+        written[1].write_text(markdown(res))
+
+    res = soak(ticks, every, budget=args.budget, checkpoint=write)
+    write(res)
     written.append(_figure(res, out_dir / "safety_soak.png"))
     print(markdown(res))
     return report(written)
