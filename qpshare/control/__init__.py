@@ -43,6 +43,7 @@ _NAMES = {
     "make_backend": ".solvers",
     "Mode": ".tick",
     "nu_band": ".constraints",
+    "MotionTracker": ".tracking",
     "ObstacleConstraint": ".constraints",
     "PaperCoordinator": ".coordinators",
     "PassThroughCoordinator": ".coordinators_passthrough",
@@ -85,6 +86,7 @@ __all__ = [
     "J",
     "J_inv",
     "Mode",
+    "MotionTracker",
     "ObstacleConstraint",
     "PaperCoordinator",
     "PassThroughCoordinator",
@@ -167,3 +169,4 @@ if TYPE_CHECKING:
     )
     from qpshare.control.symbolic import SymbolicConstraint
     from qpshare.control.tick import Agent, Decision, Mode, SolverInfo, Tick, fault_decision
+    from qpshare.control.tracking import MotionTracker
