@@ -283,6 +283,29 @@ def run(
     return records, time.perf_counter() - t0
 
 
+def verify(records: list[dict[str, Any]], count: int) -> int:
+    """Run the first ``count`` stored episodes of each arm again and compare every field.
+
+    A store written by one version of the code and resumed by another is only one experiment if
+    the two give the same episodes: this checks it (the wall time excepted).
+
+    Returns:
+        How many episodes were run again.
+
+    Raises:
+        SystemExit: An episode came out differently.
+    """
+    again = 0
+    for arm in ARMS:
+        for r in [r for r in records if r["arm"] == arm][:count]:
+            now = episode(r["scenario"], r["user"], int(r["seed"]), arm)
+            differ = [k for k in r if k != "wall_s" and now[k] != r[k]]
+            if differ:
+                raise SystemExit(f"seed {r['seed']} {arm}: {differ} differ: {r} vs {now}")
+            again += 1
+    return again
+
+
 def summarise(
     records: list[dict[str, Any]], names: list[str], strides: dict[str, int], wall: float
 ) -> dict[str, Any]:
@@ -399,6 +422,12 @@ def main() -> list[Path]:
         "--store", type=Path, default=None, help="JSON-lines store of the episodes (default out/)"
     )
     p.add_argument("--fresh", action="store_true", help="forget the episodes of an earlier run")
+    p.add_argument(
+        "--verify",
+        type=int,
+        default=0,
+        help="first run again this many stored episodes of each arm and stop if any differs",
+    )
     args = p.parse_args()
     names = ["paper_room", "paper_room_user", "corridor_doorway"]
     if (maps_dir() / "willow_full_navtut").is_dir():
@@ -410,6 +439,8 @@ def main() -> list[Path]:
     store = args.store or (out_dir if args.quick else ROOT / "out") / "safety_closed_loop.jsonl"
     if args.fresh or args.quick:
         store.unlink(missing_ok=True)
+    if args.verify:
+        print(f"{verify(read_records(store), args.verify)} stored episodes came out the same")
     episodes, workers = (8, 1) if args.quick else (args.episodes, args.workers)
     strides = {"qp": 1, "passthrough": args.passthrough_every, "qp-untracked": args.untracked_every}
     try:
