@@ -10,6 +10,7 @@ from numpy.typing import NDArray
 
 from qpshare.control.chair import ChairParams
 from qpshare.control.tracking import MotionTracker
+from qpshare.errors import InputError
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim.people import Crowd, Person
 from qpshare.sim.scenarios import COORDINATORS, make_coordinator
@@ -52,7 +53,7 @@ def test_a_point_moving_at_a_known_velocity_is_predicted_on_its_way() -> None:
     v = np.array([-1.0, 0.2])
     start = np.array([3.0, 0.0])
     for k in range(6):
-        out = tracker.update(start + v * k * DT, q, k * DT, RADIUS)
+        out = tracker.update([start + v * k * DT], q, k * DT, RADIUS)
     p = start + v * 5 * DT
     np.testing.assert_allclose(tracker.velocities, v[None, :], atol=1e-12)
     steps = np.arange(1, tracker.samples + 1) / tracker.samples
@@ -86,7 +87,7 @@ def test_receding_passing_and_slow_points_give_nothing(v: tuple[float, float]) -
     tracker = MotionTracker(support=1)
     q = np.zeros(2)
     start = np.array([2.0, 0.0])
-    outs = [tracker.update(start + np.array(v) * k * DT, q, k * DT, RADIUS) for k in range(10)]
+    outs = [tracker.update([start + np.array(v) * k * DT], q, k * DT, RADIUS) for k in range(10)]
     assert all(len(o) == 0 for o in outs)
     np.testing.assert_allclose(tracker.velocities, [v], atol=1e-12)  # measured, not predicted
 
@@ -183,8 +184,20 @@ def test_time_going_back_starts_again_and_memory_is_bounded() -> None:
     [{"horizon": 0.0}, {"baseline": math.nan}, {"min_speed": -1.0}, {"samples": 0}, {"support": 0}],
 )
 def test_bad_parameters_name_themselves(kwargs: dict[str, float]) -> None:
-    with pytest.raises(ValueError, match=next(iter(kwargs))):
+    with pytest.raises(InputError, match=next(iter(kwargs))):
         MotionTracker(**kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_inputs_raise_and_value_faults_give_nothing() -> None:
+    tracker = MotionTracker(support=1)
+    with pytest.raises(InputError, match="points"):
+        tracker.update(np.zeros((4, 3)), np.zeros(2), 0.0, RADIUS)  # never re-paired
+    with pytest.raises(InputError, match="q"):
+        tracker.update(np.zeros((1, 2)), np.zeros(3), 0.0, RADIUS)
+    for k in range(4):
+        tracker.update([[2.0 - k * DT, 0.0]], np.zeros(2), k * DT, RADIUS)
+    assert len(tracker.update([[1.8, 0.0]], [np.nan, 0.0], 4 * DT, RADIUS)) == 0
+    assert len(tracker._scans) == 0  # a lost pose starts again
 
 
 def _head_on(tracked: bool) -> dict[str, object]:

@@ -44,6 +44,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from qpshare.control.inputs import points as as_points
+from qpshare.control.inputs import real, vec2
+from qpshare.errors import InputError
+
 __all__ = ["MotionTracker"]
 
 
@@ -84,7 +88,7 @@ class MotionTracker:
     Attributes:
         horizon: τ, how far ahead an approaching return is predicted [s]; the default is the
             default chair's stopping time from full speed, v_max / a_max.
-        baseline: Velocities are measured against the scan about this much older [s].
+        baseline: Returns are followed back through the scans of this long [s].
         max_speed: Fastest body to expect: the association gate and the clip of a velocity
             [m/s].
         min_speed: Closing speed on q above which a return counts as approaching [m/s].
@@ -119,19 +123,19 @@ class MotionTracker:
         for name in ("horizon", "baseline", "max_speed", "reach", "cluster"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"MotionTracker.{name}: expected a positive number, got {value}")
+                raise InputError(f"MotionTracker.{name}: expected a positive number, got {value}")
         for name in ("min_speed", "noise"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(
+                raise InputError(
                     f"MotionTracker.{name}: expected a non-negative number, got {value}"
                 )
         if self.samples < 1:
-            raise ValueError(f"MotionTracker.samples: expected >= 1, got {self.samples}")
+            raise InputError(f"MotionTracker.samples: expected >= 1, got {self.samples}")
         if self.support < 1:
-            raise ValueError(f"MotionTracker.support: expected >= 1, got {self.support}")
+            raise InputError(f"MotionTracker.support: expected >= 1, got {self.support}")
         if self.neighbours < 1:
-            raise ValueError(f"MotionTracker.neighbours: expected >= 1, got {self.neighbours}")
+            raise InputError(f"MotionTracker.neighbours: expected >= 1, got {self.neighbours}")
 
     def clear(self) -> None:
         """Forget every scan (a new episode, or a jump of the pose)."""
@@ -151,13 +155,22 @@ class MotionTracker:
 
         Returns:
             Predicted world points (m, 2) of the approaching returns [m]; empty when nothing
-            approaches (or no older scan is at hand yet).
+            approaches (or no older scan is at hand yet, or q or t is not finite).
+
+        Raises:
+            InputError: ``points`` is not (k, 2), ``q`` not a 2-vector, ``t`` or ``radius`` not
+                a number.
         """
-        pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        p_q = np.asarray(q, dtype=float).reshape(2)
+        pts = as_points(points, "points")
+        p_q = vec2(q, "q")
+        assert p_q is not None
+        t = real(t, "t")
+        radius = real(radius, "radius")
         pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
+            self.clear()  # no pose or no clock: nothing to follow
+            return np.zeros((0, 2))
         pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
-        t = float(t)
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self._scans.clear()
         scan = _Scan.of(t, pts, self.cluster)
