@@ -414,7 +414,7 @@ def main() -> list[Path]:
     p.add_argument("--episodes", type=int, default=15000, help="qp episodes (seeds 0..N-1)")
     p.add_argument("--passthrough-every", type=int, default=5, help="pass-through seed stride")
     p.add_argument(
-        "--untracked-every", type=int, default=10, help="seed stride of qp without the tracker"
+        "--untracked-every", type=int, default=7, help="seed stride of qp without the tracker"
     )
     p.add_argument("--workers", type=int, default=2, help="processes")
     p.add_argument("--budget", type=float, default=float("inf"), help="wall time to spend [s]")
