@@ -99,7 +99,7 @@ def soak(
         seed: Seed of the episode.
         budget: Stop at the first sample after this much wall time [s] (the results say how
             many ticks ran).
-        checkpoint: Called with the results so far at every 20th sample.
+        checkpoint: Called with the results so far at every 5th sample.
     """
     sim = soak_simulator(seed)
     sim.reset(seed)
@@ -117,7 +117,7 @@ def soak(
             collisions = sim.episode().metrics["collisions"]
             sim._rows.clear()  # the episode's record, not the layer's state (see above)
             samples.append((done, rss_mb()))
-            if checkpoint is not None and len(samples) % 20 == 0:
+            if checkpoint is not None and len(samples) % 5 == 0:
                 checkpoint(_results(times[:done], samples, sim.time, t_start, collisions))
             if time.perf_counter() - t_start > budget:
                 break
