@@ -1,0 +1,80 @@
+"""The closed loop of the safety layer, small (issue 11): ``experiments/safety_closed_loop.py``.
+
+The same seeded episodes as the experiment (its first seeds: each built-in scenario and the
+shared Willow Garage map once, careless users, circles on the way and a crossing person where the
+map leaves room): ``qp`` is never at fault, and a pass-through coordinator with the same users
+is, so the zero means something.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from types import ModuleType
+
+import numpy as np
+import pytest
+from conftest import map_yamls
+
+from qpshare.planning.grid import OccupancyGrid
+from qpshare.sim.world import Circle, World
+
+EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
+NAMES = ["paper_room", "paper_room_user", "corridor_doorway", "willow_corridor"]
+
+
+@pytest.fixture(scope="module")
+def loop() -> Iterator[ModuleType]:
+    sys.path.insert(0, str(EXPERIMENTS))
+    try:
+        import safety_closed_loop
+
+        yield safety_closed_loop
+    finally:
+        sys.path.remove(str(EXPERIMENTS))
+        sys.modules.pop("safety_closed_loop", None)
+
+
+def _names() -> list[str]:
+    return NAMES if any("willow" in str(p) for p in map_yamls()) else NAMES[:3]
+
+
+def test_qp_is_never_at_fault_where_pass_through_is(loop: ModuleType) -> None:
+    names = _names()
+    for seed in range(len(names)):
+        name, user = loop.assignment(seed, names)
+        qp = loop.episode(name, user, seed, "qp")
+        assert qp["at_fault"] == 0, qp
+        passthrough = loop.episode(name, user, seed, "passthrough")
+        assert passthrough["at_fault"] == 1, passthrough
+
+
+def test_a_crossing_never_walks_through_a_wall_or_a_circle(loop: ModuleType) -> None:
+    names = _names()
+    people = 0
+    for seed in range(40):
+        name, _ = loop.assignment(seed, names)
+        scenario = loop._scenario(name)
+        circles, person = loop.draw(scenario, seed)
+        if person is None:
+            continue
+        people += 1
+        world = World(scenario.grid, [*scenario.obstacles, *circles])
+        a, b = np.array(person.start), np.array(person.waypoints[0])
+        for s in np.linspace(0.0, 1.0, 50):
+            p = a + s * (b - a)
+            assert world.distance(p, 0.0) > 0.25, (name, seed, p)
+    assert people >= 10
+
+
+def test_the_first_runs_ghost_would_now_stay_out(loop: ModuleType) -> None:
+    """A crossing drawn 2–4 m to each side of a 1.8 m corridor is cut at its walls."""
+    occ = np.zeros((120, 200), dtype=bool)
+    occ[:40, :] = occ[76:, :] = True  # a corridor from y = 2 m to y = 3.8 m
+    grid = OccupancyGrid(occ, resolution=0.05)
+    world = World(grid, [Circle((5.0, 3.5), 0.1)])
+    up = loop._free_reach(world, np.array([5.0, 2.9]), np.array([0.0, 1.0]), 3.0)
+    down = loop._free_reach(world, np.array([5.0, 2.9]), np.array([0.0, -1.0]), 3.0)
+    assert 0.1 <= up <= 0.2  # the circle's edge 0.5 m up, less 0.3 m of clearance
+    assert 0.5 <= down <= 0.6  # the wall at y = 2 m, 0.9 m down
