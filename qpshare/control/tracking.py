@@ -235,10 +235,18 @@ class MotionTracker:
         near_j = np.reshape(near_j, (len(pts), k))
         ok = np.isfinite(near_d)
         stack = np.where(ok[..., None], raw[np.where(ok, near_j, 0)], np.nan)
-        enough = np.sum(np.isfinite(stack[..., 0]), axis=1) >= self.support
+        count = np.sum(np.isfinite(stack[..., 0]), axis=1)
+        enough = count >= self.support
         out = np.full((len(pts), 2), np.nan)
         if enough.any():
-            out[enough] = np.nanmedian(stack[enough], axis=1)
+            # the median of the first `count` of each sorted row (NaN sorts last): what
+            # np.nanmedian gives, without its per-row Python loop
+            ordered = np.sort(stack[enough], axis=1)
+            c = count[enough]
+            lo = ((c - 1) // 2)[:, None, None]
+            hi = (c // 2)[:, None, None]
+            pick = np.take_along_axis
+            out[enough] = (0.5 * (pick(ordered, lo, axis=1) + pick(ordered, hi, axis=1)))[:, 0]
         return out
 
     def _predict(
