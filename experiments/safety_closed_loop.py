@@ -237,7 +237,7 @@ def run(
     workers: int,
     budget: float,
     store: Path,
-    chunk: int = 10,
+    chunk: int = 4,
 ) -> tuple[list[dict[str, Any]], float]:
     """Run what is not yet in ``store`` until done or ``budget`` seconds of wall time are spent.
 
