@@ -2,7 +2,10 @@
 
 ``tests/data/seeded_people_logs.npz`` was recorded at commit 5280e0c, before the simulator's
 bookkeeping (snapshots, people, clearance) was made lean for issue 16: every untimed log column
-and where the people end up.
+and where the people end up.  It was recorded again on the branch ``safety``
+before that branch took in any of the performance work (5280e0c plus the tracker of moving
+returns, which the scenario's ``map: true`` coordinator now has): seed 1 then has more rows
+(``n_rows``, ``violated``, ``violation``) and the same motion.
 """
 
 from __future__ import annotations
