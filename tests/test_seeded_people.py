@@ -2,10 +2,12 @@
 
 ``tests/data/seeded_people_logs.npz`` was recorded at commit 5280e0c, before the simulator's
 bookkeeping (snapshots, people, clearance) was made lean for issue 16: every untimed log column
-and where the people end up.  It was recorded again on the branch ``safety``
-before that branch took in any of the performance work (5280e0c plus the tracker of moving
-returns, which the scenario's ``map: true`` coordinator now has): seed 1 then has more rows
-(``n_rows``, ``violated``, ``violation``) and the same motion.
+and where the people end up.  It was recorded again on the branch ``safety`` for the
+tracker of moving returns, which the scenario's ``map: true`` coordinator now has: the walkers'
+predicted points add rows and slow the chair a little near them (seed 0 reaches the goal at
+15.80 s instead of 15.75 s).  The first such recording was made before that branch took in the
+performance work and the merged code reproduced it bit for bit; this one, after the tracker's
+last change (a walker may turn toward the chair), was made on the merged code.
 """
 
 from __future__ import annotations

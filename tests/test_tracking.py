@@ -48,7 +48,7 @@ def _noisy(
 
 
 def test_a_point_moving_at_a_known_velocity_is_predicted_on_its_way() -> None:
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, turns=False)
     q = np.zeros(2)
     v = np.array([-1.0, 0.2])
     start = np.array([3.0, 0.0])
@@ -61,7 +61,7 @@ def test_a_point_moving_at_a_known_velocity_is_predicted_on_its_way() -> None:
 
 
 def test_no_velocity_before_half_the_baseline() -> None:
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, turns=False)
     q = np.zeros(2)
     for k in range(3):  # 0.1 s of history < baseline / 2 = 0.125 s
         out = tracker.update([[2.0 - k * DT, 0.0]], q, k * DT, RADIUS)
@@ -72,7 +72,7 @@ def test_no_velocity_before_half_the_baseline() -> None:
 
 
 def test_near_the_disc_the_prediction_stops_at_its_edge() -> None:
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, turns=False)
     q = np.array([1.0, 1.0])
     for k in range(6):
         out = tracker.update([[1.8 - 1.2 * k * DT, 1.0]], q, k * DT, RADIUS)
@@ -84,12 +84,29 @@ def test_near_the_disc_the_prediction_stops_at_its_edge() -> None:
 
 @pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-0.4, 0.0)])
 def test_receding_passing_and_slow_points_give_nothing(v: tuple[float, float]) -> None:
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, turns=False)
     q = np.zeros(2)
     start = np.array([2.0, 0.0])
     outs = [tracker.update([start + np.array(v) * k * DT], q, k * DT, RADIUS) for k in range(10)]
     assert all(len(o) == 0 for o in outs)
     np.testing.assert_allclose(tracker.velocities, [v], atol=1e-12)  # measured, not predicted
+
+
+@pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.6, -0.6)])
+def test_a_body_moving_any_way_may_turn_toward_the_chair(v: tuple[float, float]) -> None:
+    """With ``turns``, points on the straight way to q at the body's speed, for τ."""
+    tracker = MotionTracker(support=1)
+    q = np.zeros(2)
+    start = np.array([2.0, 0.0])
+    for k in range(6):
+        out = tracker.update([start + np.array(v) * k * DT], q, k * DT, RADIUS)
+    p = start + np.array(v) * 5 * DT
+    speed = math.hypot(*v)
+    tau = min(tracker.horizon, (math.hypot(*p) - RADIUS) / speed)
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    toward = p + (-p / math.hypot(*p)) * (speed * tau * steps)[:, None]
+    np.testing.assert_allclose(out[-tracker.samples :], toward, atol=1e-9)
+    assert np.hypot(*out[-1]) >= RADIUS - 1e-9
 
 
 def test_a_static_wall_under_range_noise_from_a_moving_chair_gives_nothing() -> None:
@@ -135,7 +152,7 @@ def test_a_translating_circle_is_seen_to_close_and_a_still_one_is_not() -> None:
 
 def test_a_body_walking_past_a_still_one_keeps_its_own_velocity() -> None:
     rng = np.random.default_rng(3)
-    tracker = MotionTracker()
+    tracker = MotionTracker(turns=False)
     q = np.zeros(2)
     for k in range(12):
         t = k * DT
@@ -149,7 +166,7 @@ def test_a_body_walking_past_a_still_one_keeps_its_own_velocity() -> None:
 
 def test_a_segment_moving_across_itself_shows_only_that_motion() -> None:
     """Of a rigid segment only the motion across it is observable: v_est = (v·n) n."""
-    tracker = MotionTracker()
+    tracker = MotionTracker(turns=False)
     q = np.zeros(2)
     v = np.array([-1.0, 0.2])
     segment = np.stack([np.full(11, 2.0), np.linspace(-0.1, 0.1, 11)], axis=1)  # along y
@@ -168,7 +185,7 @@ def test_a_lone_return_is_not_a_body() -> None:
 
 
 def test_time_going_back_starts_again_and_memory_is_bounded() -> None:
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, turns=False)
     q = np.zeros(2)
     for k in range(500):
         tracker.update([[2.0, 0.01 * k]], q, k * DT, RADIUS)
@@ -189,7 +206,7 @@ def test_bad_parameters_name_themselves(kwargs: dict[str, float]) -> None:
 
 
 def test_bad_inputs_raise_and_value_faults_give_nothing() -> None:
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, turns=False)
     with pytest.raises(InputError, match="points"):
         tracker.update(np.zeros((4, 3)), np.zeros(2), 0.0, RADIUS)  # never re-paired
     with pytest.raises(InputError, match="q"):

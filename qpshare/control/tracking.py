@@ -101,6 +101,9 @@ class MotionTracker:
         noise: Range noise allowed for in the gate [m].
         samples: Points on the way of each approaching return, at τ/samples, ..., τ: the
             chair must not close on any place the body will pass through.
+        turns: A return that moves faster than ``min_speed`` in any direction may turn toward
+            q: it also gets points on the straight way to q at its speed.  A person walking
+            beside or ahead of the chair can turn round faster than the chair can stop.
     """
 
     horizon: float = 0.8
@@ -113,6 +116,7 @@ class MotionTracker:
     cluster: float = 0.3
     noise: float = 0.05
     samples: int = 4
+    turns: bool = True
     _scans: deque[_Scan] = field(default_factory=deque, init=False, repr=False)
     velocities: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
@@ -256,25 +260,32 @@ class MotionTracker:
         q: NDArray[np.float64],
         radius: float,
     ) -> NDArray[np.float64]:
-        """Points on the way (p + v τ) of the returns that close on q above ``min_speed``."""
+        """Points on the way of the moving returns that close on q, or could by turning."""
         known = np.all(np.isfinite(vel), axis=1)
         if not known.any():
             return np.zeros((0, 2))
         p, v = pts[known], vel[known]
         speed = np.hypot(*v.T)
         v = v * np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-12))[:, None]
+        speed = np.minimum(speed, self.max_speed)
         to_q = q - p
         gap = np.hypot(*to_q.T)
         e = to_q / np.maximum(gap, 1e-12)[:, None]
+        room = np.maximum(gap - radius, 0.0)  # no farther than the edge of the disc
+        steps = np.arange(1, self.samples + 1) / self.samples
+        out = []
         closing = np.sum(v * e, axis=1)
         coming = closing > self.min_speed
-        if not coming.any():
+        if coming.any():
+            tau = np.minimum(self.horizon, room[coming] / closing[coming])
+            out.append(p[coming, None, :] + v[coming, None, :] * (tau[:, None] * steps)[..., None])
+        if self.turns:
+            moving = speed > self.min_speed
+            if moving.any():
+                tau = np.minimum(self.horizon, room[moving] / speed[moving])
+                reach = (speed[moving] * tau)[:, None] * steps
+                out.append(p[moving, None, :] + e[moving, None, :] * reach[..., None])
+        if not out:
             return np.zeros((0, 2))
-        p, v, closing, gap = p[coming], v[coming], closing[coming], gap[coming]
-        # no farther than the edge of the disc along the way to q
-        tau = np.minimum(self.horizon, np.maximum(gap - radius, 0.0) / closing)
-        steps = np.arange(1, self.samples + 1) / self.samples
-        out: NDArray[np.float64] = (
-            p[:, None, :] + v[:, None, :] * (tau[:, None] * steps)[..., None]
-        ).reshape(-1, 2)
-        return out
+        result: NDArray[np.float64] = np.concatenate([o.reshape(-1, 2) for o in out])
+        return result
