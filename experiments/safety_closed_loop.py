@@ -27,6 +27,7 @@ from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import replace
+from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -264,7 +265,9 @@ def run(
                 keep(_chunk(part))
         else:
             parts = _chunks(todo, chunk)
-            with ProcessPoolExecutor(workers) as pool:
+            # spawn, not fork: the compiled kernels may have started OpenMP threads in this
+            # process (--verify runs episodes here), and a forked OpenMP runtime aborts
+            with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
                 pending: set[Future[list[dict[str, Any]]]] = set()
                 while True:
                     while len(pending) < 2 * workers and time.perf_counter() - t0 < budget:
