@@ -2,7 +2,12 @@
 
 ``tests/data/seeded_people_logs.npz`` was recorded at commit 5280e0c, before the simulator's
 bookkeeping (snapshots, people, clearance) was made lean for issue 16: every untimed log column
-and where the people end up.
+and where the people end up.  It was recorded again on the branch ``safety`` for the
+tracker of moving returns, which the scenario's ``map: true`` coordinator now has: the walkers'
+predicted points add rows and slow the chair a little near them (seed 0 reaches the goal at
+15.80 s instead of 15.75 s).  The first such recording was made before that branch took in the
+performance work and the merged code reproduced it bit for bit; this one, after the tracker's
+last change (a walker may turn toward the chair), was made on the merged code.
 """
 
 from __future__ import annotations
