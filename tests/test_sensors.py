@@ -13,7 +13,7 @@ from qpshare.reference import (
     rays_vs_circles,
     rays_vs_segments,
 )
-from qpshare.sim._raycast import blocks, cast_fan, cast_grid, pad
+from qpshare.sim._raycast import PAD, cast_fan, cast_grid, free_space
 from qpshare.sim.sensors import IRSensors, Laser
 from qpshare.sim.world import Circle, Polygon, World
 
@@ -37,11 +37,8 @@ def test_grid_rays_match_brute_force_boxes_including_grazing() -> None:
         else:
             x0, y0 = rng.uniform(-3, cols + 3), rng.uniform(-3, rows + 3)
             angles = rng.uniform(-math.pi, math.pi, 12)
-        padded = pad(occ)
-        coarse = blocks(occ)
-        ours = np.array(
-            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles]
-        )
+        space = free_space(occ)
+        ours = np.array([cast_grid(space, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles])
         ref = rays_vs_boxes(occ, x0, y0, angles)
         assert _agree(ours, ref), (trial, x0, y0, angles, ours, ref)
         if 0 <= x0 <= cols and 0 <= y0 <= rows:
@@ -55,12 +52,12 @@ def test_a_ray_through_a_corner_hits_the_diagonal_cell() -> None:
     # a ray from (1, 0) at 45 degrees touches only the corner (2, 1) of cell (row 1, col 2)?
     occ2 = np.zeros((3, 3), bool)
     occ2[1, 2] = True  # box [2,3] x [1,2]; the ray from (1,0) at 45° passes its corner (2,1)
-    r = cast_grid(pad(occ2), blocks(occ2), 1.0, 0.0, math.sqrt(0.5), math.sqrt(0.5), 10.0)
+    r = cast_grid(free_space(occ2), 1.0, 0.0, math.sqrt(0.5), math.sqrt(0.5), 10.0)
     assert r == pytest.approx(math.sqrt(2.0))
     # along an edge: from (0, 1) along +x the edge y = 1 touches cell (row 0) and (row 1)
     occ3 = np.zeros((3, 3), bool)
     occ3[0, 2] = True
-    assert cast_grid(pad(occ3), blocks(occ3), 0.0, 1.0, 1.0, 0.0, 10.0) == pytest.approx(2.0)
+    assert cast_grid(free_space(occ3), 0.0, 1.0, 1.0, 0.0, 10.0) == pytest.approx(2.0)
 
 
 def test_fans_match_closed_form_shapes() -> None:
@@ -78,7 +75,7 @@ def test_fans_match_closed_form_shapes() -> None:
         n = int(rng.integers(1, 120))
         da = rng.uniform(0.001, 2 * math.pi / n)
         max_t = rng.uniform(1, 50)
-        ours = cast_fan(pad(occ), blocks(occ), x0, y0, heading, a0, da, n, max_t, circles, segs)
+        ours = cast_fan(free_space(occ), x0, y0, heading, a0, da, n, max_t, circles, segs)
         ang = np.asarray(heading + a0 + np.arange(n) * da, dtype=np.float64)
         ref = np.minimum.reduce(
             [
@@ -175,14 +172,12 @@ def test_block_skipping_on_large_sparse_grids_matches_brute_force() -> None:
         angles = np.concatenate(
             [np.arctan2(dirs[:, 1], dirs[:, 0]), rng.uniform(-math.pi, math.pi, 40)]
         )
-        padded, coarse = pad(occ), blocks(occ)
-        ours = np.array(
-            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
-        )
+        space = free_space(occ)
+        ours = np.array([cast_grid(space, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles])
         assert _agree(ours, rays_vs_boxes(occ, x0, y0, angles))
-        no_skip = np.ones_like(coarse)  # every block marked busy: plain cell-by-cell walk
+        no_skip = np.minimum(space, 1)  # no jumps: the plain cell-by-cell walk
         plain = np.array(
-            [cast_grid(padded, no_skip, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
+            [cast_grid(no_skip, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
         )
         assert _agree(ours, plain)
 
@@ -192,16 +187,14 @@ def test_rays_from_far_outside_the_grid_enter_it_once() -> None:
     # by the study when a chair left a map whose border is free space).
     rng = np.random.default_rng(8)
     occ = rng.random((40, 30)) < 0.1
-    padded, coarse = pad(occ), blocks(occ)
+    space = free_space(occ)
     origins = [(15.3, 59.27), (15.3, -19.6), (-20.2, 20.1), (52.4, 20.1), (-5.0, -5.0)]
     for x0, y0 in origins:
         toward = math.atan2(20.0 - y0, 15.0 - x0)
         angles = toward + np.concatenate(
             [[0.0, 1.5e-7, -1.5e-7, 1e-12], rng.uniform(-0.6, 0.6, 30)]
         )
-        ours = np.array(
-            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles]
-        )
+        ours = np.array([cast_grid(space, x0, y0, math.cos(a), math.sin(a), 1e3) for a in angles])
         assert _agree(ours, rays_vs_boxes(occ, x0, y0, angles))
 
 
@@ -250,22 +243,63 @@ def test_walk_across_block_edges_matches_brute_force_boxes() -> None:
                 rng.uniform(-math.pi, math.pi, 30),
             ]
         )
-        padded, coarse = pad(occ), blocks(occ)
+        space = free_space(occ)
         ref = rays_vs_boxes(occ, x0, y0, angles)
-        ours = np.array(
-            [cast_grid(padded, coarse, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles]
-        )
+        ours = np.array([cast_grid(space, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles])
         assert _agree(ours, ref), (trial, x0, y0)
         for dx, dy in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)):  # exactly along lines
-            got = cast_grid(padded, coarse, x0, y0, dx, dy, 1e4)
+            got = cast_grid(space, x0, y0, dx, dy, 1e4)
             assert _agree(np.array([got]), np.array([_along_axis(occ, x0, y0, dx, dy)])), trial
         no_circles, no_segments = np.zeros((0, 3)), np.zeros((0, 4))
         step = 2 * math.pi / 97
-        fan = cast_fan(
-            padded, coarse, x0, y0, 0.0, -math.pi, step, 97, 150.0, no_circles, no_segments
-        )
+        fan = cast_fan(space, x0, y0, 0.0, -math.pi, step, 97, 150.0, no_circles, no_segments)
         fan_ref = rays_vs_boxes(occ, x0, y0, np.asarray(-math.pi + np.arange(97) * step, float))
         fan_ref[fan_ref > 150.0] = np.inf
         assert _agree(fan, fan_ref), trial
         npy = numpy_grid_traversal(occ, x0, y0, angles, 1e4)
         assert _agree(npy, ref), trial
+
+
+def test_jumping_by_the_distance_transform_changes_no_range() -> None:
+    # The walk jumps through free space by the distance to the nearest occupied box and times a
+    # hit from the boundary it crosses: on random grids, from random poses (on lattice points,
+    # inside cells, outside the grid), every range is the brute force's, and bit for bit the
+    # range of the same walk that never jumps.
+    rng = np.random.default_rng(23)
+    for trial in range(60):
+        rows, cols = rng.integers(20, 220, 2)
+        occ = np.zeros((rows, cols), bool)
+        for _ in range(int(rng.integers(0, 25))):
+            r, c = rng.integers(0, rows), rng.integers(0, cols)
+            occ[r : r + rng.integers(1, 20), c : c + rng.integers(1, 20)] = True
+        occ |= rng.random(occ.shape) < rng.choice([0.0, 0.0005, 0.01])
+        space = free_space(occ)
+        assert np.array_equal(space[PAD:-PAD, PAD:-PAD] == 0, occ)
+        if trial % 3 == 0:
+            x0, y0 = float(rng.integers(0, cols + 1)), float(rng.integers(0, rows + 1))
+        elif trial % 3 == 1:
+            x0, y0 = rng.uniform(0, cols), rng.uniform(0, rows)
+        else:
+            x0, y0 = rng.uniform(-30, cols + 30), rng.uniform(-30, rows + 30)
+        dirs = rng.integers(-5, 6, (30, 2))
+        dirs = dirs[np.any(dirs != 0, axis=1)]
+        angles = np.concatenate(
+            [np.arctan2(dirs[:, 1], dirs[:, 0]), rng.uniform(-math.pi, math.pi, 60)]
+        )
+        ours = np.array([cast_grid(space, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles])
+        assert _agree(ours, rays_vs_boxes(occ, x0, y0, angles)), (trial, x0, y0)
+        plain = np.minimum(space, 1)
+        walked = np.array([cast_grid(plain, x0, y0, math.cos(a), math.sin(a), 1e4) for a in angles])
+        assert np.array_equal(ours, walked), trial
+        for dx, dy in ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)):
+            assert cast_grid(space, x0, y0, dx, dy, 1e4) == cast_grid(plain, x0, y0, dx, dy, 1e4)
+        # a fan from heading 0 has beams at ±π/2 and π whose other component is ~1e-16: their
+        # landing points round onto the grid line they have just left
+        n = int(rng.choice([4, 8, 97, 361]))
+        step = 2 * math.pi / n
+        no_circles, no_segments = np.zeros((0, 3)), np.zeros((0, 4))
+        fan = cast_fan(space, x0, y0, 0.0, -math.pi, step, n, 1e4, no_circles, no_segments)
+        walked_fan = cast_fan(plain, x0, y0, 0.0, -math.pi, step, n, 1e4, no_circles, no_segments)
+        assert np.array_equal(fan, walked_fan), trial
+        fan_angles = np.asarray(-math.pi + np.arange(n) * step, float)
+        assert _agree(fan, rays_vs_boxes(occ, x0, y0, fan_angles)), trial

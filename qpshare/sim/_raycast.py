@@ -1,15 +1,17 @@
 """Compiled exact ray casting (numba) against a grid, circles and segments, in grid units.
 
 Everything here is in grid coordinates (cells): a cell (r, c) is the closed box
-[c, c+1] x [r, r+1], so a ray that touches a box at a corner or along an edge hits it.  The grid
-is walked cell by cell (Amanatides & Woo), each crossing time the first one computed from the
-boundary where the walk (re)started plus whole cells, and the cells that share a crossed corner
-or a grazed edge are checked as well.  Circles and segments are intersected in closed form, each
-only against the beams of the fan that can reach it.
+[c, c+1] x [r, r+1], so a ray that touches a box at a corner or along an edge hits it.  Circles
+and segments are intersected in closed form, each only against the beams of the fan that can
+reach it.
 
-Empty space is skipped: a block of BLOCK x BLOCK cells with nothing in or next to it is crossed
-in one step (the crossing times start again from the boundary where the ray leaves it), and the
-block of a busy one is looked up only when the walk leaves it.
+The grid is walked cell by cell (Amanatides & Woo) near occupied cells, and the cells that share
+a crossed corner or a grazed edge are checked as well.  Free space is skipped by the distance
+transform: from a cell far from every occupied box the ray jumps ahead by a distance it cannot
+hit anything within (see :func:`free_space`) and the walk goes on from the cell it lands in.
+The range returned is the crossing of the boundary the ray hits, computed from that boundary
+and the ray's own origin, ``(boundary - origin) / direction`` as :func:`rays_vs_boxes
+<qpshare.reference.rays_vs_boxes>` computes it: it does not depend on where the walk jumped.
 """
 
 from __future__ import annotations
@@ -20,31 +22,72 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from qpshare.planning._edt import squared_box_edt
+
 _TIE = 1e-12
 
-
 PAD = 2
-SHIFT = 5
-BLOCK = 1 << SHIFT
+JUMP = 3
+"""Shortest jump [cells]: closer to an obstacle the walk goes cell by cell."""
+_MARGIN = 0.75
+"""Half a cell's diagonal and a bit [cells]: the farthest a point of a cell is from its centre."""
+
+
+def pad(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """The occupancy layout :func:`grid_clearance` reads: uint8 with a free border of PAD cells."""
+    out = np.zeros((occupied.shape[0] + 2 * PAD, occupied.shape[1] + 2 * PAD), dtype=np.uint8)
+    out[PAD:-PAD, PAD:-PAD] = occupied
+    return out
+
+
+def free_space(
+    occupied: NDArray[np.bool_], squared: NDArray[np.float64] | None = None
+) -> NDArray[np.uint8]:
+    """The layout the ray caster walks: 0 on occupied cells, 1 + how far a ray may jump elsewhere.
+
+    Padded with PAD free cells on every side like :func:`pad` (where the walk does not jump).
+    On a free cell of the grid the value is ``1 + floor(d - 0.75)`` (at most 255), d the exact
+    distance from the cell's centre to the nearest occupied box: no point of the cell is nearer
+    than ``d - sqrt(1/2)`` to an occupied box, so a ray at any point of it may jump
+    ``floor(d - 0.75)`` cells and lands at least 0.04 cells away from every occupied box.
+
+    Args:
+        occupied: Boolean array (rows, cols).
+        squared: Its :func:`~qpshare.planning._edt.squared_box_edt` [cells²] when already
+            computed; computed here when None.
+
+    Returns:
+        uint8 array (rows + 2 PAD, cols + 2 PAD).
+    """
+    occupied = np.ascontiguousarray(occupied, dtype=bool)
+    if squared is None:
+        squared = squared_box_edt(occupied)
+    out = np.ones((occupied.shape[0] + 2 * PAD, occupied.shape[1] + 2 * PAD), dtype=np.uint8)
+    _codes(occupied, squared, out[PAD:-PAD, PAD:-PAD])
+    return out
+
+
+@njit(cache=True)
+def _codes(
+    occupied: NDArray[np.bool_], squared: NDArray[np.float64], out: NDArray[np.uint8]
+) -> None:
+    for r in range(occupied.shape[0]):
+        for c in range(occupied.shape[1]):
+            if occupied[r, c]:
+                out[r, c] = 0
+            else:
+                jump = math.floor(math.sqrt(min(squared[r, c], 1e6)) - _MARGIN)
+                out[r, c] = 1 + min(max(jump, 0), 254)
 
 
 @njit(cache=True)
 def cast_grid(
-    occ: NDArray[np.uint8],
-    coarse: NDArray[np.uint8],
-    x0: float,
-    y0: float,
-    dx: float,
-    dy: float,
-    max_t: float,
+    space: NDArray[np.uint8], x0: float, y0: float, dx: float, dy: float, max_t: float
 ) -> float:
     """Distance along a unit ray to the first occupied closed cell box, or ``inf``.
 
     Args:
-        occ: Occupancy (rows + 2 PAD, cols + 2 PAD), non-zero where occupied, with a border of
-            PAD free cells around the grid (see :func:`pad`).
-        coarse: Blocks of BLOCK x BLOCK cells, non-zero where the block or a cell next to it is
-            occupied (see :func:`blocks`).
+        space: The grid as :func:`free_space` lays it out.
         x0: Ray origin, grid x (column direction) [cells], in the unpadded grid.
         y0: Ray origin, grid y (row direction) [cells], in the unpadded grid.
         dx: Unit direction, x component.
@@ -55,33 +98,14 @@ def cast_grid(
         The distance [cells], 0 when the origin touches an occupied box, ``inf`` when nothing is
         hit within ``max_t``.
     """
-    rows = occ.shape[0] - 2 * PAD
-    cols = occ.shape[1] - 2 * PAD
-    return _walk(occ.reshape(-1), coarse, rows, cols, x0, y0, dx, dy, max_t)
-
-
-@njit(cache=True, inline="always")
-def _limit(x0: float, y0: float, dx: float, dy: float, rows: int, cols: int, t: float) -> float:
-    # Where the ray leaves the grid box for good (at most t); negative when it never meets it.
-    if dx > 0.0:
-        t = min(t, (cols - x0) / dx)
-    elif dx < 0.0:
-        t = min(t, -x0 / dx)
-    elif x0 < -1.0 or x0 > cols + 1.0:
-        return -1.0
-    if dy > 0.0:
-        t = min(t, (rows - y0) / dy)
-    elif dy < 0.0:
-        t = min(t, -y0 / dy)
-    elif y0 < -1.0 or y0 > rows + 1.0:
-        return -1.0
-    return t
+    rows = space.shape[0] - 2 * PAD
+    cols = space.shape[1] - 2 * PAD
+    return _walk(space.reshape(-1), rows, cols, x0, y0, dx, dy, max_t)
 
 
 @njit(cache=True)
 def _walk(
     flat: NDArray[np.uint8],
-    coarse: NDArray[np.uint8],
     rows: int,
     cols: int,
     x0: float,
@@ -90,155 +114,135 @@ def _walk(
     dy: float,
     max_t: float,
 ) -> float:
-    # cast_grid on the flattened layouts, which the fan flattens once for all its beams
+    # cast_grid on the flattened layout, which the fan flattens once for all its beams
     stride = cols + 2 * PAD
-    limit = _limit(x0, y0, dx, dy, rows, cols, max_t)
+    sx = 1 if dx > 0.0 else (-1 if dx < 0.0 else 0)
+    sy = 1 if dy > 0.0 else (-1 if dy < 0.0 else 0)
+    idx = 1.0 / dx if sx != 0 else 0.0
+    idy = 1.0 / dy if sy != 0 else 0.0
+    # where the ray leaves the grid box for good (at most max_t)
+    limit = max_t
+    if sx > 0:
+        limit = min(limit, (cols - x0) * idx)
+    elif sx < 0:
+        limit = min(limit, -x0 * idx)
+    elif x0 < -1.0 or x0 > cols + 1.0:
+        return np.inf
+    if sy > 0:
+        limit = min(limit, (rows - y0) * idy)
+    elif sy < 0:
+        limit = min(limit, -y0 * idy)
+    elif y0 < -1.0 or y0 > rows + 1.0:
+        return np.inf
     if limit < 0.0:
         return np.inf
-    t_off = 0.0
-    cx = int(math.floor(x0))
-    cy = int(math.floor(y0))
-    if cx < -1 or cy < -1 or cx > cols or cy > rows:
-        # origin outside the grid: march in to where the ray meets the grid box
-        t_in = 0.0
-        if dx > 0.0 and x0 < 0.0:
-            t_in = max(t_in, -x0 / dx)
-        elif dx < 0.0 and x0 > cols:
-            t_in = max(t_in, (cols - x0) / dx)
-        if dy > 0.0 and y0 < 0.0:
-            t_in = max(t_in, -y0 / dy)
-        elif dy < 0.0 and y0 > rows:
-            t_in = max(t_in, (rows - y0) / dy)
-        if t_in > limit:
+    t = 0.0
+    px = x0
+    py = y0
+    if x0 < -1.0 or y0 < -1.0 or x0 >= cols + 1.0 or y0 >= rows + 1.0:
+        # origin outside the grid: start where the ray meets the grid box (clamped against
+        # rounding), where the cells that touch the entry point are checked first
+        if sx > 0 and x0 < 0.0:
+            t = max(t, -x0 / dx)
+        elif sx < 0 and x0 > cols:
+            t = max(t, (cols - x0) / dx)
+        if sy > 0 and y0 < 0.0:
+            t = max(t, -y0 / dy)
+        elif sy < 0 and y0 > rows:
+            t = max(t, (rows - y0) / dy)
+        if t > limit:
             return np.inf  # enters after it leaves: it misses the grid
-        # restart on the grid's boundary (clamped against rounding), where the cells that touch
-        # the entry point are checked first
-        x0, y0 = (
-            min(max(x0 + t_in * dx, 0.0), float(cols)),
-            min(max(y0 + t_in * dy, 0.0), float(rows)),
-        )
-        max_t -= t_in
-        t_off = t_in
-        limit = _limit(x0, y0, dx, dy, rows, cols, max_t)
-        if limit < 0.0:
-            return np.inf
-        cx = int(math.floor(x0))
-        cy = int(math.floor(y0))
-    on_v = x0 == cx
-    on_h = y0 == cy
-    px = cx + PAD
-    py = cy + PAD
-    k = py * stride + px
+        px = min(max(x0 + t * dx, 0.0), float(cols))
+        py = min(max(y0 + t * dy, 0.0), float(rows))
+    cx = int(math.floor(px))
+    cy = int(math.floor(py))
+    on_v = px == cx
+    on_h = py == cy
+    k = (cy + PAD) * stride + cx + PAD
     if (
-        flat[k]
-        or (on_v and flat[k - 1])
-        or (on_h and flat[k - stride])
-        or (on_v and on_h and flat[k - stride - 1])
+        flat[k] == 0
+        or (on_v and flat[k - 1] == 0)
+        or (on_h and flat[k - stride] == 0)
+        or (on_v and on_h and flat[k - stride - 1] == 0)
     ):
-        return 0.0 + t_off
-    sx = 1 if dx > 0 else (-1 if dx < 0 else 0)
-    sy = 1 if dy > 0 else (-1 if dy < 0 else 0)
+        return t
     graze_v = sx == 0 and on_v  # travelling along a vertical grid line
     graze_h = sy == 0 and on_h
-    tx = ((cx + 1) - x0) / dx if sx > 0 else ((cx - x0) / dx if sx < 0 else np.inf)
-    ty = ((cy + 1) - y0) / dy if sy > 0 else ((cy - y0) / dy if sy < 0 else np.inf)
-    step_tx = abs(1.0 / dx) if sx != 0 else np.inf
-    step_ty = abs(1.0 / dy) if sy != 0 else np.inf
+    # the next crossings, for choosing the next cell only: a hit is timed from its boundary
+    ox = 1 if sx > 0 else 0
+    oy = 1 if sy > 0 else 0
+    tx = (cx + ox - x0) * idx if sx != 0 else np.inf
+    ty = (cy + oy - y0) * idy if sy != 0 else np.inf
+    step_tx = abs(idx) if sx != 0 else np.inf
+    step_ty = abs(idy) if sy != 0 else np.inf
     tol = _TIE * max(1.0, limit)
     stop = limit + tol
     kx = sx
     ky = sy * stride
+    # the origin in padded cells, where every point the walk lands on is positive: int() floors
+    xs = x0 + PAD
+    ys = y0 + PAD
     while True:
-        # skip a whole block when neither it nor the cells around it hold an obstacle
-        if coarse[(cy + BLOCK) >> SHIFT, (cx + BLOCK) >> SHIFT] == 0:
-            bx0 = ((cx + BLOCK) >> SHIFT) * BLOCK - BLOCK
-            by0 = ((cy + BLOCK) >> SHIFT) * BLOCK - BLOCK
-            ex = ((bx0 + BLOCK - x0) / dx if sx > 0 else (bx0 - x0) / dx) if sx != 0 else np.inf
-            ey = ((by0 + BLOCK - y0) / dy if sy > 0 else (by0 - y0) / dy) if sy != 0 else np.inf
-            te = min(ex, ey)
-            if te > stop:
+        jump = flat[k]
+        if jump > JUMP:
+            # nothing within jump - 1 cells of any point of this cell: land there, and walk on
+            # from the cell the ray is in (or, rounded, a neighbour: free too, as every cell
+            # within 0.04 cells of the landing point is)
+            t += jump - 1.0
+            if t > stop:
                 return np.inf
-            if ex < ey - tol:
-                cx = bx0 + BLOCK if sx > 0 else bx0 - 1
-                cy = min(max(int(math.floor(y0 + te * dy)), by0), by0 + BLOCK - 1)
-            elif ey < ex - tol:
-                cy = by0 + BLOCK if sy > 0 else by0 - 1
-                cx = min(max(int(math.floor(x0 + te * dx)), bx0), bx0 + BLOCK - 1)
-            else:
-                cx = bx0 + BLOCK if sx > 0 else bx0 - 1
-                cy = by0 + BLOCK if sy > 0 else by0 - 1
-            tx = ((cx + 1) - x0) / dx if sx > 0 else ((cx - x0) / dx if sx < 0 else np.inf)
-            ty = ((cy + 1) - y0) / dy if sy > 0 else ((cy - y0) / dy if sy < 0 else np.inf)
+            cx = int(xs + t * dx) - PAD
+            cy = int(ys + t * dy) - PAD
+            # the cell whose crossings, as the walk times them, hold t: a nearly axial ray can
+            # be a cell off from the rounded point for a long way
+            if sx != 0:
+                tx = (cx + ox - x0) * idx
+                if tx <= t:
+                    cx += sx
+                    tx += step_tx
+                elif tx - step_tx > t:
+                    cx -= sx
+                    tx -= step_tx
+            if sy != 0:
+                ty = (cy + oy - y0) * idy
+                if ty <= t:
+                    cy += sy
+                    ty += step_ty
+                elif ty - step_ty > t:
+                    cy -= sy
+                    ty -= step_ty
             k = (cy + PAD) * stride + cx + PAD
             continue
-        # walk this busy block cell by cell; its block is looked up again only on leaving it
-        bx0 = ((cx + BLOCK) >> SHIFT) * BLOCK - BLOCK
-        by0 = ((cy + BLOCK) >> SHIFT) * BLOCK - BLOCK
-        left_x = (bx0 + BLOCK - 1 - cx if sx > 0 else cx - bx0) if sx != 0 else BLOCK
-        left_y = (by0 + BLOCK - 1 - cy if sy > 0 else cy - by0) if sy != 0 else BLOCK
-        while left_x >= 0 and left_y >= 0:
-            if tx < ty - tol:
-                t = tx
-                if t > stop:
-                    return np.inf
-                k += kx
-                cx += sx
-                tx += step_tx
-                left_x -= 1
-                hit = flat[k] != 0 or (graze_h and flat[k - stride] != 0)
-            elif ty < tx - tol:
-                t = ty
-                if t > stop:
-                    return np.inf
-                k += ky
-                cy += sy
-                ty += step_ty
-                left_y -= 1
-                hit = flat[k] != 0 or (graze_v and flat[k - 1] != 0)
-            else:
-                t = min(tx, ty)
-                if t > stop:
-                    return np.inf
-                hit = flat[k + kx] != 0 or flat[k + ky] != 0 or flat[k + kx + ky] != 0
-                k += kx + ky
-                cx += sx
-                cy += sy
-                tx += step_tx
-                ty += step_ty
-                left_x -= 1
-                left_y -= 1
+        if tx < ty - tol:
+            t = tx
+            if t > stop:
+                return np.inf
+            k += kx
+            cx += sx
+            tx += step_tx
+            if flat[k] == 0 or (graze_h and flat[k - stride] == 0):
+                return (cx + 1 - ox - x0) / dx
+        elif ty < tx - tol:
+            t = ty
+            if t > stop:
+                return np.inf
+            k += ky
+            cy += sy
+            ty += step_ty
+            if flat[k] == 0 or (graze_v and flat[k - 1] == 0):
+                return (cy + 1 - oy - y0) / dy
+        else:
+            t = min(tx, ty)
+            if t > stop:
+                return np.inf
+            hit = flat[k + kx] == 0 or flat[k + ky] == 0 or flat[k + kx + ky] == 0
+            k += kx + ky
+            cx += sx
+            cy += sy
+            tx += step_tx
+            ty += step_ty
             if hit:
-                return t + t_off
-
-
-def pad(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
-    """The occupancy layout :func:`cast_grid` reads: uint8 with a free border of PAD cells."""
-    out = np.zeros((occupied.shape[0] + 2 * PAD, occupied.shape[1] + 2 * PAD), dtype=np.uint8)
-    out[PAD:-PAD, PAD:-PAD] = occupied
-    return out
-
-
-def blocks(occupied: NDArray[np.bool_]) -> NDArray[np.uint8]:
-    """The coarse layout :func:`cast_grid` skips empty space with.
-
-    Block (i, j) covers cells ``[(j-1) B, j B) x [(i-1) B, i B)`` (one block of margin before the
-    grid, so cells from -B on have a block) and is 1 when an occupied cell lies in it or next to
-    it: a ray inside an empty block can then touch no occupied box, not even at a corner.
-    """
-    rows, cols = occupied.shape
-    grown = np.zeros((rows + 2, cols + 2), dtype=bool)
-    for dr in (0, 1, 2):
-        for dc in (0, 1, 2):
-            grown[dr : dr + rows, dc : dc + cols] |= occupied
-    # grown[r + 1, c + 1] covers cell (r, c) and its neighbours; place it at cell offset B
-    nb_r = (rows + 2 * BLOCK) // BLOCK + 2
-    nb_c = (cols + 2 * BLOCK) // BLOCK + 2
-    canvas = np.zeros((nb_r * BLOCK, nb_c * BLOCK), dtype=bool)
-    canvas[BLOCK - 1 : BLOCK - 1 + rows + 2, BLOCK - 1 : BLOCK - 1 + cols + 2] = grown
-    out: NDArray[np.uint8] = np.asarray(
-        canvas.reshape(nb_r, BLOCK, nb_c, BLOCK).any(axis=(1, 3)), dtype=np.uint8
-    )
-    return out
+                return min((cx + 1 - ox - x0) / dx, (cy + 1 - oy - y0) / dy)
 
 
 @njit(cache=True, inline="always")
@@ -306,8 +310,7 @@ def _beam_span(lo: float, width: float, base: float, da: float, n: int) -> tuple
 
 @njit(cache=True)
 def cast_fan(
-    occ: NDArray[np.uint8],
-    coarse: NDArray[np.uint8],
+    space: NDArray[np.uint8],
     x0: float,
     y0: float,
     heading: float,
@@ -321,8 +324,7 @@ def cast_fan(
     """Exact ranges of a fan of beams at angles ``heading + a0 + i da``, i in [0, n).
 
     Args:
-        occ: Occupancy as :func:`pad` lays it out.
-        coarse: Blocks as :func:`blocks` lays them out.
+        space: The grid as :func:`free_space` lays it out.
         x0: Origin, grid x [cells].
         y0: Origin, grid y [cells].
         heading: Heading of the sensor in the grid frame [rad].
@@ -379,11 +381,11 @@ def cast_fan(
             t = _ray_segment(x0, y0, dirx[i], diry[i], ax, ay, bx, by)
             if t < best[i]:
                 best[i] = t
-    flat = occ.reshape(-1)
-    rows, cols = occ.shape[0] - 2 * PAD, occ.shape[1] - 2 * PAD
+    flat = space.reshape(-1)
+    rows, cols = space.shape[0] - 2 * PAD, space.shape[1] - 2 * PAD
     for i in range(n):
         limit = min(max_t, best[i])
-        t = _walk(flat, coarse, rows, cols, x0, y0, dirx[i], diry[i], limit)
+        t = _walk(flat, rows, cols, x0, y0, dirx[i], diry[i], limit)
         if t < best[i]:
             best[i] = t
         if best[i] > max_t:
@@ -429,8 +431,7 @@ def grid_clearance(occ: NDArray[np.uint8], x0: float, y0: float, max_d: float) -
 
 @njit(cache=True)
 def cast_rays(
-    occ: NDArray[np.uint8],
-    coarse: NDArray[np.uint8],
+    space: NDArray[np.uint8],
     x0: float,
     y0: float,
     angles: NDArray[np.float64],
@@ -441,8 +442,7 @@ def cast_rays(
     """Exact ranges of rays at arbitrary angles (every ray against every shape).
 
     Args:
-        occ: Occupancy as :func:`pad` lays it out.
-        coarse: Blocks as :func:`blocks` lays them out.
+        space: The grid as :func:`free_space` lays it out.
         x0: Origin, grid x [cells].
         y0: Origin, grid y [cells].
         angles: Ray directions in the grid frame (n,) [rad].
@@ -455,8 +455,8 @@ def cast_rays(
     """
     n = angles.shape[0]
     out = np.empty(n)
-    flat = occ.reshape(-1)
-    rows, cols = occ.shape[0] - 2 * PAD, occ.shape[1] - 2 * PAD
+    flat = space.reshape(-1)
+    rows, cols = space.shape[0] - 2 * PAD, space.shape[1] - 2 * PAD
     for i in range(n):
         dx = math.cos(angles[i])
         dy = math.sin(angles[i])
@@ -468,6 +468,6 @@ def cast_rays(
         for k in range(segments.shape[0]):
             s = segments[k]
             best = min(best, _ray_segment(x0, y0, dx, dy, s[0], s[1], s[2], s[3]))
-        best = min(best, _walk(flat, coarse, rows, cols, x0, y0, dx, dy, min(max_t, best)))
+        best = min(best, _walk(flat, rows, cols, x0, y0, dx, dy, min(max_t, best)))
         out[i] = best if best <= max_t else np.inf
     return out

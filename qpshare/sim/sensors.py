@@ -55,8 +55,7 @@ def cast(
     gx, gy = grid.point_to_grid(x, y)
     circles, segments = world.grid_shapes(t)
     out: NDArray[np.float64] = _raycast.cast_fan(
-        world.occupancy,
-        world.blocks,
+        world.free_space,
         gx,
         gy,
         heading - yaw,
@@ -261,8 +260,7 @@ class IRSensors:
             heading - grid.origin[2]
         )
         r = _raycast.cast_rays(
-            world.occupancy,
-            world.blocks,
+            world.free_space,
             gx,
             gy,
             angles,

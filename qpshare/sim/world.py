@@ -164,8 +164,8 @@ class World:
         self.grid = grid
         self.obstacles: tuple[Obstacle, ...] = tuple(obstacles)
         self._occ = _raycast.pad(grid.occupied)
-        self._blocks = _raycast.blocks(grid.occupied)
         self._near: NDArray[np.uint8] | None = None
+        self._space: NDArray[np.uint8] | None = None
         self._cache: tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]] | None = None
         # Shapes at t = 0 and, for straight-line motions, their velocities: a snapshot is then
         # a few array operations; only other motions (waypoints) are evaluated one by one.
@@ -191,26 +191,32 @@ class World:
         self._fixed_polygons = self._polygons(0.0) if fixed else None
 
     @property
-    def blocks(self) -> NDArray[np.uint8]:
-        """Coarse blocks the ray caster skips empty space with (see :func:`_raycast.blocks`)."""
-        return self._blocks
+    def free_space(self) -> NDArray[np.uint8]:
+        """The static grid as the ray caster walks it (see :func:`_raycast.free_space`)."""
+        if self._space is None:
+            self._near, self._space = self._distances()
+        return self._space
 
     @property
     def _nearest(self) -> NDArray[np.uint8]:
         # Distance from each cell's centre to the nearest occupied box, rounded up [cells]; 255
         # for 255 or more.  One byte a cell (4 MB for 2000 x 2000), computed at the first use.
         if self._near is None:
-            occupied = self.grid.occupied
-            near = np.full(occupied.shape, 255, dtype=np.uint8)
-            if occupied.any():
-                d = np.ceil(np.sqrt(_edt.squared_box_edt(np.ascontiguousarray(occupied))))
-                near = np.minimum(d, 255.0).astype(np.uint8)
-            self._near = near
+            self._near, self._space = self._distances()
         return self._near
+
+    def _distances(self) -> tuple[NDArray[np.uint8], NDArray[np.uint8]]:
+        # One exact distance transform of the static grid, read by the clearance and the rays
+        occupied = np.ascontiguousarray(self.grid.occupied)
+        squared = _edt.squared_box_edt(occupied)
+        near = np.full(occupied.shape, 255, dtype=np.uint8)
+        if occupied.any():
+            near = np.minimum(np.ceil(np.sqrt(squared)), 255.0).astype(np.uint8)
+        return near, _raycast.free_space(occupied, squared)
 
     @property
     def occupancy(self) -> NDArray[np.uint8]:
-        """The static grid as the ray caster reads it (uint8, padded: see :func:`_raycast.pad`)."""
+        """The static grid as the clearance reads it (uint8, padded: see :func:`_raycast.pad`)."""
         return self._occ
 
     def snapshot(self, t: float) -> Snapshot:
