@@ -3,8 +3,8 @@
 The cases cover the built-in scenarios with the default map-aware ``qp``, the paper's heuristic,
 the barrier QP without the layer, a user model that drives, a shared map, and a study task (two
 users, two coordinators on a room episode).  ``python tests/seeded_cases.py`` records them into
-``tests/data/seeded_logs.npz``; record again only for a change that is meant to move behaviour,
-and say so in the commit.
+``tests/data/seeded_logs.npz`` and the room with walkers into ``seeded_people_logs.npz``; record
+again only for a change that is meant to move behaviour, and say so in the commit.
 """
 
 from __future__ import annotations
@@ -21,7 +21,11 @@ from qpshare.apps.study.tasks import METRIC_COLUMNS, run_episode_task, tasks_of
 from qpshare.sim.episode import LOG_COLUMNS, TIMING_COLUMNS
 from qpshare.sim.scenarios import COORDINATORS, load_scenario
 
-RECORDING = Path(__file__).parent / "data" / "seeded_logs.npz"
+DATA = Path(__file__).parent / "data"
+RECORDING = DATA / "seeded_logs.npz"
+PEOPLE_RECORDING = DATA / "seeded_people_logs.npz"
+PEOPLE_SCENARIO = DATA / "seeded_people_room.yaml"
+PEOPLE_SEEDS = (0, 1)
 SCENARIOS = Path(__file__).parents[1] / "qpshare" / "sim" / "scenarios"
 
 # (name, scenario file, coordinator or None for the file's own, seed, duration cap [s])
@@ -62,8 +66,30 @@ def study_rows() -> NDArray[np.float64]:
     return np.array([[float(r[c]) for c in names] for r in rows])
 
 
+def people_log(seed: int) -> dict[str, NDArray[np.float64]]:
+    """The untimed log of the room with a moving circle and two walkers, and where they end."""
+    sim = load_scenario(PEOPLE_SCENARIO).simulator()
+    assert sim.people is not None
+    log = {c: np.asarray(v, dtype=float) for c, v in sim.run(seed).log.items()}
+    out = {c: v for c, v in log.items() if c not in TIMING_COLUMNS}
+    out["people"] = sim.people.position.copy()
+    out["pvel"] = sim.people.velocity.copy()
+    return out
+
+
+def record_people() -> Path:
+    """Run the walkers' room for each seed and write its recording."""
+    arrays = {
+        f"{seed}/{column}": values
+        for seed in PEOPLE_SEEDS
+        for column, values in people_log(seed).items()
+    }
+    np.savez_compressed(PEOPLE_RECORDING, **arrays)  # type: ignore[arg-type]
+    return PEOPLE_RECORDING
+
+
 def record() -> Path:
-    """Run every case and write the recording."""
+    """Run every case of the scenarios and the study task and write the recording."""
     arrays: dict[str, NDArray[np.float64]] = {}
     for name, file, coordinator, seed, cap in EPISODES:
         for column, values in episode_log(file, coordinator, seed, cap).items():
@@ -75,4 +101,4 @@ def record() -> Path:
 
 
 if __name__ == "__main__":
-    sys.exit(print(record()))
+    sys.exit(print(record(), record_people()))

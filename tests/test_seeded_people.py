@@ -1,40 +1,28 @@
 """Seeded episodes with moving circles and social-force people stay bit for bit the same.
 
-``tests/data/seeded_people_logs.npz`` was recorded at commit 5280e0c, before the simulator's
-bookkeeping (snapshots, people, clearance) was made lean for issue 16: every untimed log column
-and where the people end up.  It was recorded again on the branch ``safety`` for the
-tracker of moving returns, which the scenario's ``map: true`` coordinator now has: the walkers'
-predicted points add rows and slow the chair a little near them (seed 0 reaches the goal at
-15.80 s instead of 15.75 s).  The first such recording was made before that branch took in the
-performance work and the merged code reproduced it bit for bit; this one, after the tracker's
-last change (a walker may turn toward the chair), was made on the merged code.
+``tests/data/seeded_people_logs.npz`` (written by ``tests/seeded_cases.py``) holds every untimed
+log column of two seeds of a room with a moving circle and two walkers, and where the people end
+up.  It was first recorded at commit 5280e0c, before the simulator's bookkeeping was made lean
+for issue 16, and recorded again twice, each time for a change meant to move behaviour: the
+tracker of moving returns (the walkers' predicted points add rows and slow the chair a little
+near them: seed 0 reaches the goal at 15.80 s instead of 15.75 s), then the ray caster that
+times every hit from the cell boundary instead of a running sum (the ``violation`` column of
+seed 0 moved by 3e-16, nothing else).
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-
-from qpshare.sim.episode import TIMING_COLUMNS
-from qpshare.sim.scenarios import load_scenario
-
-DATA = Path(__file__).parent / "data"
+from seeded_cases import PEOPLE_RECORDING, PEOPLE_SEEDS, people_log
 
 
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", PEOPLE_SEEDS)
 def test_people_room_is_bit_identical(seed: int) -> None:
-    with np.load(DATA / "seeded_people_logs.npz") as data:
+    with np.load(PEOPLE_RECORDING) as data:
         recorded = {k: data[k] for k in data.files}
-    sim = load_scenario(DATA / "seeded_people_room.yaml").simulator()
-    assert sim.people is not None
-    log = sim.run(seed).log
+    log = people_log(seed)
     for column, values in log.items():
-        if column in TIMING_COLUMNS:
-            continue
         expected = recorded[f"{seed}/{column}"]
         assert values.shape == expected.shape, column
         assert np.array_equal(values, expected, equal_nan=True), column
-    assert np.array_equal(sim.people.position, recorded[f"{seed}/people"])
-    assert np.array_equal(sim.people.velocity, recorded[f"{seed}/pvel"])
