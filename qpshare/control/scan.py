@@ -116,6 +116,34 @@ class Scan:
         if type(self.stamp) is not float:
             object.__setattr__(self, "stamp", real(self.stamp, "Scan.stamp"))
 
+    @classmethod
+    def _trusted(
+        cls,
+        angles: NDArray[np.float64],
+        ranges: NDArray[np.float64],
+        origin: tuple[float, float, float],
+        range_min: float,
+        range_max: float,
+        stamp: float,
+    ) -> Scan:
+        """A scan built without the checks of construction, for producers that made it valid.
+
+        Private to the simulated sensors (:mod:`qpshare.sim.sensors`), which build one every
+        tick: the caller guarantees what ``__post_init__`` would check and convert (float64
+        1-D arrays of one length, finite angles, a tuple of three floats, float range limits
+        with ``0 <= range_min < range_max`` and a float stamp).
+        """
+        scan = object.__new__(cls)
+        scan.__dict__.update(
+            angles=angles,
+            ranges=ranges,
+            origin=origin,
+            range_min=range_min,
+            range_max=range_max,
+            stamp=stamp,
+        )
+        return scan
+
     def points(self) -> NDArray[np.float64]:
         """World points (k, 2) of the returns, the finite ranges in [range_min, range_max) [m]."""
         r = self.ranges

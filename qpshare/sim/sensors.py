@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -93,6 +94,19 @@ def _rep117(
     return out
 
 
+def _draws(
+    n: int, noise_std: float, dropout: float, rng: np.random.Generator | None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Range noise [m] and dropouts of n beams, drawn from rng in :func:`_finish`'s order."""
+    noise: NDArray[np.float64] = np.zeros(n)
+    drop: NDArray[np.bool_] = np.zeros(n, dtype=np.bool_)
+    if rng is not None and noise_std > 0.0:
+        noise = np.asarray(rng.normal(0.0, noise_std, n), dtype=np.float64)
+    if rng is not None and dropout > 0.0:
+        drop = np.asarray(rng.random(n) < dropout, dtype=np.bool_)
+    return noise, drop
+
+
 def _finish(
     exact: NDArray[np.float64],
     range_min: float,
@@ -102,13 +116,7 @@ def _finish(
     rng: np.random.Generator | None,
 ) -> NDArray[np.float64]:
     """Noise, dropout and the REP 117 values on exact ranges."""
-    n = exact.shape[0]
-    noise: NDArray[np.float64] = np.zeros(n)
-    drop: NDArray[np.bool_] = np.zeros(n, dtype=np.bool_)
-    if rng is not None and noise_std > 0.0:
-        noise = np.asarray(rng.normal(0.0, noise_std, n), dtype=np.float64)
-    if rng is not None and dropout > 0.0:
-        drop = np.asarray(rng.random(n) < dropout, dtype=np.bool_)
+    noise, drop = _draws(exact.shape[0], noise_std, dropout, rng)
     out: NDArray[np.float64] = _rep117(exact, noise, drop, range_min, range_max)
     return out
 
@@ -134,6 +142,9 @@ class Laser:
     noise_std: float = 0.01
     dropout: float = 0.0
     offset: float = 0.45
+    # per instance, set in __post_init__ (declared here for the type checker, not as fields)
+    _fan: ClassVar[tuple[int, float, float, float]]
+    _angles: ClassVar[NDArray[np.float64]]
 
     def __post_init__(self) -> None:
         if not (0.0 < self.fov <= 2.0 * math.pi) or not self.angular_resolution > 0.0:
@@ -142,6 +153,11 @@ class Laser:
             raise ValueError("Laser: expected 0 <= range_min < range_max")
         if self.noise_std < 0.0 or not 0.0 <= self.dropout <= 1.0:
             raise ValueError("Laser: noise_std must be >= 0 and dropout in [0, 1]")
+        n = round(self.fov / self.angular_resolution) + 1
+        # what every scan reads: beams, first beam, the range limits as floats, the angles
+        fan = (n, -0.5 * self.fov, float(self.range_min), float(self.range_max))
+        object.__setattr__(self, "_fan", fan)
+        object.__setattr__(self, "_angles", _fan_angles(self.fov, self.angular_resolution, n))
 
     @property
     def n_beams(self) -> int:
@@ -171,20 +187,34 @@ class Laser:
         Returns:
             The scan.
         """
+        # cast() and _finish() in one compiled call, with the same floats
         sx, sy, th = _mount(pose, self.offset)
-        exact = cast(
-            world,
-            sx,
-            sy,
-            th,
-            -0.5 * self.fov,
+        n, a0, lo, hi = self._fan
+        grid = world.grid
+        res = grid.resolution
+        gx, gy = grid.point_to_grid(sx, sy)
+        circles, segments = world.grid_shapes(t)
+        noise, drop = _draws(n, self.noise_std, self.dropout, rng)
+        ranges: NDArray[np.float64] = _raycast.laser_fan(
+            world.free_space,
+            gx,
+            gy,
+            th - grid.origin[2],
+            a0,
             self.angular_resolution,
-            self.n_beams,
-            self.range_max,
-            t,
+            n,
+            self.range_max / res,
+            circles,
+            segments,
+            res,
+            noise,
+            drop,
+            lo,
+            hi,
         )
-        ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
-        return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max, stamp=t)
+        if type(t) is not float:
+            return Scan(self._angles, ranges, (sx, sy, th), lo, hi, stamp=t)
+        return Scan._trusted(self._angles, ranges, (sx, sy, th), lo, hi, t)
 
 
 def _mount(

@@ -166,12 +166,24 @@ class World:
         self._occ = _raycast.pad(grid.occupied)
         self._near: NDArray[np.uint8] | None = None
         self._space: NDArray[np.uint8] | None = None
-        self._cache: tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]] | None = None
+        # (t, circles [m], (segments [m], shift [m], segments [cells]), circles [cells]) of the
+        # last instant asked for, and its Snapshot, built only when someone asks for it
+        self._cache: (
+            tuple[
+                float,
+                NDArray[np.float64],
+                tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+                NDArray[np.float64],
+            ]
+            | None
+        ) = None
+        self._snap: Snapshot | None = None
         # Shapes at t = 0 and, for straight-line motions, their velocities: a snapshot is then
         # a few array operations; only other motions (waypoints) are evaluated one by one.
         circles = [o for o in self.obstacles if isinstance(o, Circle)]
         polys = [o for o in self.obstacles if isinstance(o, Polygon)]
         self._circles0 = np.array([(*o.center, o.radius) for o in circles], float).reshape(-1, 3)
+        self._centres0 = np.ascontiguousarray(self._circles0[:, :2])
         self._grid_radii = self._circles0[:, 2] / grid.resolution
         self._circle_motion = [o.motion for o in circles]
         self._circle_moves = Motions(self._circle_motion)
@@ -228,7 +240,16 @@ class World:
         Returns:
             Their shapes as arrays.
         """
-        return self._shapes(t)[1]
+        t0, centres, (segments, shift, _), _ = self._shapes(t)
+        snap = self._snap
+        if snap is None:
+            circles = self._circles0.copy()
+            circles[:, :2] = centres
+            snap = Snapshot(
+                time=t0, circles=circles, segments=segments, shift=shift, _base=self._poly0
+            )
+            self._snap = snap
+        return snap
 
     def grid_shapes(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The unmodelled obstacles at time t in grid units, as the ray caster reads them.
@@ -239,26 +260,32 @@ class World:
         Returns:
             Circles (k, 3) as (x, y, radius) and segments (m, 4) [cells].
         """
-        _, _, circles, segments = self._shapes(t)
-        return circles, segments
+        cache = self._shapes(t)
+        return cache[3], cache[2][2]
 
-    def _shapes(self, t: float) -> tuple[float, Snapshot, NDArray[np.float64], NDArray[np.float64]]:
-        # One snapshot per instant: the laser, the IR sensors and the clearance share it; a
-        # world whose obstacles all stand still has one snapshot for all time.
+    def _shapes(
+        self, t: float
+    ) -> tuple[
+        float,
+        NDArray[np.float64],
+        tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]],
+        NDArray[np.float64],
+    ]:
+        # One set of shapes per instant: the laser, the IR sensors and the clearance share it; a
+        # world whose obstacles all stand still has one for all time.  The Snapshot (in metres)
+        # is built only when asked for: the sensors read the grid units alone.
         cache = self._cache
         if cache is not None and (cache[0] == t or self._static):
             return cache
-        to_grid, origin = self._to_grid, self._grid_origin
-        circles = self._circles0.copy()
-        gc = np.empty_like(circles)
-        if len(circles):
-            circles[:, :2] += self._circle_moves.at(t)
-            gc[:, :2] = (circles[:, :2] - origin) @ to_grid
+        centres = self._centres0 + self._circle_moves.at(t)
+        gc = np.empty_like(self._circles0)
+        if len(gc):
+            gc[:, :2] = (centres - self._grid_origin) @ self._to_grid
             gc[:, 2] = self._grid_radii
-        segments, shift, gs = self._fixed_polygons or self._polygons(t)
-        snap = Snapshot(time=t, circles=circles, segments=segments, shift=shift, _base=self._poly0)
-        self._cache = (t, snap, gc, gs)
-        return self._cache
+        polygons = self._fixed_polygons or self._polygons(t)
+        self._snap = None
+        cache = self._cache = (t, centres, polygons, gc)
+        return cache
 
     def _polygons(
         self, t: float
@@ -279,6 +306,7 @@ class World:
     def invalidate(self) -> None:
         """Forget the cached snapshot (after a :class:`Tracked` body was recorded anew)."""
         self._cache = None
+        self._snap = None
 
     def without_obstacles(self) -> World:
         """The same static grid with no unmodelled obstacle (the world the planner assumes)."""
