@@ -98,12 +98,20 @@ def _draws(
     n: int, noise_std: float, dropout: float, rng: np.random.Generator | None
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
     """Range noise [m] and dropouts of n beams, drawn from rng in :func:`_finish`'s order."""
-    noise: NDArray[np.float64] = np.zeros(n)
-    drop: NDArray[np.bool_] = np.zeros(n, dtype=np.bool_)
+    noise, drop = _none(n)
     if rng is not None and noise_std > 0.0:
         noise = np.asarray(rng.normal(0.0, noise_std, n), dtype=np.float64)
     if rng is not None and dropout > 0.0:
         drop = np.asarray(rng.random(n) < dropout, dtype=np.bool_)
+    return noise, drop
+
+
+@functools.lru_cache(maxsize=8)
+def _none(n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    # no noise and no dropout, shared read-only by every scan of n beams
+    noise, drop = np.zeros(n), np.zeros(n, dtype=np.bool_)
+    noise.setflags(write=False)
+    drop.setflags(write=False)
     return noise, drop
 
 
@@ -221,7 +229,8 @@ def _mount(
     pose: NDArray[np.float64] | tuple[float, float, float], offset: float
 ) -> tuple[float, float, float]:
     """World pose of a sensor mounted ``offset`` ahead of the axle [m, m, rad]."""
-    x, y, th = (float(v) for v in pose)
+    x, y, th = pose
+    x, y, th = float(x), float(y), float(th)
     return x + offset * math.cos(th), y + offset * math.sin(th), th
 
 
