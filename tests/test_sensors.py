@@ -303,3 +303,59 @@ def test_jumping_by_the_distance_transform_changes_no_range() -> None:
         assert np.array_equal(fan, walked_fan), trial
         fan_angles = np.asarray(-math.pi + np.arange(n) * step, float)
         assert _agree(fan, rays_vs_boxes(occ, x0, y0, fan_angles)), trial
+
+
+def test_segments_near_the_range_limit_match_closed_form() -> None:
+    # cast_fan skips segments whose bounding box lies beyond max_t + 1: place them around there
+    rng = np.random.default_rng(11)
+    occ = np.zeros((3, 3), bool)
+    space = free_space(occ)
+    for _ in range(200):
+        max_t = float(rng.uniform(5, 40))
+        x0, y0 = rng.uniform(0, 3, 2)
+        m = int(rng.integers(1, 12))
+        d = max_t + rng.uniform(-1.5, 2.0, m)
+        bearing = rng.uniform(-math.pi, math.pi, m)
+        mid = np.column_stack([x0 + d * np.cos(bearing), y0 + d * np.sin(bearing)])
+        half = rng.uniform(0.0, 3.0, (m, 2)) * rng.choice([-1.0, 1.0], (m, 2))
+        segs = np.hstack([mid - half, mid + half])
+        heading, da = rng.uniform(-4, 4), 2 * math.pi / 720
+        ours = cast_fan(space, x0, y0, heading, -math.pi, da, 720, max_t, np.zeros((0, 3)), segs)
+        ang = np.asarray(heading - math.pi + np.arange(720) * da, dtype=np.float64)
+        ref = np.minimum(rays_vs_segments(x0, y0, ang, segs), rays_vs_boxes(occ, x0, y0, ang))
+        ref[ref > max_t] = np.inf
+        assert _agree(ours, ref)
+
+
+def test_laser_scans_are_the_scans_the_checking_constructor_builds() -> None:
+    world = World(_room().grid, [Circle((3.0, 2.0), 0.3), Circle((1.5, 3.5), 0.2)])
+    for laser, rng in (
+        (Laser(range_min=1, range_max=3), np.random.default_rng(4)),
+        (Laser(dropout=0.2), np.random.default_rng(5)),
+        (Laser(noise_std=0.0), None),
+    ):
+        scan = laser.scan(world, (2.0, 2.5, 0.4), 0.25, rng)
+        checked = Scan(
+            scan.angles, scan.ranges, scan.origin, laser.range_min, laser.range_max, stamp=0.25
+        )
+        assert scan == checked
+        for value in (*scan.origin, scan.range_min, scan.range_max, scan.stamp):
+            assert type(value) is float
+        assert scan.angles.dtype == np.float64 and scan.angles.shape == scan.ranges.shape
+        # the ranges: the exact fan in metres, noise and dropout drawn in the same order
+        exact = Laser(
+            range_min=0.0, range_max=laser.range_max, noise_std=0.0, offset=laser.offset
+        ).scan(world, (2.0, 2.5, 0.4), 0.25)
+        again = np.random.default_rng(4 if laser.range_min == 1 else 5) if rng else None
+        noise = np.zeros(laser.n_beams)
+        drop = np.zeros(laser.n_beams, bool)
+        if again is not None and laser.noise_std > 0:
+            noise = again.normal(0.0, laser.noise_std, laser.n_beams)
+        if again is not None and laser.dropout > 0:
+            drop = again.random(laser.n_beams) < laser.dropout
+        want = np.where(np.isfinite(exact.ranges), exact.ranges + noise, exact.ranges)
+        want[want > laser.range_max] = np.inf
+        want[want < laser.range_min] = -np.inf
+        want[drop] = np.nan
+        assert np.array_equal(scan.ranges, want, equal_nan=True)
+    assert Laser().scan(world, (2.0, 2.5, 0.0), 1).stamp == 1.0  # an int time is converted
