@@ -400,64 +400,6 @@ def cast_fan(
 
 
 @njit(cache=True)
-def laser_fan(
-    space: NDArray[np.uint8],
-    x0: float,
-    y0: float,
-    heading: float,
-    a0: float,
-    da: float,
-    n: int,
-    max_t: float,
-    circles: NDArray[np.float64],
-    segments: NDArray[np.float64],
-    res: float,
-    noise: NDArray[np.float64],
-    drop: NDArray[np.bool_],
-    range_min: float,
-    range_max: float,
-) -> NDArray[np.float64]:
-    """:func:`cast_fan` in metres, with noise, dropouts and the REP 117 values, in one call.
-
-    Here beside :func:`cast_fan` rather than in the sensors' module: numba's cache does not see
-    a change to a compiled function that another file calls.
-
-    Args:
-        space: As for :func:`cast_fan`.
-        x0: As for :func:`cast_fan`.
-        y0: As for :func:`cast_fan`.
-        heading: As for :func:`cast_fan`.
-        a0: As for :func:`cast_fan`.
-        da: As for :func:`cast_fan`.
-        n: As for :func:`cast_fan`.
-        max_t: As for :func:`cast_fan`.
-        circles: As for :func:`cast_fan`.
-        segments: As for :func:`cast_fan`.
-        res: Metres per cell [m].
-        noise: Noise added to each finite range (n,) [m].
-        drop: Beams that return ``nan`` (n,).
-        range_min: Below it a range becomes ``-inf`` [m].
-        range_max: Beyond it a range becomes ``+inf`` [m].
-
-    Returns:
-        Ranges (n,) [m] with the REP 117 values.
-    """
-    out = cast_fan(space, x0, y0, heading, a0, da, n, max_t, circles, segments)
-    for i in range(n):
-        v = out[i] * res
-        if math.isfinite(v):
-            v += noise[i]
-        if drop[i]:
-            v = np.nan
-        elif v > range_max:
-            v = np.inf
-        elif v < range_min:
-            v = -np.inf
-        out[i] = v
-    return out
-
-
-@njit(cache=True)
 def grid_clearance(occ: NDArray[np.uint8], x0: float, y0: float, max_d: float) -> float:
     """Distance from a point to the nearest occupied closed cell box within ``max_d`` [cells].
 

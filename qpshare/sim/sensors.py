@@ -74,14 +74,15 @@ def cast(
 @njit(cache=True)
 def _rep117(
     r: NDArray[np.float64],
+    scale: float,
     noise: NDArray[np.float64],
     drop: NDArray[np.bool_],
     range_min: float,
     range_max: float,
 ) -> NDArray[np.float64]:
-    out = np.empty_like(r)
+    # in place: scale [m per unit of r], noise, dropouts and the REP 117 values
     for i in range(r.shape[0]):
-        v = r[i]
+        v = r[i] * scale
         if math.isfinite(v):
             v += noise[i]
         if drop[i]:
@@ -90,8 +91,8 @@ def _rep117(
             v = np.inf
         elif v < range_min:
             v = -np.inf
-        out[i] = v
-    return out
+        r[i] = v
+    return r
 
 
 def _draws(
@@ -123,9 +124,9 @@ def _finish(
     dropout: float,
     rng: np.random.Generator | None,
 ) -> NDArray[np.float64]:
-    """Noise, dropout and the REP 117 values on exact ranges."""
+    """Noise, dropout and the REP 117 values on exact ranges [m], in place."""
     noise, drop = _draws(exact.shape[0], noise_std, dropout, rng)
-    out: NDArray[np.float64] = _rep117(exact, noise, drop, range_min, range_max)
+    out: NDArray[np.float64] = _rep117(exact, 1.0, noise, drop, range_min, range_max)
     return out
 
 
@@ -195,7 +196,7 @@ class Laser:
         Returns:
             The scan.
         """
-        # cast() and _finish() in one compiled call, with the same floats
+        # cast() and _finish() in two compiled calls, with the same floats
         sx, sy, th = _mount(pose, self.offset)
         n, a0, lo, hi = self._fan
         grid = world.grid
@@ -203,7 +204,7 @@ class Laser:
         gx, gy = grid.point_to_grid(sx, sy)
         circles, segments = world.grid_shapes(t)
         noise, drop = _draws(n, self.noise_std, self.dropout, rng)
-        ranges: NDArray[np.float64] = _raycast.laser_fan(
+        cells = _raycast.cast_fan(
             world.free_space,
             gx,
             gy,
@@ -214,12 +215,8 @@ class Laser:
             self.range_max / res,
             circles,
             segments,
-            res,
-            noise,
-            drop,
-            lo,
-            hi,
         )
+        ranges: NDArray[np.float64] = _rep117(cells, res, noise, drop, lo, hi)
         if type(t) is not float:
             return Scan(self._angles, ranges, (sx, sy, th), lo, hi, stamp=t)
         return Scan._trusted(self._angles, ranges, (sx, sy, th), lo, hi, t)
