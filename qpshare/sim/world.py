@@ -184,7 +184,8 @@ class World:
         polys = [o for o in self.obstacles if isinstance(o, Polygon)]
         self._circles0 = np.array([(*o.center, o.radius) for o in circles], float).reshape(-1, 3)
         self._centres0 = np.ascontiguousarray(self._circles0[:, :2])
-        self._grid_radii = self._circles0[:, 2] / grid.resolution
+        self._grid_circles0 = np.zeros_like(self._circles0)  # the radii column [cells]
+        self._grid_circles0[:, 2] = self._circles0[:, 2] / grid.resolution
         self._circle_motion = [o.motion for o in circles]
         self._circle_moves = Motions(self._circle_motion)
         self._poly0 = [np.asarray(o.vertices, dtype=float) for o in polys]
@@ -278,10 +279,9 @@ class World:
         if cache is not None and (cache[0] == t or self._static):
             return cache
         centres = self._centres0 + self._circle_moves.at(t)
-        gc = np.empty_like(self._circles0)
+        gc = self._grid_circles0.copy()
         if len(gc):
             gc[:, :2] = (centres - self._grid_origin) @ self._to_grid
-            gc[:, 2] = self._grid_radii
         polygons = self._fixed_polygons or self._polygons(t)
         self._snap = None
         cache = self._cache = (t, centres, polygons, gc)
