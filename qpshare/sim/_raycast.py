@@ -363,11 +363,17 @@ def cast_fan(
             t = _ray_circle(x0, y0, dirx[i], diry[i], cx, cy, r)
             if t < best[i]:
                 best[i] = t
+    far = (max_t + 1.0) * (max_t + 1.0)
     for k in range(segments.shape[0]):
         ax = segments[k, 0]
         ay = segments[k, 1]
         bx = segments[k, 2]
         by = segments[k, 3]
+        # a segment whose bounding box is beyond max_t + 1 cannot give a range within max_t
+        gap_x = max(min(ax, bx) - x0, x0 - max(ax, bx), 0.0)
+        gap_y = max(min(ay, by) - y0, y0 - max(ay, by), 0.0)
+        if gap_x * gap_x + gap_y * gap_y > far:
+            continue
         aa = math.atan2(ay - y0, ax - x0)
         ab = math.atan2(by - y0, bx - x0)
         span = ab - aa

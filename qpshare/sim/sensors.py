@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from numba import njit
@@ -73,14 +74,15 @@ def cast(
 @njit(cache=True)
 def _rep117(
     r: NDArray[np.float64],
+    scale: float,
     noise: NDArray[np.float64],
     drop: NDArray[np.bool_],
     range_min: float,
     range_max: float,
 ) -> NDArray[np.float64]:
-    out = np.empty_like(r)
+    # in place: scale [m per unit of r], noise, dropouts and the REP 117 values
     for i in range(r.shape[0]):
-        v = r[i]
+        v = r[i] * scale
         if math.isfinite(v):
             v += noise[i]
         if drop[i]:
@@ -89,8 +91,29 @@ def _rep117(
             v = np.inf
         elif v < range_min:
             v = -np.inf
-        out[i] = v
-    return out
+        r[i] = v
+    return r
+
+
+def _draws(
+    n: int, noise_std: float, dropout: float, rng: np.random.Generator | None
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Range noise [m] and dropouts of n beams, drawn from rng in :func:`_finish`'s order."""
+    noise, drop = _none(n)
+    if rng is not None and noise_std > 0.0:
+        noise = np.asarray(rng.normal(0.0, noise_std, n), dtype=np.float64)
+    if rng is not None and dropout > 0.0:
+        drop = np.asarray(rng.random(n) < dropout, dtype=np.bool_)
+    return noise, drop
+
+
+@functools.lru_cache(maxsize=8)
+def _none(n: int) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    # no noise and no dropout, shared read-only by every scan of n beams
+    noise, drop = np.zeros(n), np.zeros(n, dtype=np.bool_)
+    noise.setflags(write=False)
+    drop.setflags(write=False)
+    return noise, drop
 
 
 def _finish(
@@ -101,15 +124,9 @@ def _finish(
     dropout: float,
     rng: np.random.Generator | None,
 ) -> NDArray[np.float64]:
-    """Noise, dropout and the REP 117 values on exact ranges."""
-    n = exact.shape[0]
-    noise: NDArray[np.float64] = np.zeros(n)
-    drop: NDArray[np.bool_] = np.zeros(n, dtype=np.bool_)
-    if rng is not None and noise_std > 0.0:
-        noise = np.asarray(rng.normal(0.0, noise_std, n), dtype=np.float64)
-    if rng is not None and dropout > 0.0:
-        drop = np.asarray(rng.random(n) < dropout, dtype=np.bool_)
-    out: NDArray[np.float64] = _rep117(exact, noise, drop, range_min, range_max)
+    """Noise, dropout and the REP 117 values on exact ranges [m], in place."""
+    noise, drop = _draws(exact.shape[0], noise_std, dropout, rng)
+    out: NDArray[np.float64] = _rep117(exact, 1.0, noise, drop, range_min, range_max)
     return out
 
 
@@ -134,6 +151,9 @@ class Laser:
     noise_std: float = 0.01
     dropout: float = 0.0
     offset: float = 0.45
+    # per instance, set in __post_init__ (declared here for the type checker, not as fields)
+    _fan: ClassVar[tuple[int, float, float, float]]
+    _angles: ClassVar[NDArray[np.float64]]
 
     def __post_init__(self) -> None:
         if not (0.0 < self.fov <= 2.0 * math.pi) or not self.angular_resolution > 0.0:
@@ -142,6 +162,11 @@ class Laser:
             raise ValueError("Laser: expected 0 <= range_min < range_max")
         if self.noise_std < 0.0 or not 0.0 <= self.dropout <= 1.0:
             raise ValueError("Laser: noise_std must be >= 0 and dropout in [0, 1]")
+        n = round(self.fov / self.angular_resolution) + 1
+        # what every scan reads: beams, first beam, the range limits as floats, the angles
+        fan = (n, -0.5 * self.fov, float(self.range_min), float(self.range_max))
+        object.__setattr__(self, "_fan", fan)
+        object.__setattr__(self, "_angles", _fan_angles(self.fov, self.angular_resolution, n))
 
     @property
     def n_beams(self) -> int:
@@ -171,27 +196,38 @@ class Laser:
         Returns:
             The scan.
         """
+        # cast() and _finish() in two compiled calls, with the same floats
         sx, sy, th = _mount(pose, self.offset)
-        exact = cast(
-            world,
-            sx,
-            sy,
-            th,
-            -0.5 * self.fov,
+        n, a0, lo, hi = self._fan
+        grid = world.grid
+        res = grid.resolution
+        gx, gy = grid.point_to_grid(sx, sy)
+        circles, segments = world.grid_shapes(t)
+        noise, drop = _draws(n, self.noise_std, self.dropout, rng)
+        cells = _raycast.cast_fan(
+            world.free_space,
+            gx,
+            gy,
+            th - grid.origin[2],
+            a0,
             self.angular_resolution,
-            self.n_beams,
-            self.range_max,
-            t,
+            n,
+            self.range_max / res,
+            circles,
+            segments,
         )
-        ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
-        return Scan(self.angles, ranges, (sx, sy, th), self.range_min, self.range_max, stamp=t)
+        ranges: NDArray[np.float64] = _rep117(cells, res, noise, drop, lo, hi)
+        if type(t) is not float:
+            return Scan(self._angles, ranges, (sx, sy, th), lo, hi, stamp=t)
+        return Scan._trusted(self._angles, ranges, (sx, sy, th), lo, hi, t)
 
 
 def _mount(
     pose: NDArray[np.float64] | tuple[float, float, float], offset: float
 ) -> tuple[float, float, float]:
     """World pose of a sensor mounted ``offset`` ahead of the axle [m, m, rad]."""
-    x, y, th = (float(v) for v in pose)
+    x, y, th = pose
+    x, y, th = float(x), float(y), float(th)
     return x + offset * math.cos(th), y + offset * math.sin(th), th
 
 
