@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import nbformat
@@ -51,4 +52,5 @@ def test_notebook_reads_the_committed_study(
         for o in c.get("outputs", [])
         if o.get("output_type") == "stream"
     )
-    assert "200 episodes per family" in text
+    asked = json.loads(COMMITTED.with_name("study.params.json").read_text())["study"]
+    assert f"{asked['episodes']} episodes per family" in text
