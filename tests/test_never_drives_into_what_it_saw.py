@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
@@ -14,27 +13,8 @@ from qpshare.control.memory import ReturnMemory
 from qpshare.planning.builtin_maps import builtin_map
 from qpshare.sim.scenarios import COORDINATORS, make_coordinator
 from qpshare.sim.simulator import Simulator
-from qpshare.sim.users import Observation
+from qpshare.sim.users import Wandering
 from qpshare.sim.world import Circle, World
-
-
-@dataclass
-class Wander:
-    """A user who pushes the stick in a new random direction every 0.3–2 s."""
-
-    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
-    _stick: tuple[float, float] = (1.0, 0.0)
-    _next: float = 0.0
-
-    def reset(self, rng: np.random.Generator) -> None:
-        self._rng, self._next = rng, 0.0
-
-    def command(self, obs: Observation) -> tuple[float, float]:
-        if obs.time >= self._next:
-            a = 0.6 * self._rng.uniform(-math.pi, math.pi)
-            self._stick = (math.cos(a), math.sin(a))
-            self._next = obs.time + self._rng.uniform(0.3, 2.0)
-        return self._stick
 
 
 def _run(seed: int, memory: ReturnMemory, duration: float) -> dict[str, object]:
@@ -51,7 +31,7 @@ def _run(seed: int, memory: ReturnMemory, duration: float) -> dict[str, object]:
         make_coordinator(COORDINATORS["qp-nomap"], chair),
         (1.0, 4.0, 0.0),
         None,
-        Wander(),
+        Wandering(),
         chair,
         duration=duration,
         memory=memory,

@@ -25,6 +25,7 @@ __all__ = [
     "Scripted",
     "Tremor",
     "User",
+    "Wandering",
 ]
 
 Stick = tuple[float, float]
@@ -252,3 +253,31 @@ class Tremor:
         f = j[0] + self.amplitude * math.sin(w + self._phase[0])
         left = j[1] + self.amplitude * math.sin(w + self._phase[1])
         return (float(np.clip(f, -1, 1)), float(np.clip(left, -1, 1)))
+
+
+@dataclass
+class Wandering:
+    """A user who pushes the stick in a new random direction now and then (soaks, fuzzing).
+
+    Attributes:
+        spread: Directions are drawn uniformly within ±``spread``·π [rad] of straight ahead.
+        hold: Shortest and longest time a direction is held [s].
+    """
+
+    spread: float = 0.6
+    hold: tuple[float, float] = (0.3, 2.0)
+    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0), repr=False)
+    _stick: Stick = (1.0, 0.0)
+    _next: float = 0.0
+
+    def reset(self, rng: np.random.Generator) -> None:
+        """Start again with the episode's generator."""
+        self._rng, self._stick, self._next = rng, (1.0, 0.0), 0.0
+
+    def command(self, obs: Observation) -> Stick:
+        """The stick: full deflection in the current direction, a new one when it is time."""
+        if obs.time >= self._next:
+            a = self.spread * self._rng.uniform(-math.pi, math.pi)
+            self._stick = (math.cos(a), math.sin(a))
+            self._next = obs.time + self._rng.uniform(*self.hold)
+        return self._stick
