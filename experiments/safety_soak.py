@@ -18,7 +18,6 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -32,29 +31,8 @@ from numpy.typing import NDArray
 
 from qpshare.sim.scenarios import load_scenario
 from qpshare.sim.simulator import Simulator
-from qpshare.sim.users import Observation
+from qpshare.sim.users import Wandering
 from qpshare.sim.world import Circle
-
-
-@dataclass
-class Wander:
-    """A user who pushes the stick in a new random direction every 0.3–2 s."""
-
-    _rng: np.random.Generator = field(default_factory=lambda: np.random.default_rng(0))
-    _stick: tuple[float, float] = (1.0, 0.0)
-    _next: float = 0.0
-
-    def reset(self, rng: np.random.Generator) -> None:
-        """Start with a fresh generator."""
-        self._rng, self._next = rng, 0.0
-
-    def command(self, obs: Observation) -> tuple[float, float]:
-        """The stick: a new direction (mostly forward) now and then."""
-        if obs.time >= self._next:
-            a = 0.6 * self._rng.uniform(-math.pi, math.pi)
-            self._stick = (math.cos(a), math.sin(a))
-            self._next = obs.time + self._rng.uniform(0.3, 2.0)
-        return self._stick
 
 
 def rss_mb() -> float:
@@ -78,7 +56,7 @@ def soak_simulator(seed: int) -> Simulator:
     scenario.duration = math.inf
     scenario.stall_time = None
     sim = scenario.simulator()
-    sim.user = Wander()
+    sim.user = Wandering()
     sim.stop_on_collision = False
     sim.goal_tolerance = -1.0  # never arrives: one episode for the whole soak
     return sim
