@@ -132,6 +132,7 @@ def test_bench_tick_times_every_part_over_the_episodes() -> None:
     figures = bench_tick("paper_room", runs=1)
     for part in (*TICK_PARTS, "whole tick", "control tick", "simulator step"):
         assert 0.0 < figures[f"{part} p50"] <= figures[f"{part} p99"]
-    assert figures["control tick p50"] < figures["whole tick p50"]
+    parts = sum(figures[f"{part} p50"] for part in TICK_PARTS)
+    assert figures["sum of parts p50"] == parts
     assert figures["ticks"] > 100
     assert "sum of parts" in tick_report(figures, "paper_room")
