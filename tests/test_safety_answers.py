@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from qpshare.apps.bench import random_tick
-from qpshare.control import _qp2
+from qpshare.control import _qp2, guard
 from qpshare.control.coordinators import QPCoordinator
 from qpshare.control.solvers import QPResult, certify, check_answer, make_backend
 from qpshare.control.tick import Decision, Tick
@@ -23,9 +24,10 @@ class Faulty:
 
     name = "faulty"
 
-    def __init__(self, fault: str, delay: float = 0.03) -> None:
+    def __init__(self, fault: str, delay: float = 0.03, clock: list[float] | None = None) -> None:
         self.fault = fault
         self.delay = delay
+        self.clock = clock
         self.calls = 0
 
     def solve(self, G: np.ndarray, h: np.ndarray, r: np.ndarray) -> QPResult:
@@ -52,7 +54,10 @@ class Faulty:
         if self.fault == "claims infeasible":
             return QPResult(np.zeros(2), "infeasible")
         if self.fault == "too slow":
-            time.sleep(self.delay)
+            if self.clock is None:
+                time.sleep(self.delay)
+            else:
+                self.clock[0] += self.delay
             return good
         raise AssertionError(self.fault)
 
@@ -135,9 +140,15 @@ def test_a_backend_that_keeps_overrunning_is_benched_for_the_episode() -> None:
     assert not flaky.benched
 
 
-def test_the_budget_holds_for_a_whole_decision() -> None:
-    """A decision that asks the backend twice (relaxing a row) counts both calls."""
-    slow = Faulty("too slow", delay=0.03)
+def test_the_budget_holds_for_a_whole_decision(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A decision that asks the backend twice (relaxing a row) counts both calls.
+
+    The guard's clock is a fake that only the backend advances (30 ms a call, against a 45 ms
+    budget), so the test does not depend on how loaded the machine is.
+    """
+    now = [0.0]
+    monkeypatch.setattr(guard, "time", SimpleNamespace(perf_counter=lambda: now[0]))
+    slow = Faulty("too slow", delay=0.03, clock=now)
     qp = QPCoordinator(stop_rule="none", speed_limits=True, backend=slow, time_budget=0.045)
     chair = qp.chair
     tick = Tick(
