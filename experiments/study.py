@@ -6,7 +6,8 @@ the seven coordinators of the study (the old four, ``qp-nomap``, ``paper+map`` a
 summary goes to ``experiments/results/study_summary.md`` and the figures to
 ``experiments/figures/``.  Every table is given over all episodes and over the solvable ones
 (the goal reachable by the chair's disc in the true world, static obstacles included:
-:func:`qpshare.apps.analysis.with_solvable`).  Quick mode runs a tiny batch into a temporary file.
+:func:`qpshare.apps.analysis.with_solvable`).  Quick mode runs a tiny batch into a temporary
+folder and writes its figures there too, unless ``--out-dir`` says otherwise.
 
 Full mode runs on a local Dask cluster (``--workers``), or on a running scheduler
 (``--scheduler ADDRESS``); quick mode runs in this process.
@@ -20,7 +21,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from _common import ROOT, parser, report
+from _common import FIGURES, ROOT, parser, report
 
 from qpshare.apps.analysis import (
     coordinator_table,
@@ -41,8 +42,11 @@ def main(argv: list[str] | None = None) -> list[Path]:
     p.add_argument("--scheduler", default="local", help="local or a Dask scheduler's address")
     p.add_argument("--episodes", type=int, default=200, help="episodes per map family (200)")
     args = p.parse_args(argv)
+    out_dir = args.out_dir
     if args.quick:
         folder = Path(tempfile.mkdtemp(prefix="qpshare-study-"))
+        if out_dir == FIGURES:  # a quick run's figures never overwrite the study's committed ones
+            out_dir = folder
         csv_path = run_study(
             folder / "study.csv",
             families=["room"],
@@ -77,7 +81,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
         summarise(df, by=("family", "coordinator"))
     )
     summary_path.write_text(text)
-    written = [summary_path, *study_figures(df, args.out_dir)]
+    written = [summary_path, *study_figures(df, out_dir)]
     return report(written)
 
 
