@@ -313,3 +313,32 @@ def test_unknown_rows_cover_every_point_of_the_blind_sector_within_reach() -> No
             assert np.all(dirs @ e <= 1e-9)
         checked += 1
     assert checked > 200
+
+
+@pytest.mark.parametrize("range_min", [0.0, 0.05])
+def test_both_readers_of_a_scan_agree_with_rep117(range_min: float) -> None:
+    """Scan.obstacle_points and read_scans give the same points as a vectorised REP 117 reading.
+
+    The readings mix valid ranges, 0 (a point at the sensor: invalid even when range_min is 0),
+    ``range_max`` itself, values beyond it, NaN and both infinities.
+    """
+    rng = np.random.default_rng(11)
+    kinds = np.array([0.0, 8.0, 9.0, np.nan, np.inf, -np.inf])
+    for _ in range(50):
+        n = int(rng.integers(1, 60))
+        r = rng.uniform(0.01, 7.9, n)
+        odd = rng.random(n) < 0.15  # few enough that the laser is never counted as failed
+        r[odd] = rng.choice(kinds, int(odd.sum()))
+        a = np.sort(rng.uniform(-1.5, 1.5, n))
+        scan = Scan(a, r, (0.3, -0.2, 0.4), range_min, 8.0)
+        at = np.where(r == -np.inf, range_min, r)
+        ok = (r == -np.inf) | (np.isfinite(r) & (r >= range_min) & (r < 8.0) & (r > 0.0))
+        want = np.stack(
+            [0.3 + at[ok] * np.cos(a[ok] + 0.4), -0.2 + at[ok] * np.sin(a[ok] + 0.4)], 1
+        )
+        np.testing.assert_allclose(scan.obstacle_points(), want, atol=1e-12)
+        sensed = read_scans([scan], 5.0, 0.0, 0.35, 0.0)
+        invalid = int((~ok & (r != np.inf)).sum())
+        if invalid <= 0.5 * n:
+            np.testing.assert_allclose(sensed.points, want, atol=1e-12)
+            assert ("beams_invalid" in sensed.flags) == (invalid > 0)

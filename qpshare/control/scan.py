@@ -157,8 +157,9 @@ class Scan:
 
         The returns of :meth:`points`, and ``-inf`` returns (too close to measure) placed at the
         minimum range, which is the conservative reading for collision avoidance.  ``nan``,
-        ``+inf`` and invalid finite ranges show nothing here (for what the control layer makes
-        of invalid beams, see :mod:`qpshare.control.sensing`).
+        ``+inf``, invalid finite ranges and a range of 0 show nothing here (for what the control
+        layer makes of invalid beams, see :mod:`qpshare.control.sensing`).  Every beam is read by
+        :func:`beam_range`, as the control layer reads it.
         """
         x, y, heading = self.origin
         return _obstacle_points(
@@ -246,6 +247,30 @@ def _finite(values: NDArray[np.float64]) -> bool:
     return math.isfinite(acc)
 
 
+@njit(cache=True, inline="always")
+def beam_range(r: float, range_min: float, range_max: float) -> float:
+    """Where one beam's REP 117 reading puts a return [m]; the one reading of a beam.
+
+    Args:
+        r: The beam's range [m].
+        range_min: The scan's minimum range [m].
+        range_max: The scan's maximum range [m].
+
+    Returns:
+        ``range_min`` for ``-inf`` (closer than the laser measures), the reading itself for a
+        valid range (``range_min <= r < range_max`` and ``r > 0``), ``+inf`` when nothing is
+        within range, and NaN when the beam is invalid: NaN, a finite value out of range, or 0
+        (a point at the sensor itself).
+    """
+    if r == -np.inf:
+        return range_min
+    if r == np.inf:
+        return np.inf
+    if range_min <= r < range_max and r > 0.0:
+        return r
+    return np.nan
+
+
 @njit(cache=True)
 def _obstacle_points(
     ranges: NDArray[np.float64],
@@ -259,10 +284,8 @@ def _obstacle_points(
     out = np.empty((ranges.shape[0], 2))
     k = 0
     for i in range(ranges.shape[0]):
-        r = ranges[i]
-        if r == -np.inf:
-            r = range_min
-        elif not (range_min <= r < range_max and r > 0.0):  # nan, +inf, invalid finite ranges
+        r = beam_range(ranges[i], range_min, range_max)
+        if not math.isfinite(r):
             continue
         a = angles[i] + heading
         out[k, 0] = x + r * math.cos(a)

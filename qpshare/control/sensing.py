@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from qpshare.control.scan import Scan
+from qpshare.control.scan import Scan, beam_range
 from qpshare.errors import InputError
 
 __all__ = [
@@ -313,13 +313,12 @@ def _read_scan(
     n_close = 0
     n_seen = 0
     for i in range(n):
-        r = ranges[i]
-        if r == -np.inf:
-            r = range_min
+        r = beam_range(ranges[i], range_min, range_max)
+        if ranges[i] == -np.inf:
             n_close += 1
         elif r == np.inf:
             continue
-        elif not (range_min <= r < range_max):  # nan, or a finite value out of range
+        elif math.isnan(r):
             n_invalid += 1
             continue
         n_seen += 1
@@ -342,15 +341,11 @@ def _read_scan(
     m = 0
     i = 0
     while i < n:
-        r = ranges[i]
-        if r == -np.inf or r == np.inf or range_min <= r < range_max:
+        if not math.isnan(beam_range(ranges[i], range_min, range_max)):
             i += 1
             continue
         j = i
-        while j + 1 < n:
-            s = ranges[j + 1]
-            if s == -np.inf or s == np.inf or range_min <= s < range_max:
-                break
+        while j + 1 < n and math.isnan(beam_range(ranges[j + 1], range_min, range_max)):
             j += 1
         # the run i..j, each end widened by half the spacing to its outer neighbour
         span = 0.0
