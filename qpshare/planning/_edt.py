@@ -231,6 +231,35 @@ def nearest_feature(features: NDArray[np.bool_]) -> tuple[NDArray[np.float64], N
     return out, index
 
 
+@njit(cache=True)
+def _envelope_between(
+    f: NDArray[np.float64], lo: int, hi: int, v: NDArray[np.int64], z: NDArray[np.float64]
+) -> int:
+    # :func:`_envelope` of the parabolas rooted at lo..hi (inclusive), indices kept absolute so
+    # that every intersection is computed as over the whole line.
+    k = -1
+    for q in range(lo, hi + 1):
+        if not math.isfinite(f[q]):
+            continue
+        fq = f[q] + q * q
+        while k >= 0:
+            p = v[k]
+            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+            if s <= z[k]:
+                k -= 1
+            else:
+                break
+        k += 1
+        v[k] = q
+        if k == 0:
+            z[k] = -np.inf
+        else:
+            p = v[k - 1]
+            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        z[k + 1] = np.inf
+    return k
+
+
 @njit(cache=True, parallel=True)
 def extend_from_nearest(
     features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
@@ -238,7 +267,10 @@ def extend_from_nearest(
     """Give every other cell its nearest True cell's value plus ``penalty`` per cell, in place.
 
     The same as ``values[~f] = values.flat[i[~f]] + penalty * sqrt(sq[~f])`` with ``sq, i`` from
-    :func:`nearest_feature`, bit for bit, without its two full-size arrays.
+    :func:`nearest_feature`, bit for bit, without its two full-size arrays.  Along a row, a run
+    of other cells is bounded by True cells (at distance 0), whose parabolas lie below every
+    parabola beyond them over the run and are never removed from the lower envelope, so the
+    envelope over the run and its two bounds alone picks the same cell at the same distance.
 
     Args:
         features: Boolean array (rows, cols) with at least one True cell.
@@ -251,14 +283,25 @@ def extend_from_nearest(
         if features[r].all():
             continue
         f = np.empty(cols)
-        for c in range(cols):
-            f[c] = _column_distance(near, r, c, False)
         v = np.empty(cols, dtype=np.int64)
         z = np.empty(cols + 1)
-        sq = np.empty(cols)
-        col = np.empty(cols, dtype=np.int64)
-        _nearest_1d(f, sq, col, v, z)
-        for c in range(cols):
-            if not features[r, c]:
-                p = col[c]
-                values[r, c] = values[near[r, p], p] + penalty * math.sqrt(sq[c])
+        start = 0
+        while start < cols:
+            if features[r, start]:
+                start += 1
+                continue
+            end = start
+            while end < cols and not features[r, end]:
+                end += 1
+            lo = max(start - 1, 0)
+            hi = min(end, cols - 1)
+            for c in range(lo, hi + 1):
+                f[c] = _column_distance(near, r, c, False)
+            top = _envelope_between(f, lo, hi, v, z)
+            j = 0
+            for c in range(start, end):
+                while j < top and z[j + 1] < c:
+                    j += 1
+                p = v[j]
+                values[r, c] = values[near[r, p], p] + penalty * math.sqrt((c - p) * (c - p) + f[p])
+            start = end

@@ -14,6 +14,10 @@ from numba import njit
 from numpy.typing import NDArray
 
 _SQRT2 = math.sqrt(2.0)
+_CLEAN = 1
+"""State of a passable cell none of whose neighbours fell since its last upwind update."""
+_DIRTY = 3
+"""State of a passable cell whose upwind update may give a new value (``_CLEAN`` | 2)."""
 
 
 @njit(cache=True)
@@ -100,17 +104,21 @@ def _padded_eikonal(
     sources: NDArray[np.int64],
     uniform: bool,
 ) -> tuple[
-    NDArray[np.bool_],
+    NDArray[np.uint8],
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.float64],
     NDArray[np.int64],
 ]:
-    """:func:`_padded` without the cost range, and without the cost when it is uniform."""
+    """:func:`_padded` for fast marching: the cells' states instead of their passability.
+
+    A cell's state is 0 when it may not be entered, else ``_CLEAN`` or ``_DIRTY``; every
+    passable cell starts dirty.  The cost is left out when it is uniform.
+    """
     rows, cols = passable.shape
     pc = cols + 2
     n = (rows + 2) * pc
-    pas2 = np.zeros((rows + 2, pc), dtype=np.bool_)
+    state2 = np.zeros((rows + 2, pc), dtype=np.uint8)
     flat2 = np.empty((rows + 2, pc))
     flat2[0, :] = np.inf
     flat2[-1, :] = np.inf
@@ -118,7 +126,7 @@ def _padded_eikonal(
     flat2[:, -1] = np.inf
     for r in range(rows):
         for c in range(cols):
-            pas2[r + 1, c + 1] = passable[r, c]
+            state2[r + 1, c + 1] = _DIRTY if passable[r, c] else 0
             flat2[r + 1, c + 1] = dist[r, c]
     if uniform:
         cst = np.empty(1)
@@ -130,7 +138,7 @@ def _padded_eikonal(
     for i in range(sources.shape[0]):
         r = sources[i] // cols
         src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
-    return pas2.reshape(n), cst, flat2.reshape(n), flat2, src
+    return state2.reshape(n), cst, flat2.reshape(n), flat2, src
 
 
 @njit(cache=True)
@@ -301,6 +309,13 @@ def eikonal(
     value still falls because of a neighbour accepted in the same bucket is reopened, so the
     result is the fixed point of the upwind scheme, as with a heap.
 
+    A cell is updated again only when a neighbour has fallen below its value since its last
+    update: the update is monotone in the neighbours, and a neighbour at or above the cell's value
+    either is not the smaller one on its axis, or leaves the one-sided update of the other axis
+    as it was, or makes the two-sided update at least that neighbour; every update it skips would
+    have been rejected, so the values are those of updating every neighbour of every accepted
+    cell, bit for bit, with about half the updates.
+
     Args:
         passable: Boolean array (rows, cols) of cells that may be entered.
         cost: Positive cost per cell length (rows, cols).
@@ -314,7 +329,7 @@ def eikonal(
     lo, hi = _cost_range(passable, cost, sources)
     # A uniform cost (no clearance term) is read from a register, not from a padded copy.
     uniform = lo == hi
-    pas, cst, flat, flat2, src = _padded_eikonal(passable, cost, dist, sources, uniform)
+    state, cst, flat, flat2, src = _padded_eikonal(passable, cost, dist, sources, uniform)
     n = flat.shape[0]
     width = lo / _SQRT2
     inv_width = 1.0 / width
@@ -344,10 +359,15 @@ def eikonal(
                 cap = buckets.shape[1]
             for j in range(4):
                 w = u + offsets[j]
-                if not pas[w]:
+                if state[w] != _DIRTY:
                     continue
-                a = min(flat[w - pc], flat[w + pc])
-                b = min(flat[w - 1], flat[w + 1])
+                state[w] = _CLEAN
+                north = flat[w - pc]
+                south = flat[w + pc]
+                west = flat[w - 1]
+                east = flat[w + 1]
+                a = min(north, south)
+                b = min(west, east)
                 f = lo if uniform else cst[w]
                 if abs(a - b) < f:
                     t = 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
@@ -357,6 +377,16 @@ def eikonal(
                     flat[w] = t
                     fullest = max(fullest, _push(buckets, count, mask, k, t * inv_width, w))
                     pending += 1
+                    # A neighbour at or below t gives the same update as before, or one it
+                    # rejects (see the docstring), so only the ones above t are made dirty.
+                    if t < north:
+                        state[w - pc] |= 2
+                    if t < south:
+                        state[w + pc] |= 2
+                    if t < west:
+                        state[w - 1] |= 2
+                    if t < east:
+                        state[w + 1] |= 2
         count[slot] = 0
         fullest = count.max()
         k += 1

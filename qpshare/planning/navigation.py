@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from qpshare.errors import GoalError
-from qpshare.planning import _edt, _field, _repair, _wavefront
+from qpshare.planning import _cost, _edt, _field, _repair, _wavefront
 from qpshare.planning.grid import OccupancyGrid
 
 __all__ = ["DEFAULT_MARGIN", "NavigationFunction"]
@@ -108,11 +108,19 @@ class NavigationFunction:
         if not grid.contains(goal_cell):
             raise GoalError(f"goal {self._goal} lies outside the map")
         self._occupied = grid.blocked(unknown_as_obstacle)
-        distance = grid.distance_to_boxes(unknown_as_obstacle)
+        grow = self._radius + self._margin
+        self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
+        weight = float(clearance_weight) if self._weighted else 0.0
+        distance, blocked, cost = _cost.geometry(
+            _edt.squared_box_edt(self._occupied),
+            res,
+            grow + 1e-9 * res,
+            grow,
+            weight,
+            float(clearance_distance) if self._weighted else 1.0,
+        )
         distance.setflags(write=False)
         self._distance = distance
-        grow = self._radius + self._margin
-        blocked = distance <= grow + 1e-9 * res
         gr, gc = int(goal_cell[0]), int(goal_cell[1])
         if blocked[gr, gc]:
             raise GoalError(
@@ -122,10 +130,6 @@ class NavigationFunction:
         self._blocked = blocked
         self._goal_cell = (gr, gc)
 
-        cost = np.ones(grid.shape)
-        if clearance_weight > 0.0 and clearance_distance > 0.0:
-            clearance = np.maximum(distance - grow, 0.0)
-            cost += clearance_weight * np.clip(1.0 - clearance / clearance_distance, 0.0, 1.0)
         _rows, cols = grid.shape
         phi = np.full(grid.shape, np.inf)
         phi[gr, gc] = 0.0
@@ -137,7 +141,6 @@ class NavigationFunction:
         self.metric = metric
         self._clearance = (float(clearance_weight), float(clearance_distance))
         self._cost = cost
-        self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
         reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
         self._phi_max = float(np.max(phi, where=reach, initial=0.0)) * res
