@@ -12,7 +12,7 @@ from numpy.typing import NDArray
 from scipy import sparse
 from scipy.sparse import csgraph
 
-__all__ = ["csgraph_distances", "grid_graph", "qp_tick_rows"]
+__all__ = ["bucket_fast_marching", "csgraph_distances", "grid_graph", "qp_tick_rows"]
 
 
 def grid_graph(
@@ -57,6 +57,67 @@ def grid_graph(
     return sparse.csr_matrix(
         (np.concatenate([w, w]), (np.concatenate([s, d]), np.concatenate([d, s]))), shape=(n, n)
     )
+
+
+def bucket_fast_marching(
+    passable: NDArray[np.bool_], cost: NDArray[np.float64], dist: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Fast marching from the finite cells of ``dist`` that updates every neighbour, in Python.
+
+    The navigation function's fast marching as first written, with no cell skipped: cells are
+    accepted in first-in first-out order from buckets ``cost_min / sqrt(2)`` wide, and each
+    accepted cell gives every passable 4-neighbour its first-order upwind update, kept when it
+    is lower by more than 1e-12 relative (a kept value is filed again).  Values in cells.
+
+    Args:
+        passable: Boolean array (rows, cols) of cells that may be entered.
+        cost: Positive cost per cell length (rows, cols).
+        dist: The sources' values (finite) and ``inf`` elsewhere (rows, cols).
+
+    Returns:
+        The arrival times (rows, cols).
+    """
+    rows, cols = passable.shape
+    t = dist.astype(float).copy()
+    lo = float(min(cost[passable].min(initial=np.inf), cost[np.isfinite(t)].min(initial=np.inf)))
+    inv_width = 1.0 / (lo / math.sqrt(2.0))
+    sources = sorted(zip(*np.nonzero(np.isfinite(t)), strict=True), key=lambda rc: t[rc])
+    buckets: dict[int, list[tuple[int, int]]] = {}
+
+    def value(r: int, c: int) -> float:
+        return float(t[r, c]) if 0 <= r < rows and 0 <= c < cols else math.inf
+
+    k = int(t[sources[0]] * inv_width) if sources else 0
+    while buckets or sources:
+        if not buckets:
+            k = max(k, int(t[sources[0]] * inv_width))
+        queue = buckets.pop(k, [])
+        while sources and int(t[sources[0]] * inv_width) <= k:  # a source joins its bucket's end
+            r, c = sources.pop(0)
+            queue.append((int(r), int(c)))
+        i = 0
+        while i < len(queue):
+            ur, uc = queue[i]
+            i += 1
+            for wr, wc in ((ur - 1, uc), (ur, uc - 1), (ur, uc + 1), (ur + 1, uc)):
+                if not (0 <= wr < rows and 0 <= wc < cols and passable[wr, wc]):
+                    continue
+                a = min(value(wr - 1, wc), value(wr + 1, wc))
+                b = min(value(wr, wc - 1), value(wr, wc + 1))
+                f = float(cost[wr, wc])
+                if abs(a - b) < f:
+                    new = 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
+                else:
+                    new = min(a, b) + f
+                if new < t[wr, wc] - 1e-12 * (1.0 + new):
+                    t[wr, wc] = new
+                    slot = max(int(new * inv_width), k)
+                    if slot == k:
+                        queue.append((wr, wc))
+                    else:
+                        buckets.setdefault(slot, []).append((wr, wc))
+        k += 1
+    return t
 
 
 def csgraph_distances(

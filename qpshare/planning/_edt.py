@@ -92,33 +92,40 @@ _STRIP = 64
 """Columns one thread sweeps together in the first pass (rows are contiguous in memory)."""
 
 
+@njit(cache=True)
+def _column_strip(features: NDArray[np.bool_], near: NDArray[np.int32], s: int) -> None:
+    # First pass for binary features, along the columns of strip s: the nearest feature's row in
+    # every cell's column (-1 for none), the one above on a tie, as the lower envelope of
+    # parabolas rooted at the features picks it.  Two sweeps over the rows, a strip of columns
+    # at a time, read the grid in memory order instead of column by column.
+    rows, cols = features.shape
+    c0 = s * _STRIP
+    c1 = min(c0 + _STRIP, cols)
+    last = np.full(c1 - c0, -1, dtype=np.int64)
+    for r in range(rows):
+        for c in range(c0, c1):
+            if features[r, c]:
+                last[c - c0] = r
+            near[r, c] = last[c - c0]
+    for c in range(c0, c1):
+        last[c - c0] = -1
+    for r in range(rows - 1, -1, -1):
+        for c in range(c0, c1):
+            if features[r, c]:
+                last[c - c0] = r
+            up = near[r, c]
+            down = last[c - c0]
+            if up < 0 or (down >= 0 and down - r < r - up):
+                near[r, c] = down
+
+
 @njit(cache=True, parallel=True)
 def _columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
-    # First pass for binary features, along the columns: the nearest feature's row in every
-    # cell's column (-1 for none), the one above on a tie, as the lower envelope of parabolas
-    # rooted at the features picks it.  Two sweeps over the rows, a strip of columns at a time,
-    # read the grid in memory order instead of column by column.
+    # The first pass over every strip, strips in parallel.
     rows, cols = features.shape
     near = np.empty((rows, cols), dtype=np.int32)
     for s in prange((cols + _STRIP - 1) // _STRIP):
-        c0 = s * _STRIP
-        c1 = min(c0 + _STRIP, cols)
-        last = np.full(c1 - c0, -1, dtype=np.int64)
-        for r in range(rows):
-            for c in range(c0, c1):
-                if features[r, c]:
-                    last[c - c0] = r
-                near[r, c] = last[c - c0]
-        for c in range(c0, c1):
-            last[c - c0] = -1
-        for r in range(rows - 1, -1, -1):
-            for c in range(c0, c1):
-                if features[r, c]:
-                    last[c - c0] = r
-                up = near[r, c]
-                down = last[c - c0]
-                if up < 0 or (down >= 0 and down - r < r - up):
-                    near[r, c] = down
+        _column_strip(features, near, s)
     return near
 
 
@@ -138,19 +145,43 @@ def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> floa
     return half
 
 
+@njit(cache=True)
+def _row(near: NDArray[np.int32], out: NDArray[np.float64], r: int, box: bool) -> None:
+    # Second pass along row r from the first pass's nearest rows.
+    cols = near.shape[1]
+    f = np.empty(cols)
+    for c in range(cols):
+        f[c] = _column_distance(near, r, c, box)
+    v = np.empty(cols, dtype=np.int64)
+    z = np.empty(cols + 1)
+    _line(f, out[r], v, z, box)
+
+
 @njit(cache=True, parallel=True)
 def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     rows, cols = features.shape
     near = _columns(features)
     out = np.empty((rows, cols))
     for r in prange(rows):
-        f = np.empty(cols)
-        for c in range(cols):
-            f[c] = _column_distance(near, r, c, box)
-        v = np.empty(cols, dtype=np.int64)
-        z = np.empty(cols + 1)
-        _line(f, out[r], v, z, box)
+        _row(near, out, r, box)
     return out
+
+
+@njit(cache=True)
+def _two_pass_serial(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
+    # The same in one thread: for a window, waking the other threads costs more than the work.
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in range((cols + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+    out = np.empty((rows, cols))
+    for r in range(rows):
+        _row(near, out, r, box)
+    return out
+
+
+_SERIAL_CELLS = 1 << 16
+"""Grids up to this many cells are transformed in one thread."""
 
 
 def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -162,7 +193,8 @@ def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     Returns:
         Float array (rows, cols): 0 on True cells, ``inf`` everywhere when there is none.
     """
-    out: NDArray[np.float64] = _two_pass(features, True)
+    kernel = _two_pass_serial if features.size <= _SERIAL_CELLS else _two_pass
+    out: NDArray[np.float64] = kernel(features, True)
     return out
 
 
@@ -175,7 +207,8 @@ def squared_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     Returns:
         Float array (rows, cols); ``inf`` everywhere when there is no True cell.
     """
-    out: NDArray[np.float64] = _two_pass(features, False)
+    kernel = _two_pass_serial if features.size <= _SERIAL_CELLS else _two_pass
+    out: NDArray[np.float64] = kernel(features, False)
     return out
 
 

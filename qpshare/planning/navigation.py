@@ -121,6 +121,7 @@ class NavigationFunction:
         )
         distance.setflags(write=False)
         self._distance = distance
+        self._exact_distance: NDArray[np.float64] | None = distance
         gr, gc = int(goal_cell[0]), int(goal_cell[1])
         if blocked[gr, gc]:
             raise GoalError(
@@ -170,13 +171,21 @@ class NavigationFunction:
     def with_obstacles(self, occupied: NDArray[np.bool_]) -> NavigationFunction:
         """φ with more occupied cells, repaired rather than rebuilt; equal to a rebuild.
 
-        The distance to the squares is recomputed in a window around the new cells (it only
-        falls, and only there can it fall below the growth radius); the cells newly blocked and
-        every reachable cell whose value was computed from them (their upwind shadow,
-        :func:`~qpshare.planning._repair.shadow`) are marched again from the unchanged cells
-        around them, and the cells that can no longer reach the goal get the off-plan penalty.
-        The time is proportional to the shadow, not to the map.  With a clearance cost (which
-        depends on the distance far from the new cells) or the 8-connected metric this rebuilds.
+        Adding squares only lowers the distance to them, and the distance matters to φ only up
+        to ``robot_radius + margin + clearance_distance`` (beyond it a cell is free and its cost
+        is 1), so the distance, the blocked cells and the cost are recomputed in a window of that
+        reach around the new cells, bit for bit what a rebuild gives there.  The cells newly
+        blocked or made dearer, and every reachable cell whose value was computed from them
+        (their upwind shadow, :func:`~qpshare.planning._repair.shadow`), are marched again from
+        the unchanged cells around them, and the cells that can no longer reach the goal get the
+        off-plan penalty.  The time is proportional to the shadow, not to the map.
+
+        The blocked and reachable cells and the cost are a rebuild's; φ on the reachable cells
+        is a rebuild's to within 1e-9 relative (fast marching accepts a lower value only when it
+        is lower by more than 1e-12 relative, so the order cells are marched in moves the last
+        digits).  Off the plan, the values are the nearest reachable value plus a penalty per
+        cell, as in a rebuild, but from the cells that lost the goal outward, with the penalty
+        of the repaired maximum.  The 8-connected metric rebuilds.
 
         Args:
             occupied: Cells to treat as occupied from now on (rows, cols), in addition to the
@@ -196,9 +205,9 @@ class NavigationFunction:
         if not added.any():
             return self
         merged = self._occupied | added
-        if self._weighted or self.metric != "eikonal":
+        weight, reach_d = self._clearance
+        if self.metric != "eikonal":
             grown = OccupancyGrid(merged, resolution=grid.resolution, origin=grid.origin)
-            weight, reach_d = self._clearance
             return NavigationFunction(
                 grown,
                 self._goal,
@@ -210,35 +219,45 @@ class NavigationFunction:
             )
         res = grid.resolution
         grow = self._radius + self._margin
-        k = int(math.ceil(grow / res)) + 1
+        # A cell more than this many cells from every new square is farther from them than
+        # the reach of the cost plus a cell: its blocked state and cost cannot change.
+        k = int(math.ceil((grow + (reach_d if self._weighted else 0.0)) / res)) + 2
         rows, cols = grid.shape
         rr, cc = np.nonzero(added)
         r0, r1 = max(int(rr.min()) - k, 0), min(int(rr.max()) + k + 1, rows)
         c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
-        e0, e1 = max(r0 - k, 0), min(r1 + k, rows)
-        f0, f1 = max(c0 - k, 0), min(c1 + k, cols)
-        window = np.sqrt(_edt.squared_box_edt(np.ascontiguousarray(merged[e0:e1, f0:f1]))) * res
         distance = self._distance.copy()
-        inner = distance[r0:r1, c0:c1]
-        np.minimum(inner, window[r0 - e0 : r1 - e0, c0 - f0 : c1 - f0], out=inner)
         blocked = self._blocked.copy()
-        newly = (inner <= grow + 1e-9 * res) & ~blocked[r0:r1, c0:c1]
-        blocked[r0:r1, c0:c1] |= newly
+        cost = self._cost.copy() if self._weighted else self._cost
+        # The window's own squares lie no nearer than all squares and include every new one,
+        # so the smaller of the old distance and theirs is the new distance.
+        changed = _cost.lower_window(
+            distance[r0:r1, c0:c1],
+            blocked[r0:r1, c0:c1],
+            cost[r0:r1, c0:c1],
+            _edt.squared_box_edt(np.ascontiguousarray(merged[r0:r1, c0:c1])),
+            res,
+            grow + 1e-9 * res,
+            grow,
+            weight if self._weighted else 0.0,
+            reach_d if self._weighted else 1.0,
+        )
         if blocked[self._goal_cell]:
             raise GoalError(f"goal {self._goal} is blocked by the new obstacles")
-        nr, nc = np.nonzero(newly)
-        seeds = (nr + r0) * cols + (nc + c0)
+        w = c1 - c0
+        seeds = (changed // w + r0) * cols + (changed % w + c0)
         t = self._phi.copy()  # in metres: every cost below is scaled by the resolution
         reach = self._reachable.copy()
-        seeds = seeds[reach.reshape(-1)[seeds]].astype(np.int64)
-        shade = _repair.shadow(t, reach, self._cost, seeds, res)
-        redo = np.concatenate([seeds, shade])
         flat_t = t.reshape(-1)
         flat_reach = reach.reshape(-1)
+        goal_index = self._goal_cell[0] * cols + self._goal_cell[1]  # 0 whatever its cost
+        seeds = seeds[flat_reach[seeds] & (seeds != goal_index)].astype(np.int64)
+        shade = _repair.shadow(t, reach, cost, seeds, res)
+        redo = np.concatenate([seeds, shade])
         flat_reach[redo] = False
         flat_t[redo] = np.inf
-        if len(shade):
-            _repair.march(t, reach, blocked, self._cost, shade, res)
+        if len(redo):
+            _repair.march(t, reach, blocked, cost, redo, res)
         done = np.isfinite(flat_t[redo])
         lost = redo[~done]
         flat_reach[redo] = done
@@ -249,7 +268,9 @@ class NavigationFunction:
         out._occupied = merged
         distance.setflags(write=False)
         out._distance = distance
+        out._exact_distance = None
         out._blocked = blocked
+        out._cost = cost
         out._reachable = reach
         t.setflags(write=False)
         out._phi = t
@@ -272,8 +293,16 @@ class NavigationFunction:
 
     @property
     def distance(self) -> NDArray[np.float64]:
-        """Distance from every cell centre to the nearest occupied square [m]; read-only."""
-        return self._distance
+        """Distance from every cell centre to the nearest occupied square [m]; read-only.
+
+        After :meth:`with_obstacles` the distance kept for planning is exact only where it
+        matters to φ, so the exact one is computed here on first use.
+        """
+        if self._exact_distance is None:
+            exact = np.sqrt(_edt.squared_box_edt(self._occupied)) * self._grid.resolution
+            exact.setflags(write=False)
+            self._exact_distance = exact
+        return self._exact_distance
 
     @property
     def values(self) -> NDArray[np.float64]:
