@@ -21,7 +21,7 @@ from scipy.sparse import csgraph
 from qpshare.apps.bench.cases import random_rect_grid
 from qpshare.apps.bench.timing import time_call
 from qpshare.errors import GoalError
-from qpshare.planning import _edt, _repair, _wavefront
+from qpshare.planning import _cost, _edt, _repair, _wavefront
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.planning.mapfile import load_map
 from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
@@ -37,6 +37,7 @@ class ReplanBenchmark:
 
     map_name: str
     cells: int
+    clearance_weight: float
     repair_times: list[float]
     rebuild_times: list[float]
     scipy_times: list[float]
@@ -45,9 +46,14 @@ class ReplanBenchmark:
     def report(self) -> str:
         """A few lines for the terminal."""
         med = statistics.median
+        cost = (
+            f"clearance cost weight {self.clearance_weight:g}"
+            if self.clearance_weight > 0.0
+            else "no clearance cost"
+        )
         return (
             f"replanning after one new obstacle on the plan, {self.map_name} "
-            f"({self.cells / 1e6:.2f} Mcells), {len(self.repair_times)} changes\n"
+            f"({self.cells / 1e6:.2f} Mcells), {cost}, {len(self.repair_times)} changes\n"
             f"  repair (with_obstacles)   : median {med(self.repair_times) * 1e3:.1f} ms, "
             f"max {max(self.repair_times) * 1e3:.1f} ms (target <= 30 ms)\n"
             f"  full rebuild              : median {med(self.rebuild_times) * 1e3:.1f} ms\n"
@@ -69,6 +75,8 @@ def bench_replan(
     obstacle_radius: float = 0.3,
     ahead: float = 3.0,
     seed: int = 0,
+    clearance_weight: float = 0.0,
+    clearance_distance: float = 0.8,
 ) -> ReplanBenchmark:
     """Time the repair of φ after one new obstacle near the plan against rebuilding it.
 
@@ -78,6 +86,8 @@ def bench_replan(
         obstacle_radius: Radius of the new obstacle [m].
         ahead: Distance along the plan from the start at which it appears [m].
         seed: Seed of the pairs.
+        clearance_weight: Clearance cost of φ (the scenarios use 2); 0 for the path length.
+        clearance_distance: Clearance at which the cost vanishes [m].
 
     Returns:
         The measured times.
@@ -95,7 +105,13 @@ def bench_replan(
         a, b = grid.cell_to_world(free[rng.integers(len(free), size=2)])
         if np.hypot(*(a - b)) < 3.0 * ahead:
             continue
-        nav = NavigationFunction(grid, b, robot_radius=radius, margin=DEFAULT_MARGIN)
+        kw = {
+            "robot_radius": radius,
+            "margin": DEFAULT_MARGIN,
+            "clearance_weight": clearance_weight,
+            "clearance_distance": clearance_distance,
+        }
+        nav = NavigationFunction(grid, b, **kw)  # type: ignore[arg-type]
         if not nav.is_reachable(a):
             continue
         route = nav.descend(a, max_steps=400_000)
@@ -106,13 +122,13 @@ def bench_replan(
         cell = grid.world_to_cell(route[k])
         occ = _disc(grid.shape, cell, obstacle_radius / grid.resolution)
         try:
-            times = _one_change(grid, nav, b, occ, radius)
+            times = _one_change(grid, nav, b, occ, kw)
         except GoalError:  # the obstacle blocks the goal itself
             continue
         for store, value in zip((repair, rebuild, scipy_t, shadow), times, strict=True):
             store.append(value)  # type: ignore[attr-defined]
     return ReplanBenchmark(
-        map_name, grid.shape[0] * grid.shape[1], repair, rebuild, scipy_t, shadow
+        map_name, grid.shape[0] * grid.shape[1], clearance_weight, repair, rebuild, scipy_t, shadow
     )
 
 
@@ -121,7 +137,7 @@ def _one_change(
     nav: NavigationFunction,
     goal: np.ndarray,
     occ: np.ndarray,
-    radius: float,
+    kw: dict[str, float],
 ) -> tuple[float, float, float, int]:
     """(repair, rebuild, scipy) times [s] and the number of values the repair changed."""
     out = nav.with_obstacles(occ)
@@ -131,15 +147,18 @@ def _one_change(
     )
     rebuild = min(
         time_call(
-            lambda: NavigationFunction(changed, goal, robot_radius=radius, margin=DEFAULT_MARGIN),
+            lambda: NavigationFunction(changed, goal, **kw),  # type: ignore[arg-type]
             2,
         )
     )
     goal_cell = grid.world_to_cell(goal)
     source = int(goal_cell[0] * grid.shape[1] + goal_cell[1])
     blocked = out.blocked
+    cost = out._cost if kw["clearance_weight"] > 0.0 else None
     scipy = min(
-        time_call(lambda: csgraph.dijkstra(grid_graph(blocked), directed=False, indices=source), 1)
+        time_call(
+            lambda: csgraph.dijkstra(grid_graph(blocked, cost), directed=False, indices=source), 1
+        )
     )
     return repair, rebuild, scipy, int(np.count_nonzero(out.values != nav.values))
 
@@ -160,8 +179,9 @@ def bench_build_parts(size: int = 2000, seed: int = 0) -> dict[str, float]:
     """Median times [s] of the parts of a build, old and new, on the same grid in the same run.
 
     ``edt_centres`` and ``penalty_dijkstra`` are what a build used before the planner geometry
-    change; ``edt_boxes`` and ``penalty_feature_transform`` what it uses now; ``eikonal`` is
-    common to both.
+    change, ``penalty_feature_transform`` the full transform the penalty replaced; a build now
+    runs ``edt_boxes``, ``geometry_clearance_cost`` (distance, blocked cells and cost in one
+    pass), ``eikonal`` and ``penalty_runs`` (the penalty over the runs of cells off the plan).
     """
     rng = np.random.default_rng(seed)
     grid = random_rect_grid(size, rng)
@@ -188,12 +208,15 @@ def bench_build_parts(size: int = 2000, seed: int = 0) -> dict[str, float]:
     def dijkstra() -> None:
         _wavefront.dijkstra(outside, penalty, phi.copy(), frontier, True)
 
+    sq = _edt.squared_box_edt(blocked)
     parts: dict[str, Callable[[], object]] = {
         "edt_centres": lambda: _edt.squared_edt(blocked),
         "edt_boxes": lambda: _edt.squared_box_edt(blocked),
+        "geometry_clearance_cost": lambda: _cost.geometry(sq.copy(), 0.05, 0.37, 0.37, 2.0, 0.8),
         "eikonal": march,
         "penalty_dijkstra": dijkstra,
         "penalty_feature_transform": lambda: _edt.nearest_feature(reach),
+        "penalty_runs": lambda: _edt.extend_from_nearest(reach, phi.copy(), 1e4),
     }
     out = {}
     for name, fn in parts.items():
@@ -207,6 +230,7 @@ def report() -> str:
     times = bench_build()
     lines = [
         bench_replan().report(),
+        bench_replan(clearance_weight=2.0).report(),
         f"full build at 2000 x 2000: median {statistics.median(times):.3f} s (target <= 0.25 s)",
     ]
     lines += [
