@@ -330,6 +330,80 @@ def eikonal(
     # A uniform cost (no clearance term) is read from a register, not from a padded copy.
     uniform = lo == hi
     state, cst, flat, flat2, src = _padded_eikonal(passable, cost, dist, sources, uniform)
+    _march(state, cst, flat, src, lo, hi, pc)
+    dist[:, :] = flat2[1:-1, 1:-1]
+
+
+@njit(cache=True)
+def eikonal_from_goal(
+    blocked: NDArray[np.bool_], cost: NDArray[np.float64], goal_row: int, goal_col: int
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], float]:
+    """:func:`eikonal` from one goal cell at 0 over the cells not blocked, for a full build.
+
+    The same values bit for bit, without a passable mask, an input array or a pass for the
+    cost range, and with the reachable cells and the largest value read off in the final copy.
+
+    Args:
+        blocked: Boolean array (rows, cols) of cells that may not be entered.
+        cost: Positive cost per cell length (rows, cols).
+        goal_row: Row of the goal cell.
+        goal_col: Column of the goal cell.
+
+    Returns:
+        (arrival times (rows, cols) [cells], ``inf`` where the goal cannot be reached; the
+        reachable cells; the largest arrival time, 0 when only the goal is reachable).
+    """
+    rows, cols = blocked.shape
+    pc = cols + 2
+    n = (rows + 2) * pc
+    state2 = np.zeros((rows + 2, pc), dtype=np.uint8)
+    flat2 = np.full((rows + 2, pc), np.inf)
+    lo = np.inf
+    hi = 0.0
+    for r in range(rows):
+        for c in range(cols):
+            if not blocked[r, c]:
+                state2[r + 1, c + 1] = _DIRTY
+                lo = min(lo, cost[r, c])
+                hi = max(hi, cost[r, c])
+    lo = min(lo, cost[goal_row, goal_col])
+    hi = max(hi, cost[goal_row, goal_col])
+    uniform = lo == hi
+    if uniform:
+        cst = np.empty(1)
+    else:
+        cst2 = np.ones((rows + 2, pc))
+        cst2[1:-1, 1:-1] = cost
+        cst = cst2.reshape(n)
+    flat2[goal_row + 1, goal_col + 1] = 0.0
+    src = np.array([(goal_row + 1) * pc + goal_col + 1], dtype=np.int64)
+    _march(state2.reshape(n), cst, flat2.reshape(n), src, lo, hi, pc)
+    phi = np.empty((rows, cols))
+    reach = np.empty((rows, cols), dtype=np.bool_)
+    top = 0.0
+    for r in range(rows):
+        for c in range(cols):
+            t = flat2[r + 1, c + 1]
+            phi[r, c] = t
+            ok = math.isfinite(t)
+            reach[r, c] = ok
+            if ok and t > top:
+                top = t
+    return phi, reach, top
+
+
+@njit(cache=True)
+def _march(
+    state: NDArray[np.uint8],
+    cst: NDArray[np.float64],
+    flat: NDArray[np.float64],
+    src: NDArray[np.int64],
+    lo: float,
+    hi: float,
+    pc: int,
+) -> None:
+    # The marching of :func:`eikonal` on the padded flat arrays.
+    uniform = lo == hi
     n = flat.shape[0]
     width = lo / _SQRT2
     inv_width = 1.0 / width
@@ -390,4 +464,3 @@ def eikonal(
         count[slot] = 0
         fullest = count.max()
         k += 1
-    dist[:, :] = flat2[1:-1, 1:-1]

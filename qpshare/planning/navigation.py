@@ -132,19 +132,21 @@ class NavigationFunction:
         self._goal_cell = (gr, gc)
 
         _rows, cols = grid.shape
-        phi = np.full(grid.shape, np.inf)
-        phi[gr, gc] = 0.0
-        source = np.array([gr * cols + gc], dtype=np.int64)
+        reach: NDArray[np.bool_]
         if metric == "eikonal":
-            _wavefront.eikonal(~blocked, cost, phi, source)
+            phi, reach, top = _wavefront.eikonal_from_goal(blocked, cost, gr, gc)
         else:
+            phi = np.full(grid.shape, np.inf)
+            phi[gr, gc] = 0.0
+            source = np.array([gr * cols + gc], dtype=np.int64)
             _wavefront.dijkstra(~blocked, cost, phi, source, False)
+            reach = np.isfinite(phi)
+            top = float(np.max(phi, where=reach, initial=0.0))
         self.metric = metric
         self._clearance = (float(clearance_weight), float(clearance_distance))
         self._cost = cost
-        reach: NDArray[np.bool_] = np.isfinite(phi)
         self._reachable = reach
-        self._phi_max = float(np.max(phi, where=reach, initial=0.0)) * res
+        self._phi_max = top * res
 
         # Cells off the plan: the value of the nearest reachable cell plus a penalty per cell of
         # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
