@@ -23,7 +23,59 @@ def _cost_of(distance: float, grow: float, weight: float, reach: float) -> float
     return 1.0 + weight * min(max(1.0 - clearance / reach, 0.0), 1.0)
 
 
+@njit(cache=True)
+def _geometry_row(
+    squared: NDArray[np.float64],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    r: int,
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+) -> None:
+    for c in range(squared.shape[1]):
+        d = math.sqrt(squared[r, c]) * resolution
+        squared[r, c] = d
+        blocked[r, c] = d <= threshold
+        cost[r, c] = _cost_of(d, grow, weight, reach) if weight > 0.0 else 1.0
+
+
 @njit(cache=True, parallel=True)
+def _geometry_parallel(
+    squared: NDArray[np.float64],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+) -> None:
+    for r in prange(squared.shape[0]):
+        _geometry_row(squared, blocked, cost, r, resolution, threshold, grow, weight, reach)
+
+
+@njit(cache=True)
+def _geometry_serial(
+    squared: NDArray[np.float64],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+) -> None:
+    for r in range(squared.shape[0]):
+        _geometry_row(squared, blocked, cost, r, resolution, threshold, grow, weight, reach)
+
+
+_SERIAL_CELLS = 1 << 16
+"""Grids up to this many cells are done in one thread: waking the other costs more."""
+
+
 def geometry(
     squared: NDArray[np.float64],
     resolution: float,
@@ -46,31 +98,11 @@ def geometry(
     Returns:
         (distance [m], blocked, cost), each (rows, cols).
     """
-    rows, cols = squared.shape
-    blocked = np.empty((rows, cols), dtype=np.bool_)
-    cost = np.empty((rows, cols))
-    for r in prange(rows):
-        for c in range(cols):
-            d = math.sqrt(squared[r, c]) * resolution
-            squared[r, c] = d
-            blocked[r, c] = d <= threshold
-            cost[r, c] = _cost_of(d, grow, weight, reach) if weight > 0.0 else 1.0
+    blocked = np.empty(squared.shape, dtype=np.bool_)
+    cost = np.empty(squared.shape)
+    kernel = _geometry_serial if squared.size <= _SERIAL_CELLS else _geometry_parallel
+    kernel(squared, blocked, cost, resolution, threshold, grow, weight, reach)
     return squared, blocked, cost
-
-
-@njit(cache=True)
-def window_cost(
-    distance: NDArray[np.float64],
-    cost: NDArray[np.float64],
-    grow: float,
-    weight: float,
-    reach: float,
-) -> None:
-    """Write the cost per metre of every cell of a window from its distance [m], in place."""
-    rows, cols = distance.shape
-    for r in range(rows):
-        for c in range(cols):
-            cost[r, c] = _cost_of(distance[r, c], grow, weight, reach)
 
 
 @njit(cache=True)

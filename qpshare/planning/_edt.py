@@ -293,7 +293,64 @@ def _envelope_between(
     return k
 
 
+@njit(cache=True)
+def _extend_row(
+    features: NDArray[np.bool_],
+    near: NDArray[np.int32],
+    values: NDArray[np.float64],
+    penalty: float,
+    r: int,
+) -> None:
+    # Row r of :func:`extend_from_nearest`, run by run.
+    cols = features.shape[1]
+    if features[r].all():
+        return
+    f = np.empty(cols)
+    v = np.empty(cols, dtype=np.int64)
+    z = np.empty(cols + 1)
+    start = 0
+    while start < cols:
+        if features[r, start]:
+            start += 1
+            continue
+        end = start
+        while end < cols and not features[r, end]:
+            end += 1
+        lo = max(start - 1, 0)
+        hi = min(end, cols - 1)
+        for c in range(lo, hi + 1):
+            f[c] = _column_distance(near, r, c, False)
+        top = _envelope_between(f, lo, hi, v, z)
+        j = 0
+        for c in range(start, end):
+            while j < top and z[j + 1] < c:
+                j += 1
+            p = v[j]
+            values[r, c] = values[near[r, p], p] + penalty * math.sqrt((c - p) * (c - p) + f[p])
+        start = end
+
+
 @njit(cache=True, parallel=True)
+def _extend_parallel(
+    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+) -> None:
+    near = _columns(features)
+    for r in prange(features.shape[0]):
+        _extend_row(features, near, values, penalty, r)
+
+
+@njit(cache=True)
+def _extend_serial(
+    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+) -> None:
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in range((cols + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+    for r in range(rows):
+        _extend_row(features, near, values, penalty, r)
+
+
 def extend_from_nearest(
     features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
 ) -> None:
@@ -310,31 +367,5 @@ def extend_from_nearest(
         values: Array (rows, cols), read at the True cells and written at the others.
         penalty: Value per cell of distance to the nearest True cell.
     """
-    rows, cols = features.shape
-    near = _columns(features)
-    for r in prange(rows):
-        if features[r].all():
-            continue
-        f = np.empty(cols)
-        v = np.empty(cols, dtype=np.int64)
-        z = np.empty(cols + 1)
-        start = 0
-        while start < cols:
-            if features[r, start]:
-                start += 1
-                continue
-            end = start
-            while end < cols and not features[r, end]:
-                end += 1
-            lo = max(start - 1, 0)
-            hi = min(end, cols - 1)
-            for c in range(lo, hi + 1):
-                f[c] = _column_distance(near, r, c, False)
-            top = _envelope_between(f, lo, hi, v, z)
-            j = 0
-            for c in range(start, end):
-                while j < top and z[j + 1] < c:
-                    j += 1
-                p = v[j]
-                values[r, c] = values[near[r, p], p] + penalty * math.sqrt((c - p) * (c - p) + f[p])
-            start = end
+    kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
+    kernel(features, values, penalty)
