@@ -92,33 +92,40 @@ _STRIP = 64
 """Columns one thread sweeps together in the first pass (rows are contiguous in memory)."""
 
 
+@njit(cache=True)
+def _column_strip(features: NDArray[np.bool_], near: NDArray[np.int32], s: int) -> None:
+    # First pass for binary features, along the columns of strip s: the nearest feature's row in
+    # every cell's column (-1 for none), the one above on a tie, as the lower envelope of
+    # parabolas rooted at the features picks it.  Two sweeps over the rows, a strip of columns
+    # at a time, read the grid in memory order instead of column by column.
+    rows, cols = features.shape
+    c0 = s * _STRIP
+    c1 = min(c0 + _STRIP, cols)
+    last = np.full(c1 - c0, -1, dtype=np.int64)
+    for r in range(rows):
+        for c in range(c0, c1):
+            if features[r, c]:
+                last[c - c0] = r
+            near[r, c] = last[c - c0]
+    for c in range(c0, c1):
+        last[c - c0] = -1
+    for r in range(rows - 1, -1, -1):
+        for c in range(c0, c1):
+            if features[r, c]:
+                last[c - c0] = r
+            up = near[r, c]
+            down = last[c - c0]
+            if up < 0 or (down >= 0 and down - r < r - up):
+                near[r, c] = down
+
+
 @njit(cache=True, parallel=True)
 def _columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
-    # First pass for binary features, along the columns: the nearest feature's row in every
-    # cell's column (-1 for none), the one above on a tie, as the lower envelope of parabolas
-    # rooted at the features picks it.  Two sweeps over the rows, a strip of columns at a time,
-    # read the grid in memory order instead of column by column.
+    # The first pass over every strip, strips in parallel.
     rows, cols = features.shape
     near = np.empty((rows, cols), dtype=np.int32)
     for s in prange((cols + _STRIP - 1) // _STRIP):
-        c0 = s * _STRIP
-        c1 = min(c0 + _STRIP, cols)
-        last = np.full(c1 - c0, -1, dtype=np.int64)
-        for r in range(rows):
-            for c in range(c0, c1):
-                if features[r, c]:
-                    last[c - c0] = r
-                near[r, c] = last[c - c0]
-        for c in range(c0, c1):
-            last[c - c0] = -1
-        for r in range(rows - 1, -1, -1):
-            for c in range(c0, c1):
-                if features[r, c]:
-                    last[c - c0] = r
-                up = near[r, c]
-                down = last[c - c0]
-                if up < 0 or (down >= 0 and down - r < r - up):
-                    near[r, c] = down
+        _column_strip(features, near, s)
     return near
 
 
@@ -138,19 +145,43 @@ def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> floa
     return half
 
 
+@njit(cache=True)
+def _row(near: NDArray[np.int32], out: NDArray[np.float64], r: int, box: bool) -> None:
+    # Second pass along row r from the first pass's nearest rows.
+    cols = near.shape[1]
+    f = np.empty(cols)
+    for c in range(cols):
+        f[c] = _column_distance(near, r, c, box)
+    v = np.empty(cols, dtype=np.int64)
+    z = np.empty(cols + 1)
+    _line(f, out[r], v, z, box)
+
+
 @njit(cache=True, parallel=True)
 def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     rows, cols = features.shape
     near = _columns(features)
     out = np.empty((rows, cols))
     for r in prange(rows):
-        f = np.empty(cols)
-        for c in range(cols):
-            f[c] = _column_distance(near, r, c, box)
-        v = np.empty(cols, dtype=np.int64)
-        z = np.empty(cols + 1)
-        _line(f, out[r], v, z, box)
+        _row(near, out, r, box)
     return out
+
+
+@njit(cache=True)
+def _two_pass_serial(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
+    # The same in one thread: for a window, waking the other threads costs more than the work.
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in range((cols + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+    out = np.empty((rows, cols))
+    for r in range(rows):
+        _row(near, out, r, box)
+    return out
+
+
+_SERIAL_CELLS = 1 << 16
+"""Grids up to this many cells are transformed in one thread."""
 
 
 def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -162,7 +193,8 @@ def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     Returns:
         Float array (rows, cols): 0 on True cells, ``inf`` everywhere when there is none.
     """
-    out: NDArray[np.float64] = _two_pass(features, True)
+    kernel = _two_pass_serial if features.size <= _SERIAL_CELLS else _two_pass
+    out: NDArray[np.float64] = kernel(features, True)
     return out
 
 
@@ -175,7 +207,8 @@ def squared_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
     Returns:
         Float array (rows, cols); ``inf`` everywhere when there is no True cell.
     """
-    out: NDArray[np.float64] = _two_pass(features, False)
+    kernel = _two_pass_serial if features.size <= _SERIAL_CELLS else _two_pass
+    out: NDArray[np.float64] = kernel(features, False)
     return out
 
 
@@ -231,34 +264,108 @@ def nearest_feature(features: NDArray[np.bool_]) -> tuple[NDArray[np.float64], N
     return out, index
 
 
+@njit(cache=True)
+def _envelope_between(
+    f: NDArray[np.float64], lo: int, hi: int, v: NDArray[np.int64], z: NDArray[np.float64]
+) -> int:
+    # :func:`_envelope` of the parabolas rooted at lo..hi (inclusive), indices kept absolute so
+    # that every intersection is computed as over the whole line.
+    k = -1
+    for q in range(lo, hi + 1):
+        if not math.isfinite(f[q]):
+            continue
+        fq = f[q] + q * q
+        while k >= 0:
+            p = v[k]
+            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+            if s <= z[k]:
+                k -= 1
+            else:
+                break
+        k += 1
+        v[k] = q
+        if k == 0:
+            z[k] = -np.inf
+        else:
+            p = v[k - 1]
+            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        z[k + 1] = np.inf
+    return k
+
+
+@njit(cache=True)
+def _extend_row(
+    features: NDArray[np.bool_],
+    near: NDArray[np.int32],
+    values: NDArray[np.float64],
+    penalty: float,
+    r: int,
+) -> None:
+    # Row r of :func:`extend_from_nearest`, run by run.
+    cols = features.shape[1]
+    if features[r].all():
+        return
+    f = np.empty(cols)
+    v = np.empty(cols, dtype=np.int64)
+    z = np.empty(cols + 1)
+    start = 0
+    while start < cols:
+        if features[r, start]:
+            start += 1
+            continue
+        end = start
+        while end < cols and not features[r, end]:
+            end += 1
+        lo = max(start - 1, 0)
+        hi = min(end, cols - 1)
+        for c in range(lo, hi + 1):
+            f[c] = _column_distance(near, r, c, False)
+        top = _envelope_between(f, lo, hi, v, z)
+        j = 0
+        for c in range(start, end):
+            while j < top and z[j + 1] < c:
+                j += 1
+            p = v[j]
+            values[r, c] = values[near[r, p], p] + penalty * math.sqrt((c - p) * (c - p) + f[p])
+        start = end
+
+
 @njit(cache=True, parallel=True)
+def _extend_parallel(
+    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+) -> None:
+    near = _columns(features)
+    for r in prange(features.shape[0]):
+        _extend_row(features, near, values, penalty, r)
+
+
+@njit(cache=True)
+def _extend_serial(
+    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+) -> None:
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in range((cols + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+    for r in range(rows):
+        _extend_row(features, near, values, penalty, r)
+
+
 def extend_from_nearest(
     features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
 ) -> None:
     """Give every other cell its nearest True cell's value plus ``penalty`` per cell, in place.
 
     The same as ``values[~f] = values.flat[i[~f]] + penalty * sqrt(sq[~f])`` with ``sq, i`` from
-    :func:`nearest_feature`, bit for bit, without its two full-size arrays.
+    :func:`nearest_feature`, bit for bit, without its two full-size arrays.  Along a row, a run
+    of other cells is bounded by True cells (at distance 0), whose parabolas lie below every
+    parabola beyond them over the run and are never removed from the lower envelope, so the
+    envelope over the run and its two bounds alone picks the same cell at the same distance.
 
     Args:
         features: Boolean array (rows, cols) with at least one True cell.
         values: Array (rows, cols), read at the True cells and written at the others.
         penalty: Value per cell of distance to the nearest True cell.
     """
-    rows, cols = features.shape
-    near = _columns(features)
-    for r in prange(rows):
-        if features[r].all():
-            continue
-        f = np.empty(cols)
-        for c in range(cols):
-            f[c] = _column_distance(near, r, c, False)
-        v = np.empty(cols, dtype=np.int64)
-        z = np.empty(cols + 1)
-        sq = np.empty(cols)
-        col = np.empty(cols, dtype=np.int64)
-        _nearest_1d(f, sq, col, v, z)
-        for c in range(cols):
-            if not features[r, c]:
-                p = col[c]
-                values[r, c] = values[near[r, p], p] + penalty * math.sqrt(sq[c])
+    kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
+    kernel(features, values, penalty)
