@@ -195,15 +195,23 @@ def _chunk(tasks: list[tuple[str, str, int, str]]) -> list[dict[str, Any]]:
 
 
 def tasks(
-    names: list[str], episodes: int, strides: dict[str, int], done: set[tuple[int, str]]
+    names: list[str],
+    episodes: int,
+    strides: dict[str, int],
+    done: set[tuple[int, str]],
+    first: int = 0,
+    only: frozenset[str] = frozenset(),
 ) -> list[tuple[str, str, int, str]]:
-    """Every (scenario, user, seed, arm) still to run, seeds in order.
+    """Every (scenario, user, seed, arm) still to run, seeds ``first`` .. ``first + episodes − 1``.
 
-    ``strides`` gives each arm's seed stride (``qp`` runs every seed; 0 leaves an arm out).
+    ``strides`` gives each arm's seed stride (``qp`` runs every seed; 0 leaves an arm out);
+    ``only``, when not empty, keeps the seeds of those scenarios (their assignment unchanged).
     """
     out = []
-    for seed in range(episodes):
+    for seed in range(first, first + episodes):
         name, user = assignment(seed, names)
+        if only and name not in only:
+            continue
         for arm in ARMS:
             stride = strides.get(arm, 1)
             if stride <= 0 or seed % stride:
@@ -239,6 +247,8 @@ def run(
     budget: float,
     store: Path,
     chunk: int = 4,
+    first: int = 0,
+    only: frozenset[str] = frozenset(),
 ) -> tuple[list[dict[str, Any]], float]:
     """Run what is not yet in ``store`` until done or ``budget`` seconds of wall time are spent.
 
@@ -247,7 +257,7 @@ def run(
     """
     records = read_records(store)
     done = {(int(r["seed"]), str(r["arm"])) for r in records}
-    todo = tasks(names, episodes, strides, done)
+    todo = tasks(names, episodes, strides, done, first, only)
     t0 = time.perf_counter()
     store.parent.mkdir(parents=True, exist_ok=True)
     with store.open("a") as out:
@@ -415,6 +425,8 @@ def main() -> list[Path]:
     """Run and write the results and the figure."""
     p = parser(__doc__ or "")
     p.add_argument("--episodes", type=int, default=15000, help="qp episodes (seeds 0..N-1)")
+    p.add_argument("--first-seed", type=int, default=0, help="first seed (seeds F..F+N-1)")
+    p.add_argument("--only", nargs="*", default=[], help="run only the seeds of these scenarios")
     p.add_argument("--passthrough-every", type=int, default=5, help="pass-through seed stride")
     p.add_argument(
         "--untracked-every", type=int, default=7, help="seed stride of qp without the tracker"
@@ -447,7 +459,16 @@ def main() -> list[Path]:
     episodes, workers = (8, 1) if args.quick else (args.episodes, args.workers)
     strides = {"qp": 1, "passthrough": args.passthrough_every, "qp-untracked": args.untracked_every}
     try:
-        records, wall = run(names, episodes, strides, workers, args.budget, store)
+        records, wall = run(
+            names,
+            episodes,
+            strides,
+            workers,
+            args.budget,
+            store,
+            first=args.first_seed,
+            only=frozenset(args.only),
+        )
     except QPShareError as exc:
         raise SystemExit(str(exc)) from exc
     res = summarise(records, names, strides, wall)

@@ -48,7 +48,7 @@ def _noisy(
 
 
 def test_a_point_moving_at_a_known_velocity_is_predicted_on_its_way() -> None:
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, hold=False)
     q = np.zeros(2)
     v = np.array([-1.0, 0.2])
     start = np.array([3.0, 0.0])
@@ -61,7 +61,7 @@ def test_a_point_moving_at_a_known_velocity_is_predicted_on_its_way() -> None:
 
 
 def test_no_velocity_before_half_the_baseline() -> None:
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, hold=False)
     q = np.zeros(2)
     for k in range(3):  # 0.1 s of history < baseline / 2 = 0.125 s
         out = tracker.update([[2.0 - k * DT, 0.0]], q, k * DT, RADIUS)
@@ -72,7 +72,7 @@ def test_no_velocity_before_half_the_baseline() -> None:
 
 
 def test_near_the_disc_the_prediction_stops_at_its_edge() -> None:
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, hold=False)
     q = np.array([1.0, 1.0])
     for k in range(6):
         out = tracker.update([[1.8 - 1.2 * k * DT, 1.0]], q, k * DT, RADIUS)
@@ -82,9 +82,9 @@ def test_near_the_disc_the_prediction_stops_at_its_edge() -> None:
     assert np.all(out[:, 0] <= p + 1e-12) and np.all(out[:, 0] >= 1.0 + RADIUS - 1e-12)
 
 
-@pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-0.4, 0.0)])
+@pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.0, -1.0), (-0.15, 0.0)])
 def test_receding_passing_and_slow_points_give_nothing(v: tuple[float, float]) -> None:
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, hold=False)
     q = np.zeros(2)
     start = np.array([2.0, 0.0])
     outs = [tracker.update([start + np.array(v) * k * DT], q, k * DT, RADIUS) for k in range(10)]
@@ -92,10 +92,51 @@ def test_receding_passing_and_slow_points_give_nothing(v: tuple[float, float]) -
     np.testing.assert_allclose(tracker.velocities, [v], atol=1e-12)  # measured, not predicted
 
 
+@pytest.mark.parametrize("speed", [0.25, 0.4])
+def test_a_body_slower_than_a_walker_but_above_the_noise_floor_is_predicted(speed: float) -> None:
+    """A slow body (a scripted 0.4 m/s obstacle, a shuffling person) is not left to the rows."""
+    tracker = MotionTracker(support=1, turns=False, hold=False)
+    q = np.zeros(2)
+    v = np.array([-speed, 0.0])
+    start = np.array([1.5, 0.0])
+    for k in range(6):
+        out = tracker.update([start + v * k * DT], q, k * DT, RADIUS)
+    p = start + v * 5 * DT
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    np.testing.assert_allclose(out, p + v * (tracker.horizon * steps)[:, None], atol=1e-12)
+
+
+def test_a_prediction_is_held_until_its_time_when_the_body_goes_unseen() -> None:
+    """Each predicted point stays until t + s·τ, the time it is for; then it goes."""
+    tracker = MotionTracker(support=1, turns=False)
+    q = np.zeros(2)
+    v = np.array([-1.0, 0.0])
+    start = np.array([3.0, 0.0])
+    for k in range(6):
+        made = tracker.update([start + v * k * DT], q, k * DT, RADIUS)
+    t5 = 5 * DT
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    last = start + v * t5 + v * (tracker.horizon * steps)[:, None]  # tick 5's own prediction
+    np.testing.assert_allclose(made[: tracker.samples], last, atol=1e-12)
+    for k in range(6, 40):  # the body is seen no more (it went into the blind sector)
+        t = k * DT
+        out = tracker.update(np.zeros((0, 2)), q, t, RADIUS)
+        # what is left of tick 5's prediction: the points for a time not yet past
+        keep = t5 + tracker.horizon * steps >= t - 1e-9
+        got = {tuple(np.round(p, 9)) for p in out}
+        assert {tuple(np.round(p, 9)) for p in last[keep]} <= got
+        # and of every earlier tick j its points with t_j + s·τ >= t, nothing else
+        expected = sum(
+            int(np.sum(j * DT + tracker.horizon * steps >= t - 1e-9)) for j in range(3, 6)
+        )
+        assert len(out) == expected, (k, len(out), expected)
+    assert len(out) == 0
+
+
 @pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.6, -0.6)])
 def test_a_body_moving_any_way_may_turn_toward_the_chair(v: tuple[float, float]) -> None:
     """With ``turns``, points on the straight way to q at the body's speed, for τ."""
-    tracker = MotionTracker(support=1)
+    tracker = MotionTracker(support=1, hold=False)
     q = np.zeros(2)
     start = np.array([2.0, 0.0])
     for k in range(6):
@@ -124,7 +165,7 @@ def test_a_static_wall_under_range_noise_from_a_moving_chair_gives_nothing() -> 
         out = tracker.update(_noisy(hits, q, rng), q, k * DT, RADIUS)
         assert len(out) == 0, f"tick {k}"
         speeds.append(np.nanmax(np.hypot(*tracker.velocities.T)) if k > 5 else 0.0)
-    assert max(speeds) < tracker.min_speed / 2
+    assert max(speeds) < tracker.min_speed  # the noise floor lies below the threshold
 
 
 def test_a_translating_circle_is_seen_to_close_and_a_still_one_is_not() -> None:
@@ -152,7 +193,7 @@ def test_a_translating_circle_is_seen_to_close_and_a_still_one_is_not() -> None:
 
 def test_a_body_walking_past_a_still_one_keeps_its_own_velocity() -> None:
     rng = np.random.default_rng(3)
-    tracker = MotionTracker(turns=False)
+    tracker = MotionTracker(turns=False, hold=False)
     q = np.zeros(2)
     for k in range(12):
         t = k * DT
@@ -166,7 +207,7 @@ def test_a_body_walking_past_a_still_one_keeps_its_own_velocity() -> None:
 
 def test_a_segment_moving_across_itself_shows_only_that_motion() -> None:
     """Of a rigid segment only the motion across it is observable: v_est = (v·n) n."""
-    tracker = MotionTracker(turns=False)
+    tracker = MotionTracker(turns=False, hold=False)
     q = np.zeros(2)
     v = np.array([-1.0, 0.2])
     segment = np.stack([np.full(11, 2.0), np.linspace(-0.1, 0.1, 11)], axis=1)  # along y
@@ -185,7 +226,7 @@ def test_a_lone_return_is_not_a_body() -> None:
 
 
 def test_time_going_back_starts_again_and_memory_is_bounded() -> None:
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, hold=False)
     q = np.zeros(2)
     for k in range(500):
         tracker.update([[2.0, 0.01 * k]], q, k * DT, RADIUS)
@@ -206,7 +247,7 @@ def test_bad_parameters_name_themselves(kwargs: dict[str, float]) -> None:
 
 
 def test_bad_inputs_raise_and_value_faults_give_nothing() -> None:
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, hold=False)
     with pytest.raises(InputError, match="points"):
         tracker.update(np.zeros((4, 3)), np.zeros(2), 0.0, RADIUS)  # never re-paired
     with pytest.raises(InputError, match="q"):

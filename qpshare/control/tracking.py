@@ -24,14 +24,23 @@ The estimate, for each current return p (world frame, within ``reach`` of q):
    within ``cluster`` of p (at least ``support`` of them with a velocity), so that one wrong
    association at an occlusion edge, or a lone return, does not count.
 4. A return counts as approaching when that velocity, clipped to ``max_speed``, closes on q at
-   more than ``min_speed``.  Over a 0.25 s baseline the range noise of a laser (σ = 1 cm) gives a
-   static wall a speed of about 0.06 m/s per point and less after the median: a wall under noise
-   gives no prediction.  Slower bodies (below ``min_speed``) are left to the rows, which then
-   still have the chair's deceleration to spare.
+   more than ``min_speed``: the noise floor of the estimate.  Over the chain's 0.2 s the range
+   noise of a laser (σ = 1 cm) gives a still point √2·σ/0.2 s ≈ 0.07 m/s, the median of five
+   about half that; a wall seen from a chair driving along it for 50 s (145,000 medians) reaches
+   0.14–0.16 m/s at most.  ``min_speed`` = 0.2 m/s is above that floor and below the slowest
+   walker: a body closing faster than the noise can explain is a body, whatever its speed (a
+   threshold above the speed of a slow body lets the rows treat it as still, and a chair that
+   creeps toward it at a centimetre per second is still moving toward it when it arrives).
+   Any body moving faster than ``turn_speed`` may also turn toward q (``turns``).
+5. A prediction stands for the time it predicts: each predicted point is kept until the time at
+   which the body was to be there, although later scans no longer see the body (it has gone
+   into the blind sector beside the chair, or behind another).  A track that leaves the field of
+   view is not a track that has stopped.
 
-The tracker keeps only the scans of the last ``baseline`` (and a tick) and only returns within
-``reach``, so its memory is bounded.  It belongs to the control layer: a real chair feeds it the
-same world-frame returns it feeds :class:`~qpshare.control.memory.ReturnMemory`.
+The tracker keeps only the scans of the last ``baseline`` (and a tick), only returns within
+``reach`` and only predictions of the next ``horizon``, so its memory is bounded.  It belongs to
+the control layer: a real chair feeds it the same world-frame returns it feeds
+:class:`~qpshare.control.memory.ReturnMemory`.
 """
 
 from __future__ import annotations
@@ -91,7 +100,9 @@ class MotionTracker:
         baseline: Returns are followed back through the scans of this long [s].
         max_speed: Fastest body to expect: the association gate and the clip of a velocity
             [m/s].
-        min_speed: Closing speed on q above which a return counts as approaching [m/s].
+        min_speed: Closing speed on q above which a return counts as approaching: above the
+            noise floor of the estimate [m/s].
+        turn_speed: Speed (any direction) above which a body may turn toward q [m/s].
         reach: Only returns within this distance of q are tracked [m].
         neighbours: The velocity of a return is the median over this many nearest returns.
         cluster: ... that lie within this distance of it [m].
@@ -101,15 +112,18 @@ class MotionTracker:
         noise: Range noise allowed for in the gate [m].
         samples: Points on the way of each approaching return, at τ/samples, ..., τ: the
             chair must not close on any place the body will pass through.
-        turns: A return that moves faster than ``min_speed`` in any direction may turn toward
+        turns: A return that moves faster than ``turn_speed`` in any direction may turn toward
             q: it also gets points on the straight way to q at its speed.  A person walking
             beside or ahead of the chair can turn round faster than the chair can stop.
+        hold: Keep each predicted point until the time it was predicted for (point 5 above);
+            False gives this tick's predictions only.
     """
 
     horizon: float = 0.8
     baseline: float = 0.25
     max_speed: float = 2.0
-    min_speed: float = 0.5
+    min_speed: float = 0.2
+    turn_speed: float = 0.5
     reach: float = 3.0
     neighbours: int = 5
     support: int = 3
@@ -117,7 +131,12 @@ class MotionTracker:
     noise: float = 0.05
     samples: int = 4
     turns: bool = True
+    hold: bool = True
     _scans: deque[_Scan] = field(default_factory=deque, init=False, repr=False)
+    _held: NDArray[np.float64] = field(
+        default_factory=lambda: np.zeros((0, 3)), init=False, repr=False
+    )
+    """Earlier predictions still ahead in time: rows (x [m], y [m], the time they are for [s])."""
     velocities: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
     )
@@ -128,7 +147,7 @@ class MotionTracker:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InputError(f"MotionTracker.{name}: expected a positive number, got {value}")
-        for name in ("min_speed", "noise"):
+        for name in ("min_speed", "turn_speed", "noise"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise InputError(
@@ -144,6 +163,7 @@ class MotionTracker:
     def clear(self) -> None:
         """Forget every scan (a new episode, or a jump of the pose)."""
         self._scans.clear()
+        self._held = np.zeros((0, 3))
         self.velocities = np.zeros((0, 2))
 
     def update(
@@ -158,8 +178,9 @@ class MotionTracker:
             radius: The chair's disc: predicted points stop this far from q [m].
 
         Returns:
-            Predicted world points (m, 2) of the approaching returns [m]; empty when nothing
-            approaches (or no older scan is at hand yet, or q or t is not finite).
+            Predicted world points (m, 2) of the approaching returns [m], this tick's and the
+            earlier ones for a time not yet past; empty when nothing approaches (or no older
+            scan is at hand yet, or q or t is not finite).
 
         Raises:
             InputError: ``points`` is not (k, 2), ``q`` not a 2-vector, ``t`` or ``radius`` not
@@ -176,16 +197,22 @@ class MotionTracker:
             return np.zeros((0, 2))
         pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
         if self._scans and self._scans[-1].time > t:  # time went back: start again
-            self._scans.clear()
+            self.clear()
         scan = _Scan.of(t, pts, self.cluster)
         self._scans.append(scan)
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
+        held = self._held[self._held[:, 2] >= t - 1e-9] if self.hold else self._held[:0]
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
-            return np.zeros((0, 2))
-        self.velocities = self._smooth(pts, scan.tree, self._chain(pts))
-        return self._predict(pts, self.velocities, p_q, radius)
+            fresh = np.zeros((0, 3))
+        else:
+            self.velocities = self._smooth(pts, scan.tree, self._chain(pts))
+            fresh = self._predict(pts, self.velocities, p_q, radius)
+            fresh[:, 2] += t
+        self._held = np.concatenate([fresh, held])
+        out: NDArray[np.float64] = self._held[:, :2].copy()
+        return out
 
     def _chain(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
         """Velocity of each return across the surfaces, followed back scan by scan.
@@ -260,10 +287,14 @@ class MotionTracker:
         q: NDArray[np.float64],
         radius: float,
     ) -> NDArray[np.float64]:
-        """Points on the way of the moving returns that close on q, or could by turning."""
+        """Points on the way of the moving returns that close on q, or could by turning.
+
+        Returns:
+            Rows (x [m], y [m], how far ahead [s]) of the predicted points.
+        """
         known = np.all(np.isfinite(vel), axis=1)
         if not known.any():
-            return np.zeros((0, 2))
+            return np.zeros((0, 3))
         p, v = pts[known], vel[known]
         speed = np.hypot(*v.T)
         v = v * np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-12))[:, None]
@@ -278,14 +309,18 @@ class MotionTracker:
         coming = closing > self.min_speed
         if coming.any():
             tau = np.minimum(self.horizon, room[coming] / closing[coming])
-            out.append(p[coming, None, :] + v[coming, None, :] * (tau[:, None] * steps)[..., None])
+            at = tau[:, None] * steps
+            way = p[coming, None, :] + v[coming, None, :] * at[..., None]
+            out.append(np.concatenate([way, at[..., None]], axis=2))
         if self.turns:
-            moving = speed > self.min_speed
+            moving = speed > self.turn_speed
             if moving.any():
                 tau = np.minimum(self.horizon, room[moving] / speed[moving])
-                reach = (speed[moving] * tau)[:, None] * steps
-                out.append(p[moving, None, :] + e[moving, None, :] * reach[..., None])
+                at = tau[:, None] * steps
+                run = (speed[moving, None] * at)[..., None]
+                way = p[moving, None, :] + e[moving, None, :] * run
+                out.append(np.concatenate([way, at[..., None]], axis=2))
         if not out:
-            return np.zeros((0, 2))
-        result: NDArray[np.float64] = np.concatenate([o.reshape(-1, 2) for o in out])
+            return np.zeros((0, 3))
+        result: NDArray[np.float64] = np.concatenate([o.reshape(-1, 3) for o in out])
         return result
