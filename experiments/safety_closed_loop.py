@@ -22,6 +22,7 @@ to ``experiments/results/safety_closed_loop.{json,md}``.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections import defaultdict
 from collections.abc import Iterable, Iterator
@@ -58,6 +59,8 @@ STEP = 0.05
 MIN_CROSSING = 1.0
 
 _SCENARIOS: dict[str, Scenario] = {}
+_FREE: dict[str, World] = {}
+"""Per scenario, its grid as a world without obstacles: its distance field is built once."""
 
 
 def _user(kind: str, goal: tuple[float, float]) -> User:
@@ -83,21 +86,52 @@ def assignment(seed: int, names: list[str]) -> tuple[str, str]:
     return names[seed % len(names)], USERS[(seed // len(names)) % len(USERS)]
 
 
+def _free(scenario: Scenario) -> World:
+    """The scenario's grid as a world without obstacles, built once per process."""
+    world = _FREE.get(scenario.name)
+    if world is None or world.grid is not scenario.grid:
+        world = _FREE[scenario.name] = World(scenario.grid)
+    return world
+
+
+def _distance(free: World, circles: NDArray[np.float64], p: NDArray[np.float64]) -> float:
+    """:meth:`World.distance` at t = 0 of ``free``'s grid with these circles (k, 3) [m].
+
+    The same arithmetic, on the grid's distance field that ``free`` has built once, instead of
+    a new world (and its distance transform) for every episode.
+    """
+    d = free.distance(p, 0.0)
+    if len(circles):
+        gap = np.hypot(*(circles[:, :2] - p).T) - circles[:, 2]
+        d = min(d, max(0.0, float(gap.min())))
+    return float(d)
+
+
 def _free_reach(
-    world: World, start: NDArray[np.float64], direction: NDArray[np.float64], longest: float
+    world: World,
+    start: NDArray[np.float64],
+    direction: NDArray[np.float64],
+    longest: float,
+    free: World | None = None,
 ) -> float:
     """How far from ``start`` along ``direction`` a person can walk in the world [m].
 
     Every point on the way, in steps of 5 cm, lies inside the map with :data:`PERSON_CLEARANCE`
     to the walls and the circles: the people avoid the walls but not the circles, and a person
-    who walked through either would step out of it next to the chair unseen.
+    who walked through either would step out of it next to the chair unseen.  ``free``, the
+    same grid without obstacles, lends its distance field when ``world`` holds only circles.
     """
     grid = world.grid
+    snap = world.snapshot(0.0)
+    fast = free is not None and free.grid is grid and not len(snap.segments)
     reach = 0.0
     for s in np.arange(STEP, longest + 1e-9, STEP):
         p = start + s * direction
         inside = bool(grid.contains(grid.world_to_cell(p.reshape(1, 2)))[0])
-        if not inside or world.distance(p, 0.0) <= PERSON_CLEARANCE:
+        if not inside:
+            break
+        gap = _distance(free, snap.circles, p) if fast and free else world.distance(p, 0.0)
+        if gap <= PERSON_CLEARANCE:
             break
         reach = float(s)
     return reach
@@ -111,7 +145,7 @@ def draw(scenario: Scenario, seed: int) -> tuple[list[Circle], Person | None]:
     less than :data:`MIN_CROSSING` remains.
     """
     rng = np.random.default_rng(seed)
-    free = World(scenario.grid)
+    free = _free(scenario)
     q0 = ChairState(*scenario.start).q(scenario.chair.d)
     assert scenario.goal is not None
     goal = np.asarray(scenario.goal, dtype=float)
@@ -130,9 +164,14 @@ def draw(scenario: Scenario, seed: int) -> tuple[list[Circle], Person | None]:
     speed = float(rng.uniform(0.8, 1.3))
     start_time = float(rng.uniform(0.0, 8.0))
     world = World(scenario.grid, [*scenario.obstacles, *circles])
-    if world.distance(mid, 0.0) <= PERSON_CLEARANCE:
+    if world.snapshot(0.0).segments.size:
+        gap = world.distance(mid, 0.0)
+    else:
+        gap = _distance(free, world.snapshot(0.0).circles, mid)
+    if gap <= PERSON_CLEARANCE:
         return circles, None
-    plus, minus = _free_reach(world, mid, normal, side), _free_reach(world, mid, -normal, side)
+    plus = _free_reach(world, mid, normal, side, free)
+    minus = _free_reach(world, mid, -normal, side, free)
     if plus + minus < MIN_CROSSING:
         return circles, None
     a, b = mid + plus * normal, mid - minus * normal
@@ -320,9 +359,19 @@ def verify(records: list[dict[str, Any]], count: int) -> int:
 
 
 def summarise(
-    records: list[dict[str, Any]], names: list[str], strides: dict[str, int], wall: float
+    records: list[dict[str, Any]],
+    names: list[str],
+    strides: dict[str, int],
+    wall: float,
+    new: int = 0,
+    workers: int = 1,
 ) -> dict[str, Any]:
-    """Counts per arm and user, and every collision of ``qp``."""
+    """Counts per arm and user, every collision of ``qp``, and what this run cost.
+
+    ``wall`` is the wall time of this invocation [s] and ``new`` how many episodes it ran (the
+    others came from the store); ``episode_wall_s_total`` adds up each stored episode's own
+    time, from building its simulator to its end, over every run that wrote the store.
+    """
     counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     for r in sorted(records, key=lambda r: (r["seed"], r["arm"])):
         c = counts[f"{r['arm']}/{r['user']}"]
@@ -338,7 +387,13 @@ def summarise(
     return {
         "scenarios": names,
         "strides": strides,
-        "wall_s_last_session": wall,
+        "this_run": {
+            "episodes": new,
+            "wall_s": wall,
+            "workers": workers,
+            "episodes_per_s": new / wall if wall > 0.0 else math.nan,
+        },
+        "episode_wall_s_total": sum(float(r["wall_s"]) for r in records),
         "episodes": {arm: len(rs) for arm, rs in by_arm.items()},
         "at_fault_episodes": {
             arm: sum(r["at_fault"] > 0 for r in rs) for arm, rs in by_arm.items()
@@ -364,6 +419,7 @@ def summarise(
 def markdown(res: dict[str, Any]) -> str:
     """The summary as a Markdown page."""
     n, fault, strides = res["episodes"], res["at_fault_episodes"], res["strides"]
+    run = res["this_run"]
     lines = [
         "# Safety closed loop (issue 11): at-fault vs struck collisions",
         "",
@@ -380,6 +436,9 @@ def markdown(res: dict[str, Any]) -> str:
         f"- pass-through: K = **{fault['passthrough']}** of {n['passthrough']} episodes with an "
         "at-fault collision.",
         f"- `qp` without the tracker: {fault['qp-untracked']} of {n['qp-untracked']}.",
+        f"- This run: {run['episodes']} episodes in {run['wall_s']:.0f} s of wall time on "
+        f"{run['workers']} worker(s) ({run['episodes_per_s']:.2f} episodes/s); all stored "
+        f"episodes took {res['episode_wall_s_total']:.0f} worker-seconds.",
         "",
         "| coordinator | user | episodes | with a person | ticks | at fault | struck | reached |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
@@ -459,6 +518,7 @@ def main() -> list[Path]:
     episodes, workers = (8, 1) if args.quick else (args.episodes, args.workers)
     strides = {"qp": 1, "passthrough": args.passthrough_every, "qp-untracked": args.untracked_every}
     try:
+        before = len(read_records(store))
         records, wall = run(
             names,
             episodes,
@@ -471,7 +531,7 @@ def main() -> list[Path]:
         )
     except QPShareError as exc:
         raise SystemExit(str(exc)) from exc
-    res = summarise(records, names, strides, wall)
+    res = summarise(records, names, strides, wall, len(records) - before, workers)
     written = [results / "safety_closed_loop.json", results / "safety_closed_loop.md"]
     written[0].write_text(json.dumps(res, indent=2))
     written[1].write_text(markdown(res))

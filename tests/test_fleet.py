@@ -12,6 +12,7 @@ from conftest import map_yamls
 from qpshare.control.behaviours import CorridorCentering, Formation
 from qpshare.control.coordinators import QPCoordinator
 from qpshare.control.memory import ReturnMemory
+from qpshare.control.tracking import MotionTracker
 from qpshare.planning.builtin_maps import corridor_doorway, paper_room
 from qpshare.planning.navigation import NavigationFunction
 from qpshare.sim.fleet import ChairSpec, Companion, Fleet
@@ -46,6 +47,41 @@ def test_a_fleet_of_one_steps_exactly_like_the_simulator() -> None:
     for column in want.log:
         if column not in TIMING_COLUMNS:
             np.testing.assert_array_equal(got.log[column], want.log[column], err_msg=column)
+
+
+def _one_chair_fleet(tracker: MotionTracker | None | str = "auto") -> tuple[Fleet, Simulator]:
+    """corridor_doorway (a person crossing) as a fleet of one, and as its scenario wires it."""
+    scenario = load_scenario("corridor_doorway")
+    ref, parts = scenario.simulator(), scenario.simulator()  # each with its own planner
+    assert ref.planner is not None and isinstance(ref.tracker, MotionTracker)
+    spec = ChairSpec(
+        "a",
+        scenario.start,
+        parts.coordinator,
+        parts.user,
+        parts.nav,
+        parts.chair,
+        planner=parts.planner,
+        tracker=tracker,  # type: ignore[arg-type]
+    )
+    options = {"laser": ref.laser, "ir": ref.ir, "goal_tolerance": ref.goal_tolerance}
+    fleet = Fleet(parts.world, [spec], dt=ref.dt, duration=ref.duration, **options)
+    return fleet, ref
+
+
+def test_a_chair_with_the_mapping_layer_gets_the_tracker_as_a_scenario_wires_it() -> None:
+    fleet, ref = _one_chair_fleet()
+    assert isinstance(fleet.sims[0].tracker, MotionTracker)
+    got = fleet.run(seed=3).episodes["a"]
+    want = ref.run(int(np.random.SeedSequence(3).spawn(1)[0].generate_state(1)[0]))
+    for column in want.log:
+        if column not in TIMING_COLUMNS:
+            np.testing.assert_array_equal(got.log[column], want.log[column], err_msg=column)
+    untracked, _ = _one_chair_fleet(None)
+    assert untracked.sims[0].tracker is None
+    other = untracked.run(seed=3).episodes["a"]
+    assert not np.array_equal(other.log["ux"], got.log["ux"])  # the tracker changes the run
+    assert Fleet(World(paper_room()), [ChairSpec("b", (1, 4, 0), _qp())]).sims[0].tracker is None
 
 
 def test_chairs_see_each_other_with_their_sensors_and_trackers() -> None:
@@ -90,6 +126,15 @@ def test_fleet_rejects_repeated_names_and_shared_memories() -> None:
             [
                 ChairSpec("a", (1, 4, 0), _qp(), memory=memory),
                 ChairSpec("b", (2, 4, 0), _qp(), memory=memory),
+            ],
+        )
+    tracker = MotionTracker()
+    with pytest.raises(ValueError, match="tracker"):
+        Fleet(
+            world,
+            [
+                ChairSpec("a", (1, 4, 0), _qp(), tracker=tracker),
+                ChairSpec("b", (2, 4, 0), _qp(), tracker=tracker),
             ],
         )
     with pytest.raises(ValueError, match="at least one"):

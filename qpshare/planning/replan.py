@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import time as _time
+from collections import deque
 from collections.abc import Sequence
 
 import numpy as np
@@ -31,6 +32,10 @@ from qpshare.planning.grid import OccupancyGrid
 from qpshare.planning.navigation import DEFAULT_MARGIN, NavigationFunction
 
 __all__ = ["Replanner"]
+
+
+REPLAN_TIMES_KEPT = 1024
+"""How many of the latest replans' wall times :attr:`Replanner.replan_times` keeps."""
 
 
 class Replanner:
@@ -104,7 +109,9 @@ class Replanner:
         self._pending = False
         self.no_path = False
         self.replans = 0
-        self.replan_times: list[float] = []
+        # wall time of each of the last REPLAN_TIMES_KEPT replans [s]: bounded, so that an
+        # episode of any length keeps a bounded record (``replans`` counts them all)
+        self.replan_times: deque[float] = deque(maxlen=REPLAN_TIMES_KEPT)
 
     @property
     def nav(self) -> NavigationFunction | None:

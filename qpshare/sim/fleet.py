@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -26,6 +26,7 @@ from qpshare.control.chair import ChairParams, ChairState
 from qpshare.control.coordinators import Coordinator
 from qpshare.control.memory import ReturnMemory
 from qpshare.control.tick import Agent
+from qpshare.control.tracking import MotionTracker
 from qpshare.planning.navigation import NavigationFunction
 from qpshare.planning.replan import Replanner
 from qpshare.sim.simulator import Episode, Simulator
@@ -66,6 +67,10 @@ class ChairSpec:
         memory: Its memory of returns (see :class:`~qpshare.sim.simulator.Simulator`).
         planner: Its mapping layer and replanned navigation function (to ``nav``'s goal), or
             None for the static plan ``nav``.
+        tracker: Its tracker of moving returns; ``"auto"`` gives a chair with a planner one of
+            its own, as :meth:`~qpshare.sim.scenarios.Scenario.simulator` wires a single chair
+            (the other chairs and the companions are what the mapping layer leaves for it to
+            follow), and none to a chair without; None: no tracker.
     """
 
     name: str
@@ -76,6 +81,13 @@ class ChairSpec:
     chair: ChairParams = field(default_factory=ChairParams)
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
     planner: Replanner | None = None
+    tracker: MotionTracker | None | Literal["auto"] = "auto"
+
+    def motion_tracker(self) -> MotionTracker | None:
+        """The tracker this chair's simulator gets (see ``tracker``)."""
+        if self.tracker == "auto":
+            return None if self.planner is None else MotionTracker()
+        return self.tracker
 
 
 @dataclass
@@ -126,7 +138,7 @@ class Fleet:
             goal_tolerance, goal_speed, ...).
 
     Raises:
-        ValueError: Names repeat, there is no chair, or two chairs share a memory.
+        ValueError: Names repeat, there is no chair, or two chairs share a memory or a tracker.
     """
 
     def __init__(
@@ -148,6 +160,10 @@ class Fleet:
         memories = [id(c.memory) for c in chairs if c.memory is not None]
         if len(set(memories)) != len(memories):
             raise ValueError("Fleet: every chair needs a memory of its own")
+        trackers = [spec.motion_tracker() for spec in chairs]
+        tracked = [id(t) for t in trackers if t is not None]
+        if len(set(tracked)) != len(tracked):
+            raise ValueError("Fleet: every chair needs a tracker of its own")
         self.world = world
         self.chairs = tuple(chairs)
         self.companions = tuple(companions)
@@ -180,6 +196,7 @@ class Fleet:
                     agents=self._tracker(i),
                     memory=spec.memory,
                     planner=spec.planner,
+                    tracker=trackers[i],
                     **simulator_options,
                 )
             )

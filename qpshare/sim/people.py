@@ -30,6 +30,8 @@ The model itself is a few lines of numpy.
 from __future__ import annotations
 
 import math
+import weakref
+from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -156,6 +158,33 @@ class Person:
             raise ValueError(f"Person.radius: expected a positive number, got {self.radius}")
 
 
+_WALL_FIELDS: OrderedDict[
+    int, tuple[weakref.ref[OccupancyGrid], NDArray[np.float64], NDArray[np.int64]]
+] = OrderedDict()
+_WALL_FIELDS_KEPT = 8
+
+
+def _wall_field(grid: OccupancyGrid) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """Distance to the nearest wall cell [m] and that cell's index, per cell of ``grid``.
+
+    One distance transform per grid: a crowd is built for every episode, the grid of a scenario
+    is the same one each time (the last few grids' fields are kept, read-only).
+    """
+    key = id(grid)
+    kept = _WALL_FIELDS.get(key)
+    if kept is not None and kept[0]() is grid:
+        _WALL_FIELDS.move_to_end(key)
+        return kept[1], kept[2]
+    dist, idx = ndimage.distance_transform_edt(~grid.occupied, return_indices=True)
+    dist = dist * grid.resolution
+    dist.flags.writeable = False
+    idx.flags.writeable = False
+    _WALL_FIELDS[key] = (weakref.ref(grid), dist, idx)
+    while len(_WALL_FIELDS) > _WALL_FIELDS_KEPT:
+        _WALL_FIELDS.popitem(last=False)
+    return dist, idx
+
+
 @dataclass
 class Crowd:
     """People moved by the social force; their bodies are :class:`Circle` obstacles of a world.
@@ -189,8 +218,7 @@ class Crowd:
         )
         self._walls: tuple[NDArray[np.float64], NDArray[np.int64]] | None = None
         if self.grid is not None:
-            dist, idx = ndimage.distance_transform_edt(~self.grid.occupied, return_indices=True)
-            self._walls = (dist * self.grid.resolution, idx)
+            self._walls = _wall_field(self.grid)
             yaw = self.grid.origin[2]
             self._rot = np.array(
                 [[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]], dtype=float
