@@ -7,7 +7,8 @@ goal is ever counted as reached and a collision does not end it.  Every ``--ever
 script samples the resident set size of the process (``VmRSS`` of ``/proc/self/status``) and
 empties the simulator's episode log, which by design keeps every tick (a record, not part of the
 layer: kept, 10⁶ ticks of it would be about a gigabyte).  Each tick's wall time is kept in a
-float32 array allocated up front.  Results go to ``experiments/results/safety_soak.{json,md}``.
+float32 array allocated and written in full up front (so that it is in the first sample).
+Results go to ``experiments/results/safety_soak.{json,md}``.
 
     python experiments/safety_soak.py --ticks 1000000
 """
@@ -81,7 +82,9 @@ def soak(
     """
     sim = soak_simulator(seed)
     sim.reset(seed)
-    times = np.empty(ticks, dtype=np.float32)
+    # written in full now: pages of an np.empty array join the RSS only as the ticks reach them,
+    # 4 MB per 10⁶ ticks of growth that would be the soak's own record, not the layer's
+    times = np.full(ticks, np.nan, dtype=np.float32)
     samples: list[tuple[int, float]] = [(0, rss_mb())]
     collisions = 0
     t_start = time.perf_counter()

@@ -49,7 +49,7 @@ def test_a_fleet_of_one_steps_exactly_like_the_simulator() -> None:
             np.testing.assert_array_equal(got.log[column], want.log[column], err_msg=column)
 
 
-def _one_chair_fleet(tracker: MotionTracker | None | str = "auto") -> tuple[Fleet, Simulator]:
+def _one_chair_fleet(tracker: MotionTracker | str | None = "auto") -> tuple[Fleet, Simulator]:
     """corridor_doorway (a person crossing) as a fleet of one, and as its scenario wires it."""
     scenario = load_scenario("corridor_doorway")
     ref, parts = scenario.simulator(), scenario.simulator()  # each with its own planner
@@ -64,8 +64,15 @@ def _one_chair_fleet(tracker: MotionTracker | None | str = "auto") -> tuple[Flee
         planner=parts.planner,
         tracker=tracker,  # type: ignore[arg-type]
     )
-    options = {"laser": ref.laser, "ir": ref.ir, "goal_tolerance": ref.goal_tolerance}
-    fleet = Fleet(parts.world, [spec], dt=ref.dt, duration=ref.duration, **options)
+    fleet = Fleet(
+        parts.world,
+        [spec],
+        dt=ref.dt,
+        duration=ref.duration,
+        laser=ref.laser,
+        ir=ref.ir,
+        goal_tolerance=ref.goal_tolerance,
+    )
     return fleet, ref
 
 

@@ -81,7 +81,7 @@ class ChairSpec:
     chair: ChairParams = field(default_factory=ChairParams)
     memory: ReturnMemory | None = field(default_factory=ReturnMemory)
     planner: Replanner | None = None
-    tracker: MotionTracker | None | Literal["auto"] = "auto"
+    tracker: MotionTracker | Literal["auto"] | None = "auto"
 
     def motion_tracker(self) -> MotionTracker | None:
         """The tracker this chair's simulator gets (see ``tracker``)."""
