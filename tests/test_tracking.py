@@ -108,7 +108,7 @@ def test_a_body_slower_than_a_walker_but_above_the_noise_floor_is_predicted(spee
 
 def test_a_prediction_is_held_until_its_time_when_the_body_goes_unseen() -> None:
     """Each predicted point stays until t + s·τ, the time it is for; then it goes."""
-    tracker = MotionTracker(support=1, turns=False)
+    tracker = MotionTracker(support=1, turns=False, cell=1e-6)  # no thinning
     q = np.zeros(2)
     v = np.array([-1.0, 0.0])
     start = np.array([3.0, 0.0])
@@ -131,6 +131,28 @@ def test_a_prediction_is_held_until_its_time_when_the_body_goes_unseen() -> None
         )
         assert len(out) == expected, (k, len(out), expected)
     assert len(out) == 0
+
+
+def test_held_points_are_thinned_to_one_a_square_and_still_cover_the_way() -> None:
+    """Successive predictions of one body overlap: one held point per square is enough."""
+    thin, full = MotionTracker(support=1), MotionTracker(support=1, cell=1e-6)
+    q = np.zeros(2)
+    v = np.array([-0.3, 0.05])
+    start = np.array([2.0, -0.2])
+
+    def squares(pts: NDArray[np.float64]) -> set[tuple[int, int]]:
+        return {(int(a), int(b)) for a, b in np.floor(pts / thin.cell)}
+
+    for k in range(30):
+        p = np.array([start + v * k * DT])
+        a, b = thin.update(p, q, k * DT, RADIUS), full.update(p, q, k * DT, RADIUS)
+        now = thin._predict(p, thin.velocities, q, RADIUS)[:, :2] if k >= 3 else a[:0]
+        np.testing.assert_array_equal(a[: len(now)], now)  # this tick's, exactly
+        assert squares(a) == squares(b)  # the same squares covered as with every point held
+        held = a[len(now) :]
+        assert len(squares(held)) == len(held)  # one held point a square
+        assert not squares(held) & squares(now)  # and none where this tick's reach
+    assert len(a) < len(b) / 2
 
 
 @pytest.mark.parametrize("v", [(1.0, 0.0), (0.0, 1.0), (0.6, -0.6)])

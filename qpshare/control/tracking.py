@@ -117,6 +117,9 @@ class MotionTracker:
             beside or ahead of the chair can turn round faster than the chair can stop.
         hold: Keep each predicted point until the time it was predicted for (point 5 above);
             False gives this tick's predictions only.
+        cell: Held points are thinned to one per square of this size [m] (the one held
+            longest), and none is given in a square that this tick's predictions reach:
+            successive predictions of one body overlap, and each point is a row of the QP.
     """
 
     horizon: float = 0.8
@@ -132,6 +135,7 @@ class MotionTracker:
     samples: int = 4
     turns: bool = True
     hold: bool = True
+    cell: float = 0.04
     _scans: deque[_Scan] = field(default_factory=deque, init=False, repr=False)
     _held: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 3)), init=False, repr=False
@@ -143,7 +147,7 @@ class MotionTracker:
     """The velocity (k, 2) [m/s] of each return of the last update (NaN: not associated)."""
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "baseline", "max_speed", "reach", "cluster"):
+        for name in ("horizon", "baseline", "max_speed", "reach", "cluster", "cell"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InputError(f"MotionTracker.{name}: expected a positive number, got {value}")
@@ -202,7 +206,7 @@ class MotionTracker:
         self._scans.append(scan)
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
-        held = self._held[self._held[:, 2] >= t - 1e-9] if self.hold else self._held[:0]
+        held = self._held[self._held[:, 2] >= t - 1e-9]
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
             fresh = np.zeros((0, 3))
@@ -210,8 +214,38 @@ class MotionTracker:
             self.velocities = self._smooth(pts, scan.tree, self._chain(pts))
             fresh = self._predict(pts, self.velocities, p_q, radius)
             fresh[:, 2] += t
-        self._held = np.concatenate([fresh, held])
-        out: NDArray[np.float64] = self._held[:, :2].copy()
+        if self.hold:
+            self._held = self._thin(np.concatenate([fresh, held]))
+            out = np.concatenate([fresh[:, :2], self._outside(self._held, fresh)[:, :2]])
+        else:
+            self._held, out = fresh, fresh[:, :2].copy()
+        return out
+
+    def _squares(self, pts: NDArray[np.float64]) -> NDArray[np.void]:
+        """The ``cell`` square of each point, as one comparable value."""
+        key = np.ascontiguousarray(np.floor(pts[:, :2] / self.cell).astype(np.int64))
+        out: NDArray[np.void] = key.view(np.dtype((np.void, 16))).ravel()
+        return out
+
+    def _thin(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
+        """One point per ``cell`` square: the one predicted for the latest time."""
+        if len(pts) < 2:
+            return pts
+        square = self._squares(pts)
+        order = np.lexsort((-pts[:, 2], square))
+        square, pts = square[order], pts[order]
+        first = np.ones(len(pts), dtype=bool)
+        first[1:] = square[1:] != square[:-1]
+        kept: NDArray[np.float64] = pts[first]
+        return kept
+
+    def _outside(
+        self, held: NDArray[np.float64], fresh: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The held points in squares that none of this tick's predictions reach."""
+        if not len(fresh) or not len(held):
+            return held
+        out: NDArray[np.float64] = held[~np.isin(self._squares(held), self._squares(fresh))]
         return out
 
     def _chain(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
