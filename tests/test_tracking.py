@@ -92,7 +92,7 @@ def test_receding_passing_and_slow_points_give_nothing(v: tuple[float, float]) -
     np.testing.assert_allclose(tracker.velocities, [v], atol=1e-12)  # measured, not predicted
 
 
-@pytest.mark.parametrize("speed", [0.25, 0.4])
+@pytest.mark.parametrize("speed", [0.3, 0.4])
 def test_a_body_slower_than_a_walker_but_above_the_noise_floor_is_predicted(speed: float) -> None:
     """A slow body (a scripted 0.4 m/s obstacle, a shuffling person) is not left to the rows."""
     tracker = MotionTracker(support=1, turns=False, hold=False)

@@ -27,10 +27,13 @@ The estimate, for each current return p (world frame, within ``reach`` of q):
    more than ``min_speed``: the noise floor of the estimate.  Over the chain's 0.2 s the range
    noise of a laser (σ = 1 cm) gives a still point √2·σ/0.2 s ≈ 0.07 m/s, the median of five
    about half that; a wall seen from a chair driving along it for 50 s (145,000 medians) reaches
-   0.14–0.16 m/s at most.  ``min_speed`` = 0.2 m/s is above that floor and below the slowest
-   walker: a body closing faster than the noise can explain is a body, whatever its speed (a
-   threshold above the speed of a slow body lets the rows treat it as still, and a chair that
-   creeps toward it at a centimetre per second is still moving toward it when it arrives).
+   0.14–0.16 m/s, and the still circles of the soak's room seen from a chair that wanders and
+   turns among them 0.2–0.25 m/s (at 0.2 m/s, 13 % of its first 2,000 ticks had predictions,
+   and rows from them; at 0.25 m/s none within reach of a row).  ``min_speed`` = 0.25 m/s lies
+   just above that floor and below the slowest walker: a body closing faster than the noise can
+   explain is a body, whatever its speed (a threshold above the speed of a slow body lets the
+   rows treat it as still, and a chair that creeps toward it at a centimetre per second is
+   still moving toward it when it arrives).
    Any body moving faster than ``turn_speed`` may also turn toward q (``turns``).
 5. A prediction stands for the time it predicts: each predicted point is kept until the time at
    which the body was to be there, although later scans no longer see the body (it has gone
@@ -125,7 +128,7 @@ class MotionTracker:
     horizon: float = 0.8
     baseline: float = 0.25
     max_speed: float = 2.0
-    min_speed: float = 0.2
+    min_speed: float = 0.25
     turn_speed: float = 0.5
     reach: float = 3.0
     neighbours: int = 5
