@@ -209,8 +209,8 @@ def simulator(name: str, user: str, seed: int, arm: str) -> tuple[Simulator, boo
 
 
 def episode(name: str, user: str, seed: int, arm: str) -> dict[str, Any]:
-    """Run one episode and keep what the summary needs."""
-    t0 = time.perf_counter()
+    """Run one episode and keep what the summary needs (its wall and CPU time [s] too)."""
+    t0, c0 = time.perf_counter(), time.process_time()
     sim, has_person = simulator(name, user, seed, arm)
     m = sim.run(seed=seed).metrics
     return {
@@ -226,6 +226,7 @@ def episode(name: str, user: str, seed: int, arm: str) -> dict[str, Any]:
         "struck": int(m["collisions_struck"]),
         "person": has_person,
         "wall_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - c0,
     }
 
 
@@ -351,7 +352,7 @@ def verify(records: list[dict[str, Any]], count: int) -> int:
     for arm in ARMS:
         for r in [r for r in records if r["arm"] == arm][:count]:
             now = episode(r["scenario"], r["user"], int(r["seed"]), arm)
-            differ = [k for k in r if k != "wall_s" and now[k] != r[k]]
+            differ = [k for k in r if k not in ("wall_s", "cpu_s") and now[k] != r[k]]
             if differ:
                 raise SystemExit(f"seed {r['seed']} {arm}: {differ} differ: {r} vs {now}")
             again += 1
@@ -370,7 +371,9 @@ def summarise(
 
     ``wall`` is the wall time of this invocation [s] and ``new`` how many episodes it ran (the
     others came from the store); ``episode_wall_s_total`` adds up each stored episode's own
-    time, from building its simulator to its end, over every run that wrote the store.
+    time, from building its simulator to its end, over every run that wrote the store, and
+    ``episode_cpu_s_total`` their CPU time (what a quiet machine needs: on a shared one the wall
+    time of an episode includes the other processes' turns).
     """
     counts: dict[str, dict[str, int]] = defaultdict(lambda: defaultdict(int))
     for r in sorted(records, key=lambda r: (r["seed"], r["arm"])):
@@ -394,6 +397,7 @@ def summarise(
             "episodes_per_s": new / wall if wall > 0.0 else math.nan,
         },
         "episode_wall_s_total": sum(float(r["wall_s"]) for r in records),
+        "episode_cpu_s_total": sum(float(r.get("cpu_s", math.nan)) for r in records),
         "episodes": {arm: len(rs) for arm, rs in by_arm.items()},
         "at_fault_episodes": {
             arm: sum(r["at_fault"] > 0 for r in rs) for arm, rs in by_arm.items()
@@ -438,7 +442,8 @@ def markdown(res: dict[str, Any]) -> str:
         f"- `qp` without the tracker: {fault['qp-untracked']} of {n['qp-untracked']}.",
         f"- This run: {run['episodes']} episodes in {run['wall_s']:.0f} s of wall time on "
         f"{run['workers']} worker(s) ({run['episodes_per_s']:.2f} episodes/s); all stored "
-        f"episodes took {res['episode_wall_s_total']:.0f} worker-seconds.",
+        f"episodes took {res['episode_wall_s_total']:.0f} worker-seconds "
+        f"({res['episode_cpu_s_total']:.0f} s of CPU).",
         "",
         "| coordinator | user | episodes | with a person | ticks | at fault | struck | reached |",
         "|---|---|---:|---:|---:|---:|---:|---:|",
