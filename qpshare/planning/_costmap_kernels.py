@@ -57,6 +57,7 @@ STATIC = -np.inf
 def integrate_scans(
     static: NDArray[np.bool_],
     near: NDArray[np.bool_],
+    unseen: NDArray[np.bool_],
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
     sensors: NDArray[np.float64],
@@ -73,7 +74,8 @@ def integrate_scans(
     l_max: float,
     threshold: float,
     explain: float,
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]:
+    l_seen: float,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], int]:
     """Clear every cell the beams of several scans cross and mark every unexplained return.
 
     Scan s has the beams ``starts[s]`` to ``starts[s + 1]``, taken from ``sensors[s]``; the scans
@@ -81,13 +83,19 @@ def integrate_scans(
     and at ``range_min`` for ``-inf`` (a return too close to measure).  The cells it crosses
     before the end lose ``l_miss`` of log-odds, and on a return the end cell gains ``l_hit``
     unless the return lies within ``explain`` of a static occupied square (then it is the known
-    wall, seen with noise, and the layer learns nothing from it).  Static cells hold
+    wall, seen with noise, and the layer learns nothing from it).  Static occupied cells hold
     :data:`STATIC` and never change; a cell crossed at the lower clamp is left as it is (its
-    stamp is read only while its log-odds are positive).
+    stamp is read only while its log-odds are positive).  An unknown cell of the static map is
+    unseen space, blocked like a wall, until beams have crossed it enough for its log-odds to
+    fall to ``-l_seen``: then it is seen free (``unseen`` and ``static`` lose it) and from then
+    on a layer cell like any other.  The cell a return ends in is not crossed, so an unknown cell
+    that gives returns stays unseen.
 
     Args:
-        static: Static occupied (and unknown) cells (rows, cols).
+        static: Static occupied cells and unseen unknown ones (rows, cols), updated in place.
         near: Cells with a static cell within ``ceil(explain) + 1`` rows and columns (rows, cols).
+        unseen: Unknown cells of the static map that no beams have shown free (rows, cols),
+            updated in place.
         evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
             updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
@@ -105,10 +113,12 @@ def integrate_scans(
         l_max: Upper clamp of the log-odds.
         threshold: Log-odds at and above which a cell counts as occupied.
         explain: Distance to the static map within which a return is the known wall [cells].
+        l_seen: Log-odds at and below which an unknown cell is seen free (> 0).
 
     Returns:
         (flat indices of cells that became occupied, of cells that stopped being occupied, the
-        world points (k, 2) [m] of the returns the static map does not explain, in beam order);
+        world points (k, 2) [m] of the returns the static map does not explain, in beam order,
+        the number of unknown cells seen free);
         each scan adds its cells
         in beam order, or ``[-1]`` when more of its cells changed than it keeps track of
         (``8 n + 64`` for n beams).
@@ -122,6 +132,7 @@ def integrate_scans(
     left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
     n_became_all = 0
     n_left_all = 0
+    n_seen = 0
     returns = np.empty((n, 2))
     n_returns = 0
     for s in range(m):
@@ -182,6 +193,10 @@ def integrate_scans(
                             after = max(before - l_miss, l_min)
                         evidence[i] = after
                         stamp[i] = t
+                        if after <= -l_seen and unseen[r, c]:
+                            unseen[r, c] = False
+                            static[r, c] = False
+                            n_seen += 1
                         if before < threshold <= after:
                             if n_became < cap:
                                 became[b0 + n_became] = i
@@ -208,7 +223,12 @@ def integrate_scans(
         else:
             n_became_all = b0 + n_became
             n_left_all = l0 + n_left
-    return became[:n_became_all].copy(), left[:n_left_all].copy(), returns[:n_returns].copy()
+    return (
+        became[:n_became_all].copy(),
+        left[:n_left_all].copy(),
+        returns[:n_returns].copy(),
+        n_seen,
+    )
 
 
 @njit(cache=True)
@@ -229,7 +249,7 @@ def occupied_now(
 
 @njit(cache=True)
 def nearest_squares(
-    rim: NDArray[np.bool_],
+    static: NDArray[np.bool_],
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
     t: float,
@@ -243,8 +263,9 @@ def nearest_squares(
     """Nearest points of the static rim squares and the layer's occupied squares near a point.
 
     Args:
-        rim: Static occupied cells with a free 4-neighbour (rows, cols); the others are never
-            the nearest point of an obstacle from free space.
+        static: Static occupied cells and unseen unknown ones (rows, cols); of these only the
+            rim (a 4-neighbour in the grid not static) counts, the others are never the nearest
+            point of an obstacle from free space.
         evidence: Log-odds of the layer, flat (rows * cols,).
         stamp: Time of each cell's last update, flat [s].
         t: Time now [s].
@@ -258,7 +279,7 @@ def nearest_squares(
     Returns:
         World points (k, 2) [m], one per square within reach: the square's point nearest q.
     """
-    rows, cols = rim.shape
+    rows, cols = static.shape
     rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
     x = (rc * (qx - gx0) + rs * (qy - gy0)) / res
     y = ((-rs) * (qx - gx0) + rc * (qy - gy0)) / res
@@ -269,7 +290,13 @@ def nearest_squares(
     m = 0
     for r in range(max(r0 - k, 0), min(r0 + k + 1, rows)):
         for c in range(max(c0 - k, 0), min(c0 + k + 1, cols)):
-            if not rim[r, c]:
+            rim = static[r, c] and (
+                (r > 0 and not static[r - 1, c])
+                or (r + 1 < rows and not static[r + 1, c])
+                or (c > 0 and not static[r, c - 1])
+                or (c + 1 < cols and not static[r, c + 1])
+            )
+            if not rim:
                 i = r * cols + c
                 if evidence[i] < threshold:
                     continue

@@ -6,9 +6,12 @@ when it ends on a return, raises the log-odds of the end cell; a cell is occupie
 log-odds are at or above a threshold, so one noisy return does not make a wall and one missed
 beam does not erase one.  Positive evidence also fades with time (a half-life), so a person who
 stood beside the chair and walked out of the sensors' view is forgotten rather than burnt into
-the map.  Static cells never change: a return within a few standard deviations of the range
-noise of a static occupied square is that known wall seen with noise, and teaches the layer
-nothing.
+the map.  Static occupied cells never change: a return within a few standard deviations of the
+range noise of a static occupied square is that known wall seen with noise, and teaches the layer
+nothing.  The static map's unknown cells are unseen space and block like walls until beams cross
+them (twice with the defaults): space a beam has shown free is seen, and from then on such a cell
+is a layer cell like any other (a return marks it, beams clear it).  An unknown cell that only
+ever gives returns stays unseen.
 
 :meth:`Costmap.obstacle_points` gives what the obstacle rows are made of: the current returns
 that the static map does not explain, and the exact nearest point of every static rim square and
@@ -38,7 +41,7 @@ class Costmap:
     """An obstacle layer of log-odds over a static grid, fed by scans.
 
     Args:
-        grid: The static map (its unknown cells count as occupied and never change).
+        grid: The static map (its unknown cells count as occupied until beams show them free).
         noise_std: Standard deviation of the sensors' range noise [m].
         explain_sigmas: A return within this many ``noise_std`` (and at least half a cell) of a
             static occupied square is that square.
@@ -48,6 +51,8 @@ class Costmap:
         l_max: Upper clamp (how much evidence a cell can store).
         l_min: Lower clamp.
         half_life: Time in which positive evidence halves [s]; ``inf`` never forgets.
+        l_seen: Log-odds at and below which an unknown cell is seen free (two beams with the
+            defaults; never when it exceeds ``-l_min``).
 
     Raises:
         ValueError: A parameter is out of range.
@@ -65,6 +70,7 @@ class Costmap:
         l_max: float = 3.5,
         l_min: float = -2.0,
         half_life: float = 15.0,
+        l_seen: float = 0.6,
     ) -> None:
         for name, value in (
             ("noise_std", noise_std),
@@ -77,13 +83,14 @@ class Costmap:
                 raise ValueError(f"{name}: expected a finite non-negative number, got {value!r}")
         if not (l_min <= 0.0 < threshold <= l_max):
             raise ValueError("expected l_min <= 0 < threshold <= l_max")
+        if not (math.isfinite(l_seen) and l_seen > 0.0):
+            raise ValueError(f"l_seen: expected a finite positive number, got {l_seen!r}")
         if not half_life > 0.0:
             raise ValueError(f"half_life: expected a positive number of seconds, got {half_life!r}")
         self._grid = grid
-        self._static = np.ascontiguousarray(grid.blocked(True))
-        padded = np.pad(self._static, 1, constant_values=True)
-        inner = padded[:-2, 1:-1] & padded[2:, 1:-1] & padded[1:-1, :-2] & padded[1:-1, 2:]
-        self._rim = np.ascontiguousarray(self._static & ~inner)
+        self._static = np.array(grid.blocked(True), dtype=bool, order="C")
+        self._unseen = np.array(grid.unknown, dtype=bool, order="C")
+        self._l_seen = float(l_seen)
         yaw = grid.origin[2]
         self._frame = np.array(
             [math.cos(yaw), math.sin(yaw), grid.origin[0], grid.origin[1], grid.resolution]
@@ -97,7 +104,7 @@ class Costmap:
         self._threshold = float(threshold)
         self._rate = 0.0 if math.isinf(half_life) else math.log(2.0) / float(half_life)
         self._evidence = np.zeros(grid.shape[0] * grid.shape[1], dtype=np.float32)
-        self._evidence[self._static.ravel()] = _k.STATIC
+        self._evidence[grid.occupied.ravel()] = _k.STATIC
         self._stamp = np.zeros(grid.shape[0] * grid.shape[1])
         self._time = 0.0
         self._returns = np.zeros((0, 2))
@@ -111,8 +118,17 @@ class Costmap:
 
     @property
     def static(self) -> NDArray[np.bool_]:
-        """Static occupied and unknown cells."""
-        return self._static
+        """Static occupied cells and the unknown ones no beams have shown free (read only)."""
+        out = self._static.view()
+        out.flags.writeable = False
+        return out
+
+    @property
+    def unseen(self) -> NDArray[np.bool_]:
+        """Unknown cells of the static map that no beams have shown free (read only)."""
+        out = self._unseen.view()
+        out.flags.writeable = False
+        return out
 
     @property
     def time(self) -> float:
@@ -126,8 +142,10 @@ class Costmap:
 
     def clear(self) -> None:
         """Forget everything the layer learnt."""
+        self._static[:] = self._grid.blocked(True)
+        self._unseen[:] = self._grid.unknown
         self._evidence[:] = 0.0
-        self._evidence[self._static.ravel()] = _k.STATIC
+        self._evidence[self._grid.occupied.ravel()] = _k.STATIC
         self._stamp[:] = 0.0
         self._time = 0.0
         self._returns = np.zeros((0, 2))
@@ -167,9 +185,10 @@ class Costmap:
             sensors[s] = (x, y, scan.range_min, scan.range_max)
             starts[s + 1] = starts[s] + len(a)
         l_hit, l_miss, l_min, l_max = self._params
-        became, left, self._returns = _k.integrate_scans(
+        became, left, self._returns, _ = _k.integrate_scans(
             self._static,
             self._near,
+            self._unseen,
             self._evidence,
             self._stamp,
             sensors,
@@ -186,6 +205,7 @@ class Costmap:
             l_max,
             self._threshold,
             self._explain,
+            self._l_seen,
         )
         if len(became):
             self._became.append(became)
@@ -193,7 +213,7 @@ class Costmap:
             self._left.append(left)
 
     def occupied(self) -> NDArray[np.bool_]:
-        """Cells the layer holds occupied now (never a static cell)."""
+        """Cells the layer holds occupied now (never a static occupied or unseen cell)."""
         flat = _k.occupied_now(self._evidence, self._stamp, self._time, self._rate, self._threshold)
         return flat.reshape(self._grid.shape)
 
@@ -211,6 +231,9 @@ class Costmap:
     def squares(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
         """The nearest point of every static rim square and occupied layer square near q.
 
+        The static squares are the occupied ones and the unseen unknown ones; of those, the rim
+        (with a 4-neighbour that is neither) is what the nearest point of an obstacle lies on.
+
         Args:
             q: The controlled point [m].
             reach: Distance from q within which squares count [m] (the chair's radius plus the
@@ -221,7 +244,7 @@ class Costmap:
         """
         p = np.asarray(q, dtype=float).reshape(2)
         return _k.nearest_squares(
-            self._rim,
+            self._static,
             self._evidence,
             self._stamp,
             self._time,

@@ -2,7 +2,8 @@
 
 A :class:`Replanner` owns the obstacle layer (:class:`~qpshare.planning.costmap.Costmap`) and the
 navigation function.  Each tick the simulator (or a chair) hands it the scans; it feeds the layer
-and recomputes φ on the static grid plus the layer's occupied cells when
+and recomputes φ on the static grid plus the layer's occupied cells, with the unknown cells that
+beams have shown free as free (:class:`~qpshare.planning.costmap.Costmap`), when
 
 * a layer cell changed where it matters to the plan: it became occupied within the robot radius
   plus the margin of a reachable cell, or a cell the last plan treated as occupied was cleared,
@@ -202,7 +203,7 @@ class Replanner:
                     grid.occupied | layer,
                     resolution=grid.resolution,
                     origin=grid.origin,
-                    unknown=grid.unknown & ~layer,
+                    unknown=self.costmap.unseen & ~layer,
                 )
                 nav = NavigationFunction(merged, self._goal, **self._kw)  # type: ignore[arg-type]
         except GoalError:
