@@ -146,34 +146,3 @@ def test_on_a_real_map_the_plan_uses_seen_cells_and_never_unseen_ones() -> None:
     assert not (nav.occupied & seen).any()  # seen cells are free to the plan
     assert np.array_equal(nav.occupied & grid.unknown, planner.costmap.unseen)
     assert not nav.reachable[planner.costmap.unseen].any()
-
-
-def test_a_blocker_that_fades_unseen_gives_the_short_way_back() -> None:
-    # Two corridors from left to right; a circle blocks the short one, the layer learns it and the
-    # plan goes the long way.  The circle leaves while no beam looks: once its evidence has faded
-    # the replanned φ is again that of the static map (an independent rebuild).
-    occ = np.zeros((80, 160), dtype=bool)
-    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
-    occ[20:60, 20:140] = True
-    grid = OccupancyGrid(occ, resolution=0.05)
-    goal = (7.0, 0.5)
-    q = np.array([0.5, 0.5])
-    # no replanning for want of progress: only the fading may bring the plan back
-    planner = Replanner(grid, goal, robot_radius=0.35, margin=0.02, stall_time=math.inf)
-    static_phi = planner.nav.evaluate_point(*q)[0]  # type: ignore[union-attr]
-    world = World(grid, [Circle((2.0, 0.5), 0.3)])
-    laser = Laser(noise_std=0.0)
-    for k in range(4):
-        planner.update([laser.scan(world, (0.3, 0.5, 0.0), 0.05 * k, None)], q, 0.05 * k)
-    planner.replan(q, 0.2)
-    assert planner.nav is not None
-    detour = planner.nav.evaluate_point(*q)[0]
-    assert detour > static_phi + 3.0  # the long way round
-    t, replans = 0.2, planner.replans
-    while t < 120.0:
-        t += 0.5
-        planner.update([], q, t)  # nothing seen: only decay acts
-    assert planner.replans > replans
-    assert not planner.costmap.occupied().any()
-    assert planner.nav is not None
-    assert np.isclose(planner.nav.evaluate_point(*q)[0], static_phi)

@@ -311,20 +311,3 @@ def nearest_squares(
                 out[m, 1] = gy0 + rs * gx + rc * gy
                 m += 1
     return out[:m].copy()
-
-
-@njit(cache=True)
-def occupied_at(
-    evidence: NDArray[np.float32],
-    stamp: NDArray[np.float64],
-    cells: NDArray[np.int64],
-    t: float,
-    rate: float,
-    threshold: float,
-) -> NDArray[np.bool_]:
-    """Whether each of the given flat cells is occupied now (its decayed log-odds at threshold)."""
-    out = np.zeros(cells.shape[0], dtype=np.bool_)
-    for k in range(cells.shape[0]):
-        i = cells[k]
-        out[k] = evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold
-    return out

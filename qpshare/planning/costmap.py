@@ -217,24 +217,10 @@ class Costmap:
         flat = _k.occupied_now(self._evidence, self._stamp, self._time, self._rate, self._threshold)
         return flat.reshape(self._grid.shape)
 
-    def occupied_at(self, cells: NDArray[np.int64]) -> NDArray[np.bool_]:
-        """Whether each of the given flat cell indices is occupied now (decay included).
-
-        Args:
-            cells: Flat indices into the grid (k,).
-
-        Returns:
-            (k,) booleans.
-        """
-        flat = np.ascontiguousarray(cells, dtype=np.int64)
-        return _k.occupied_at(
-            self._evidence, self._stamp, flat, self._time, self._rate, self._threshold
-        )
-
     def take_changes(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Flat indices of the cells that became occupied and that were cleared since last asked.
 
-        Fading evidence is not reported here; :meth:`occupied` and :meth:`occupied_at` see it.
+        Fading evidence is not reported here; :meth:`occupied` sees it.
         """
         became = np.concatenate(self._became) if self._became else np.zeros(0, dtype=np.int64)
         left = np.concatenate(self._left) if self._left else np.zeros(0, dtype=np.int64)

@@ -7,10 +7,7 @@ beams have shown free as free (:class:`~qpshare.planning.costmap.Costmap`), when
 
 * a layer cell changed where it matters to the plan: it became occupied within the robot radius
   plus the margin of a reachable cell, or a cell the last plan treated as occupied was cleared,
-  within ``watch`` of the chair; or a cell the last plan treated as occupied has faded (its
-  evidence decayed below the threshold, wherever it is) within the robot radius plus the margin
-  of a reachable cell: a person who blocked a corridor and walked off unseen no longer sends the
-  chair the long way round; or
+  within ``watch`` of the chair; or
 * the chair has made no progress on φ (less than ``progress``) for ``stall_time``; or
 * there was no path and ``retry`` has passed (things may have moved away),
 
@@ -103,7 +100,6 @@ class Replanner:
         self.costmap.clear()
         self._nav: NavigationFunction | None = self._static_nav
         self._planned = np.zeros(self._grid.shape, dtype=bool)
-        self._planned_cells = np.zeros(0, dtype=np.int64)
         self._last_replan = -math.inf
         self._best = (math.inf, 0.0)
         self._pending = False
@@ -135,7 +131,7 @@ class Replanner:
         p = np.asarray(q, dtype=float).reshape(2)
         self.costmap.update(scans, time)
         became, left = self.costmap.take_changes()
-        if self._matters(became, left, p) or self._faded():
+        if self._matters(became, left, p):
             self._pending = True
         phi = math.nan
         if self._nav is not None:
@@ -150,26 +146,6 @@ class Replanner:
         if self._pending and time - self._last_replan >= self.min_interval:
             self.replan(p, time)
             return True
-        return False
-
-    def _faded(self) -> bool:
-        """Whether a cell the last plan held occupied has faded beside the plan's free space."""
-        if self._pending or not len(self._planned_cells):
-            return False
-        gone = self._planned_cells[~self.costmap.occupied_at(self._planned_cells)]
-        if not len(gone):
-            return False
-        if self._nav is None:
-            return True
-        rows, cols = self._grid.shape
-        k = self._grow_cells + 1
-        reach = self._nav.reachable
-        for r, c in zip(gone // cols, gone % cols, strict=True):
-            if reach[
-                max(r - k, 0) : min(r + k + 1, rows), max(c - k, 0) : min(c + k + 1, cols)
-            ].any():
-                return True
-        self._planned_cells = self._planned_cells[self.costmap.occupied_at(self._planned_cells)]
         return False
 
     def _matters(
@@ -211,7 +187,6 @@ class Replanner:
         p = np.asarray(q, dtype=float).reshape(2)
         layer = self.costmap.occupied()
         self._planned = layer
-        self._planned_cells = np.flatnonzero(layer)
         self._last_replan = time
         self._pending = False
         self.replans += 1
