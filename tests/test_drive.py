@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import csv
 import math
+import threading
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -189,14 +191,29 @@ def test_recorded_session_replays_to_the_same_trajectory(tmp_path: Path) -> None
     assert second.switches == first.switches
 
 
-def test_background_build_keeps_the_chair_obeying_the_stick() -> None:
+def test_background_build_keeps_the_chair_obeying_the_stick(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    from qpshare.apps.drive import navbuild
+
+    # the build waits for a gate, so it is still running at the tick however fast it is
+    gate = threading.Event()
+    real = navbuild.build_navigation
+
+    def gated(*args: Any, **kwargs: Any) -> Any:
+        assert gate.wait(60.0)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(navbuild, "build_navigation", gated)
     session = DriveSession(_room(), "qp", background=True)
     session.handle(Event(0.0, "press", key="up"))
     session.handle(Event(0.0, "click", point=(8.5, 3.2)))
     build = session.pending
     assert build is not None and "building φ" in build.progress()
     session.tick()
+    assert not build.done  # still running at the tick
     assert session.sim.log()["uhx"][0] > 0.0  # the stick counts while φ is built
+    gate.set()
     assert build.wait(60.0)
     session.poll()
     nav = session.nav
