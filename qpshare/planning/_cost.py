@@ -5,7 +5,7 @@ navigation function needs the distance [m], the cells within the growth radius a
 metre of path.  Computed here cell by cell with the same floating-point operations as the numpy
 expressions they replace (``sqrt(sq) * res``, ``distance <= threshold`` and
 ``1 + weight * clip(1 - max(distance - grow, 0) / reach, 0, 1)``), so the results are bit for bit
-theirs, without their full-size temporaries; the same kernel serves a window of a repair.
+theirs, without their full-size temporaries; the same kernel serves the window of a repair.
 """
 
 from __future__ import annotations
@@ -103,60 +103,3 @@ def geometry(
     kernel = _geometry_serial if squared.size <= _SERIAL_CELLS else _geometry_parallel
     kernel(squared, blocked, cost, resolution, threshold, grow, weight, reach)
     return squared, blocked, cost
-
-
-@njit(cache=True)
-def lower_window(
-    distance: NDArray[np.float64],
-    blocked: NDArray[np.bool_],
-    cost: NDArray[np.float64],
-    squared: NDArray[np.float64],
-    resolution: float,
-    threshold: float,
-    grow: float,
-    weight: float,
-    reach: float,
-) -> NDArray[np.int64]:
-    """Lower a window's distance to a new squared distance and update its blocked cells and cost.
-
-    The window's arrays are views of the whole grid's; the new distance is the smaller of the
-    two, which is ``sqrt(min(sq_old, sq_new)) * resolution`` bit for bit since the square root
-    and the product are monotone in floating point.
-
-    Args:
-        distance: The window's distance [m], lowered in place.
-        blocked: The window's blocked cells, updated in place.
-        cost: The window's cost per metre, updated in place (left alone when ``weight`` is 0).
-        squared: Squared distance to the squares inside the window [cells²].
-        resolution: Cell size [m].
-        threshold: As for :func:`geometry`.
-        grow: As for :func:`geometry`.
-        weight: As for :func:`geometry`.
-        reach: As for :func:`geometry`.
-
-    Returns:
-        Indices ``r * window_cols + c`` of the window's cells that became blocked or whose cost
-        rose.
-    """
-    rows, cols = distance.shape
-    out = np.empty(rows * cols, dtype=np.int64)
-    n = 0
-    for r in range(rows):
-        for c in range(cols):
-            d = math.sqrt(squared[r, c]) * resolution
-            if d >= distance[r, c]:
-                continue
-            distance[r, c] = d
-            changed = False
-            if d <= threshold and not blocked[r, c]:
-                blocked[r, c] = True
-                changed = True
-            if weight > 0.0:
-                f = _cost_of(d, grow, weight, reach)
-                if f != cost[r, c]:
-                    cost[r, c] = f
-                    changed = True
-            if changed:
-                out[n] = r * cols + c
-                n += 1
-    return out[:n].copy()

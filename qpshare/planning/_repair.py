@@ -1,22 +1,31 @@
-"""Compiled repair of a fast-marching field after cells are blocked (numba).
+"""Repair of a fast-marching field after occupied cells change, with compiled kernels (numba).
 
-Blocking cells only raises arrival times, and only of the cells whose value was computed, through
-the upwind updates, from a blocked cell.  :func:`shadow` finds them: a cell depends on its smaller
-neighbour along an axis when the upwind update used that axis (always for the smaller of the two
-axes, for both when they differ by less than the cell's cost).  Their values are then recomputed
-by marching from the unchanged cells around them (:func:`~qpshare.planning._wavefront.eikonal` on
-a window, :func:`march`), which gives the values a full rebuild gives, in time proportional to
-the shadow rather than the map; :func:`penalise` gives the cells that lost the goal their
-off-plan values.
+:func:`repair` recomputes the planner geometry in a window around the changes and repairs the
+values in two steps, first the cells that got blocked or dearer, then those that got unblocked
+or cheaper.  Blocking cells only raises arrival times, and only of the cells whose value was
+computed, through the upwind updates, from a blocked cell.  :func:`shadow` finds them: a cell
+depends on its smaller neighbour along an axis when the upwind update used that axis (always for
+the smaller of the two axes, for both when they differ by less than the cell's cost).  Their
+values are then recomputed by marching from the unchanged cells around them
+(:func:`~qpshare.planning._wavefront.eikonal` on a window, :func:`march`), which gives the values
+a full rebuild gives, in time proportional to the shadow rather than the map; :func:`penalise`
+gives the cells that lost the goal their off-plan values.  Unblocking cells or lowering their
+cost only lowers arrival times, and the old values bound the new ones from above: :func:`lower`
+propagates the decrease from the changed cells alone, in time proportional to the cells whose
+value falls.
 """
 
 from __future__ import annotations
+
+import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from qpshare.planning import _wavefront
+from qpshare.errors import GoalError
+from qpshare.planning import _cost, _edt, _wavefront
 
 
 @njit(cache=True)
@@ -97,6 +106,154 @@ def shadow(
     return queue[n_seeds:tail].copy()
 
 
+@njit(cache=True, inline="always")
+def _known(t: NDArray[np.float64], reach: NDArray[np.bool_], r: int, c: int) -> float:
+    rows, cols = t.shape
+    if r < 0 or r >= rows or c < 0 or c >= cols or not reach[r, c]:
+        return np.inf
+    return float(t[r, c])
+
+
+@njit(cache=True)
+def _upwind(t: NDArray[np.float64], reach: NDArray[np.bool_], f: float, r: int, c: int) -> float:
+    # The first-order upwind update of fast marching (see _wavefront.eikonal) from the
+    # reachable neighbours' values.
+    a = min(_known(t, reach, r - 1, c), _known(t, reach, r + 1, c))
+    b = min(_known(t, reach, r, c - 1), _known(t, reach, r, c + 1))
+    if abs(a - b) < f:
+        return 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
+    return min(a, b) + f
+
+
+@njit(cache=True)
+def _heap_push(
+    keys: NDArray[np.float64], ids: NDArray[np.int64], n: int, key: float, cell: int
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    # Push onto the binary min-heap keys[:n], ids[:n], growing the arrays when full.
+    if n == keys.shape[0]:
+        grown_keys = np.empty(2 * n)
+        grown_ids = np.empty(2 * n, dtype=np.int64)
+        grown_keys[:n] = keys
+        grown_ids[:n] = ids
+        keys, ids = grown_keys, grown_ids
+    i = n
+    while i > 0:
+        parent = (i - 1) // 2
+        if keys[parent] <= key:
+            break
+        keys[i] = keys[parent]
+        ids[i] = ids[parent]
+        i = parent
+    keys[i] = key
+    ids[i] = cell
+    return keys, ids
+
+
+@njit(cache=True)
+def _heap_pop(keys: NDArray[np.float64], ids: NDArray[np.int64], n: int) -> tuple[float, int]:
+    # Pop the smallest of the binary min-heap keys[:n], ids[:n] (n > 0; n - 1 remain).
+    key = keys[0]
+    cell = ids[0]
+    last_key = keys[n - 1]
+    last_id = ids[n - 1]
+    n -= 1
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= n:
+            break
+        if child + 1 < n and keys[child + 1] < keys[child]:
+            child += 1
+        if keys[child] >= last_key:
+            break
+        keys[i] = keys[child]
+        ids[i] = ids[child]
+        i = child
+    if n > 0:
+        keys[i] = last_key
+        ids[i] = last_id
+    return key, cell
+
+
+@njit(cache=True)
+def lower(
+    t: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    seeds: NDArray[np.int64],
+    unit: float,
+) -> tuple[int, float]:
+    """Lower arrival times after cells got cheaper or were unblocked, in place.
+
+    ``t`` on the reachable cells must be the fast-marching fixed point for the costs before the
+    change, which bound the new fixed point from above; only the seeds' own updates can differ.
+    The seeds are updated from their neighbours, and every value that falls (by more than 1e-12
+    relative, as fast marching accepts) is accepted from a heap in increasing order and updates
+    the passable neighbours above it, a cell being filed again when its value falls again.  An
+    update only uses neighbours below its result, so a cell is taken from the heap after every
+    value its update depends on has settled: the result is the fixed point of the upwind scheme
+    on the new costs, as a rebuild gives, in time proportional to the cells whose value fell.
+
+    Args:
+        t: Arrival times (rows, cols) in the unit of ``cost * unit``, lowered in place; only the
+            reachable cells' values are read.
+        reach: Reachable cells (rows, cols); cells that get a value become reachable.
+        blocked: Cells that may not be entered (rows, cols), after the change.
+        cost: Cost per cell (rows, cols), after the change.
+        seeds: Flat indices of the cells that got cheaper or were unblocked.
+        unit: Length of a cell in the unit of ``t``.
+
+    Returns:
+        (how many times a value fell, the largest value that fell; 0 for none).
+    """
+    rows, cols = t.shape
+    keys = np.empty(max(64, 4 * seeds.shape[0]))
+    ids = np.empty(keys.shape[0], dtype=np.int64)
+    n = 0
+    fell = 0
+    top = 0.0
+    for s in seeds:
+        r = s // cols
+        c = s - r * cols
+        if blocked[r, c]:
+            continue
+        new = _upwind(t, reach, cost[r, c] * unit, r, c)
+        if new < _known(t, reach, r, c) - 1e-12 * (1.0 + new):
+            t[r, c] = new
+            reach[r, c] = True
+            keys, ids = _heap_push(keys, ids, n, new, s)
+            n += 1
+            fell += 1
+            top = max(top, new)
+    dr = (-1, 1, 0, 0)
+    dc = (0, 0, -1, 1)
+    while n > 0:
+        key, u = _heap_pop(keys, ids, n)
+        n -= 1
+        ur = u // cols
+        uc = u - ur * cols
+        if key != t[ur, uc]:
+            continue  # filed again since with a lower value
+        for j in range(4):
+            r = ur + dr[j]
+            c = uc + dc[j]
+            if r < 0 or r >= rows or c < 0 or c >= cols or blocked[r, c]:
+                continue
+            old = _known(t, reach, r, c)
+            if old <= key:
+                continue  # its update cannot use u
+            new = _upwind(t, reach, cost[r, c] * unit, r, c)
+            if new < old - 1e-12 * (1.0 + new):
+                t[r, c] = new
+                reach[r, c] = True
+                keys, ids = _heap_push(keys, ids, n, new, r * cols + c)
+                n += 1
+                fell += 1
+                top = max(top, new)
+    return fell, top
+
+
 def _window(cells: NDArray[np.int64], shape: tuple[int, int]) -> tuple[int, int, int, int]:
     """Rows r0:r1 and columns c0:c1 of the box around flat cells, one cell wider each side."""
     rows, cols = shape
@@ -160,3 +317,120 @@ def touches(mask: NDArray[np.bool_], diagonal: bool = True) -> NDArray[np.bool_]
             if (dr or dc) and (diagonal or not (dr and dc)):
                 out |= padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
     return out
+
+
+class Repaired(NamedTuple):
+    """The arrays of a navigation function after :func:`repair` (φ in metres)."""
+
+    distance: NDArray[np.float64]
+    blocked: NDArray[np.bool_]
+    cost: NDArray[np.float64]
+    values: NDArray[np.float64]
+    reachable: NDArray[np.bool_]
+    top: float
+
+
+def repair(
+    old: NDArray[np.bool_],
+    new: NDArray[np.bool_],
+    field: Repaired,
+    goal: tuple[int, int],
+    resolution: float,
+    grow: float,
+    weight: float,
+    fade: float,
+) -> Repaired:
+    """A navigation function's arrays after its occupied cells changed from ``old`` to ``new``.
+
+    A cell whose distance to the squares can change lies within ``grow + fade`` (the reach of
+    the cost, plus two cells) of a changed cell, and the squares that set its distance, where
+    that matters, within as much of it: the distance, the blocked cells and the cost are
+    recomputed from the squares of the window around the changes widened twice by that reach,
+    bit for bit what a rebuild gives where they matter.  Then the values are repaired in two
+    steps through a grid between the two: first only the cells made blocked or dearer change
+    (their upwind shadow is marched again and the cells that lost the goal get the off-plan
+    penalty), then the cells unblocked or made cheaper (:func:`lower`).  The first only raises
+    values, the second only lowers them.
+
+    Args:
+        old: The occupied cells the field was computed for (rows, cols).
+        new: The occupied cells now (rows, cols); must differ from ``old``.
+        field: The field's arrays; none is changed (new ones are returned).
+        goal: The goal cell (row, col).
+        resolution: Cell size [m].
+        grow: Radius the obstacles are grown by [m].
+        weight: Clearance cost weight; 0 for none.
+        fade: Clearance at which the cost vanishes [m] (1 when ``weight`` is 0).
+
+    Returns:
+        The repaired arrays; the distance is exact within the reach of the cost and no smaller
+        than the exact one beyond.
+
+    Raises:
+        GoalError: The goal cell is blocked now.
+    """
+    rows, cols = old.shape
+    rr, cc = np.nonzero(old != new)
+    k = int(math.ceil((grow + (fade if weight > 0.0 else 0.0)) / resolution)) + 2
+    r0, r1 = max(int(rr.min()) - k, 0), min(int(rr.max()) + k + 1, rows)
+    c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
+    o0, o1 = max(r0 - k, 0), min(r1 + k, rows)
+    p0, p1 = max(c0 - k, 0), min(c1 + k, cols)
+    squared = _edt.squared_box_edt(np.ascontiguousarray(new[o0:o1, p0:p1]))
+    d_w, b_w, c_w = _cost.geometry(
+        np.ascontiguousarray(squared[r0 - o0 : r1 - o0, c0 - p0 : c1 - p0]),
+        resolution,
+        grow + 1e-9 * resolution,
+        grow,
+        weight,
+        fade,
+    )
+    distance = field.distance.copy()
+    distance[r0:r1, c0:c1] = d_w
+    blocked = field.blocked.copy()
+    cost = field.cost.copy() if weight > 0.0 else field.cost
+    was_b = blocked[r0:r1, c0:c1]
+    was_c = cost[r0:r1, c0:c1]
+    free = ~b_w
+    dearer = (b_w & ~was_b) | (free & (c_w > was_c))
+    cheaper = free & (was_b | (c_w < was_c))
+    gr, gc = goal[0] - r0, goal[1] - c0
+    if 0 <= gr < r1 - r0 and 0 <= gc < c1 - c0 and b_w[gr, gc]:
+        raise GoalError("the goal cell is blocked by the new obstacles")
+    w = c1 - c0
+    goal_index = goal[0] * cols + goal[1]  # 0 whatever its cost
+    t = field.values.copy()
+    reach = field.reachable.copy()
+    top = field.top
+
+    # The grid between: new blocked cells and dearer costs only; values only rise.
+    was_b |= b_w
+    if weight > 0.0:
+        was_c[dearer] = c_w[dearer]
+    seeds = np.flatnonzero(dearer)
+    seeds = (seeds // w + r0) * cols + (seeds % w + c0)
+    flat_t = t.reshape(-1)
+    flat_reach = reach.reshape(-1)
+    seeds = seeds[flat_reach[seeds] & (seeds != goal_index)].astype(np.int64)
+    if len(seeds):
+        redo = np.concatenate([seeds, shadow(t, reach, cost, seeds, resolution)])
+        flat_reach[redo] = False
+        flat_t[redo] = np.inf
+        march(t, reach, blocked, cost, redo, resolution)
+        done = np.isfinite(flat_t[redo])
+        lost = redo[~done]
+        flat_reach[redo] = done
+        top = max(top, float(flat_t[redo[done]].max(initial=0.0)))
+        if len(lost):
+            penalise(t, lost, top + resolution)
+
+    # The new grid: unblocked cells and cheaper costs; values only fall.
+    was_b[:] = b_w
+    if weight > 0.0:
+        was_c[:] = c_w
+    seeds = np.flatnonzero(cheaper)
+    if len(seeds):
+        seeds = ((seeds // w + r0) * cols + (seeds % w + c0)).astype(np.int64)
+        _fell, low_top = lower(t, reach, blocked, cost, seeds, resolution)
+        top = max(top, low_top)
+    return Repaired(distance, blocked, cost, t, reach, top)

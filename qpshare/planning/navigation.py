@@ -171,23 +171,7 @@ class NavigationFunction:
         return self._occupied
 
     def with_obstacles(self, occupied: NDArray[np.bool_]) -> NavigationFunction:
-        """φ with more occupied cells, repaired rather than rebuilt; equal to a rebuild.
-
-        Adding squares only lowers the distance to them, and the distance matters to φ only up
-        to ``robot_radius + margin + clearance_distance`` (beyond it a cell is free and its cost
-        is 1), so the distance, the blocked cells and the cost are recomputed in a window of that
-        reach around the new cells, bit for bit what a rebuild gives there.  The cells newly
-        blocked or made dearer, and every reachable cell whose value was computed from them
-        (their upwind shadow, :func:`~qpshare.planning._repair.shadow`), are marched again from
-        the unchanged cells around them, and the cells that can no longer reach the goal get the
-        off-plan penalty.  The time is proportional to the shadow, not to the map.
-
-        The blocked and reachable cells and the cost are a rebuild's; φ on the reachable cells
-        is a rebuild's to within 1e-9 relative (fast marching accepts a lower value only when it
-        is lower by more than 1e-12 relative, so the order cells are marched in moves the last
-        digits).  Off the plan, the values are the nearest reachable value plus a penalty per
-        cell, as in a rebuild, but from the cells that lost the goal outward, with the penalty
-        of the repaired maximum.  The 8-connected metric rebuilds.
+        """φ with more occupied cells: :meth:`with_occupied` of these and the current ones.
 
         Args:
             occupied: Cells to treat as occupied from now on (rows, cols), in addition to the
@@ -199,19 +183,56 @@ class NavigationFunction:
         Raises:
             GoalError: The goal cell is blocked now.
         """
+        occ = np.asarray(occupied, dtype=bool)
+        if occ.shape != self._grid.shape:
+            raise ValueError(f"occupied: expected shape {self._grid.shape}, got {occ.shape}")
+        return self.with_occupied(self._occupied | occ)
+
+    def with_occupied(self, occupied: NDArray[np.bool_]) -> NavigationFunction:
+        """φ on other occupied cells, added or cleared, repaired rather than rebuilt.
+
+        The distance matters to φ only up to ``robot_radius + margin + clearance_distance``
+        (beyond it a cell is free and its cost is 1), so the distance, the blocked cells and the
+        cost are recomputed in a window of that reach around the changed cells, bit for bit
+        what a rebuild gives.  The values are repaired through the grid in which only the new
+        blocked cells and the dearer costs count: the cells made blocked or dearer and every
+        reachable cell whose value was computed from them (their upwind shadow,
+        :func:`~qpshare.planning._repair.shadow`) are marched again from the unchanged cells
+        around them, and the cells that can no longer reach the goal get the off-plan penalty;
+        then the decrease from the cells unblocked or made cheaper is propagated with the old
+        values as upper bounds (:func:`~qpshare.planning._repair.lower`).  The time is
+        proportional to the cells whose value changes, not to the map (:func:`_repair.repair`).
+
+        The blocked and reachable cells and the cost are a rebuild's; φ on the reachable cells
+        is a rebuild's to within 1e-9 relative (fast marching accepts a lower value only when it
+        is lower by more than 1e-12 relative, so the order cells are marched in moves the last
+        digits).  Off the plan, the values lead out to the plan as a rebuild's do, but are not
+        a rebuild's: the cells that lost the goal get the nearest reachable value plus a penalty
+        per cell of the repaired maximum, and the others keep theirs, which stay above their
+        neighbours toward the plan since values only fall there.  :attr:`max_reachable_value`
+        is an upper bound after a repair.  The 8-connected metric rebuilds.
+
+        Args:
+            occupied: Cells to treat as occupied from now on (rows, cols).
+
+        Returns:
+            A new navigation function (this one when nothing changed); this one is unchanged.
+
+        Raises:
+            GoalError: The goal cell is blocked now.
+            ValueError: ``occupied`` has the wrong shape.
+        """
         grid = self._grid
         occ = np.asarray(occupied, dtype=bool)
         if occ.shape != grid.shape:
             raise ValueError(f"occupied: expected shape {grid.shape}, got {occ.shape}")
-        added = occ & ~self._occupied
-        if not added.any():
+        if np.array_equal(occ, self._occupied):
             return self
-        merged = self._occupied | added
         weight, reach_d = self._clearance
         if self.metric != "eikonal":
-            grown = OccupancyGrid(merged, resolution=grid.resolution, origin=grid.origin)
+            changed = OccupancyGrid(occ, resolution=grid.resolution, origin=grid.origin)
             return NavigationFunction(
-                grown,
+                changed,
                 self._goal,
                 robot_radius=self._radius,
                 margin=self._margin,
@@ -219,63 +240,33 @@ class NavigationFunction:
                 clearance_distance=reach_d,
                 metric=self.metric,
             )
-        res = grid.resolution
-        grow = self._radius + self._margin
-        # A cell more than this many cells from every new square is farther from them than
-        # the reach of the cost plus a cell: its blocked state and cost cannot change.
-        k = int(math.ceil((grow + (reach_d if self._weighted else 0.0)) / res)) + 2
-        rows, cols = grid.shape
-        rr, cc = np.nonzero(added)
-        r0, r1 = max(int(rr.min()) - k, 0), min(int(rr.max()) + k + 1, rows)
-        c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
-        distance = self._distance.copy()
-        blocked = self._blocked.copy()
-        cost = self._cost.copy() if self._weighted else self._cost
-        # The window's own squares lie no nearer than all squares and include every new one,
-        # so the smaller of the old distance and theirs is the new distance.
-        changed = _cost.lower_window(
-            distance[r0:r1, c0:c1],
-            blocked[r0:r1, c0:c1],
-            cost[r0:r1, c0:c1],
-            _edt.squared_box_edt(np.ascontiguousarray(merged[r0:r1, c0:c1])),
-            res,
-            grow + 1e-9 * res,
-            grow,
-            weight if self._weighted else 0.0,
-            reach_d if self._weighted else 1.0,
+        old = _repair.Repaired(
+            self._distance, self._blocked, self._cost, self._phi, self._reachable, self._phi_max
         )
-        if blocked[self._goal_cell]:
-            raise GoalError(f"goal {self._goal} is blocked by the new obstacles")
-        w = c1 - c0
-        seeds = (changed // w + r0) * cols + (changed % w + c0)
-        t = self._phi.copy()  # in metres: every cost below is scaled by the resolution
-        reach = self._reachable.copy()
-        flat_t = t.reshape(-1)
-        flat_reach = reach.reshape(-1)
-        goal_index = self._goal_cell[0] * cols + self._goal_cell[1]  # 0 whatever its cost
-        seeds = seeds[flat_reach[seeds] & (seeds != goal_index)].astype(np.int64)
-        shade = _repair.shadow(t, reach, cost, seeds, res)
-        redo = np.concatenate([seeds, shade])
-        flat_reach[redo] = False
-        flat_t[redo] = np.inf
-        if len(redo):
-            _repair.march(t, reach, blocked, cost, redo, res)
-        done = np.isfinite(flat_t[redo])
-        lost = redo[~done]
-        flat_reach[redo] = done
+        try:
+            new = _repair.repair(
+                self._occupied,
+                occ,
+                old,
+                self._goal_cell,
+                grid.resolution,
+                self._radius + self._margin,
+                weight if self._weighted else 0.0,
+                reach_d if self._weighted else 1.0,
+            )
+        except GoalError as exc:
+            raise GoalError(f"goal {self._goal}: {exc}") from None
         out = copy.copy(self)
-        out._phi_max = max(self._phi_max, float(flat_t[redo[done]].max(initial=0.0)))
-        if len(lost):
-            _repair.penalise(t, lost, out._phi_max + res)
-        out._occupied = merged
-        distance.setflags(write=False)
-        out._distance = distance
+        out._occupied = occ.copy()
+        for array in new[:5]:
+            array.setflags(write=False)
+        out._distance = new.distance
         out._exact_distance = None
-        out._blocked = blocked
-        out._cost = cost
-        out._reachable = reach
-        t.setflags(write=False)
-        out._phi = t
+        out._blocked = new.blocked
+        out._cost = new.cost
+        out._phi = new.values
+        out._reachable = new.reachable
+        out._phi_max = new.top
         return out
 
     @property

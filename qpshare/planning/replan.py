@@ -197,22 +197,12 @@ class Replanner:
         self._last_replan = time
         self._pending = False
         self.replans += 1
-        grid = self._grid
         nav: NavigationFunction | None = None
+        base = self._nav if self._nav is not None else self._static_nav
         try:
-            if (
-                self._nav is not None
-                and not (self._nav.occupied & ~self.costmap.static & ~layer).any()
-            ):
-                nav = self._nav.with_obstacles(layer)  # only additions: repair the shadow
-            else:
-                merged = OccupancyGrid(
-                    grid.occupied | layer,
-                    resolution=grid.resolution,
-                    origin=grid.origin,
-                    unknown=self.costmap.unseen & ~layer,
-                )
-                nav = NavigationFunction(merged, self._goal, **self._kw)  # type: ignore[arg-type]
+            # cells added and cleared (returns, fading returns, unknown cells seen free) are
+            # repaired around the changes, equal to a rebuild on the static grid plus the layer
+            nav = base.with_occupied(self.costmap.static | layer)
         except GoalError:
             nav = None
         if nav is not None and not self._reaches(nav, p):

@@ -1,10 +1,13 @@
-"""Benchmark of replanning: repairing φ after one new obstacle near the plan, against a rebuild.
+"""Benchmark of replanning: repairing φ after a local change near the plan, against a rebuild.
 
 :func:`bench_replan` loads a map (``nav2_warehouse`` by default, 1.68 Mcells), plans from a start
-to a goal, puts a disc of new occupied cells on the plan ahead of the start, and times, in the
-same run, :meth:`~qpshare.planning.navigation.NavigationFunction.with_obstacles` (the repair),
-a full rebuild of the navigation function on the changed grid, and scipy's csgraph Dijkstra on the
-changed grid grown by the same radius (graph construction included).  :func:`bench_build` times
+to a goal and changes the occupied cells on the plan ahead of the start: a disc of new occupied
+cells appears (``"added"``), or one that was there is cleared (``"cleared"``, a fading return),
+or moves by its radius (``"moved"``: cleared and added at once).  It times, in the same run,
+:meth:`~qpshare.planning.navigation.NavigationFunction.with_occupied` (the repair), a full
+rebuild of the navigation function on the changed grid, and scipy's csgraph Dijkstra on the
+changed grid grown by the same radius (graph construction included), and checks the repair
+against the rebuild.  :func:`bench_build` times
 a full build on a random 2000 x 2000 grid, :func:`bench_build_parts` its parts before and after
 the planner geometry change in the same run.
 """
@@ -38,10 +41,13 @@ class ReplanBenchmark:
     map_name: str
     cells: int
     clearance_weight: float
+    change: str
     repair_times: list[float]
     rebuild_times: list[float]
     scipy_times: list[float]
     shadow_cells: list[int]
+    errors: list[float]
+    """Largest relative difference of φ on the plan between the repair and the rebuild."""
 
     def report(self) -> str:
         """A few lines for the terminal."""
@@ -51,15 +57,23 @@ class ReplanBenchmark:
             if self.clearance_weight > 0.0
             else "no clearance cost"
         )
+        what = {
+            "added": "one new obstacle on the plan",
+            "cleared": "one obstacle on the plan cleared",
+            "moved": "one obstacle on the plan moved by its radius",
+        }[self.change]
+        ratio = med([b / a for a, b in zip(self.repair_times, self.rebuild_times, strict=True)])
         return (
-            f"replanning after one new obstacle on the plan, {self.map_name} "
+            f"replanning after {what}, {self.map_name} "
             f"({self.cells / 1e6:.2f} Mcells), {cost}, {len(self.repair_times)} changes\n"
-            f"  repair (with_obstacles)   : median {med(self.repair_times) * 1e3:.1f} ms, "
+            f"  repair (with_occupied)    : median {med(self.repair_times) * 1e3:.1f} ms, "
             f"max {max(self.repair_times) * 1e3:.1f} ms (target <= 30 ms)\n"
-            f"  full rebuild              : median {med(self.rebuild_times) * 1e3:.1f} ms\n"
+            f"  full rebuild              : median {med(self.rebuild_times) * 1e3:.1f} ms "
+            f"(median {ratio:.1f}x the repair)\n"
             f"  scipy csgraph 8-connected : median {med(self.scipy_times) * 1e3:.1f} ms "
             f"(graph + Dijkstra)\n"
-            f"  cells marched again       : median {med(self.shadow_cells):.0f}"
+            f"  values changed            : median {med(self.shadow_cells):.0f}; repair against "
+            f"rebuild on the plan: max {max(self.errors):.1e} relative"
         )
 
 
@@ -77,8 +91,9 @@ def bench_replan(
     seed: int = 0,
     clearance_weight: float = 0.0,
     clearance_distance: float = 0.8,
+    change: str = "added",
 ) -> ReplanBenchmark:
-    """Time the repair of φ after one new obstacle near the plan against rebuilding it.
+    """Time the repair of φ after a local change near the plan against rebuilding it.
 
     Args:
         map_name: A map YAML file among the shared maps.
@@ -88,6 +103,9 @@ def bench_replan(
         seed: Seed of the pairs.
         clearance_weight: Clearance cost of φ (the scenarios use 2); 0 for the path length.
         clearance_distance: Clearance at which the cost vanishes [m].
+        change: ``"added"`` (a new obstacle), ``"cleared"`` (the obstacle was there, repaired
+            into, and goes) or ``"moved"`` (it was there and moves by its radius, away from the
+            start along the plan's direction).
 
     Returns:
         The measured times.
@@ -101,6 +119,9 @@ def bench_replan(
     rebuild: list[float] = []
     scipy_t: list[float] = []
     shadow: list[int] = []
+    errors: list[float] = []
+    if change not in ("added", "cleared", "moved"):
+        raise ValueError(f"change: expected 'added', 'cleared' or 'moved', got {change!r}")
     while len(repair) < changes:
         a, b = grid.cell_to_world(free[rng.integers(len(free), size=2)])
         if np.hypot(*(a - b)) < 3.0 * ahead:
@@ -120,15 +141,33 @@ def bench_replan(
         if k >= len(route) - 1:
             continue
         cell = grid.world_to_cell(route[k])
-        occ = _disc(grid.shape, cell, obstacle_radius / grid.resolution)
+        disc = _disc(grid.shape, cell, obstacle_radius / grid.resolution)
+        static = nav.occupied
         try:
-            times = _one_change(grid, nav, b, occ, kw)
+            if change == "added":
+                before, after = nav, static | disc
+            else:
+                before = nav.with_occupied(static | disc)
+                after = static
+                if change == "moved":
+                    k2 = int(np.searchsorted(steps, ahead + obstacle_radius))
+                    moved = grid.world_to_cell(route[min(k2, len(route) - 1)])
+                    after = static | _disc(grid.shape, moved, obstacle_radius / grid.resolution)
+            times = _one_change(grid, before, b, after, kw)
         except GoalError:  # the obstacle blocks the goal itself
             continue
-        for store, value in zip((repair, rebuild, scipy_t, shadow), times, strict=True):
+        for store, value in zip((repair, rebuild, scipy_t, shadow, errors), times, strict=True):
             store.append(value)  # type: ignore[attr-defined]
     return ReplanBenchmark(
-        map_name, grid.shape[0] * grid.shape[1], clearance_weight, repair, rebuild, scipy_t, shadow
+        map_name,
+        grid.shape[0] * grid.shape[1],
+        clearance_weight,
+        change,
+        repair,
+        rebuild,
+        scipy_t,
+        shadow,
+        errors,
     )
 
 
@@ -138,19 +177,23 @@ def _one_change(
     goal: np.ndarray,
     occ: np.ndarray,
     kw: dict[str, float],
-) -> tuple[float, float, float, int]:
-    """(repair, rebuild, scipy) times [s] and the number of values the repair changed."""
-    out = nav.with_obstacles(occ)
-    repair = min(time_call(lambda: nav.with_obstacles(occ), 3))
-    changed = OccupancyGrid(
-        grid.occupied | occ, resolution=grid.resolution, origin=grid.origin, unknown=grid.unknown
-    )
+) -> tuple[float, float, float, int, float]:
+    """(repair, rebuild, scipy) times [s], the values the repair changed and its error."""
+    out = nav.with_occupied(occ)
+    repair = min(time_call(lambda: nav.with_occupied(occ), 3))
+    changed = OccupancyGrid(occ, resolution=grid.resolution, origin=grid.origin)
     rebuild = min(
         time_call(
             lambda: NavigationFunction(changed, goal, **kw),  # type: ignore[arg-type]
             2,
         )
     )
+    ref = NavigationFunction(changed, goal, **kw)  # type: ignore[arg-type]
+    on = ref.reachable
+    if not np.array_equal(out.reachable, on):
+        raise AssertionError("the repair's reachable cells are not the rebuild's")
+    scale = np.maximum(np.abs(ref.values[on]), 1e-300)
+    error = float(np.max(np.abs(out.values[on] - ref.values[on]) / scale, initial=0.0))
     goal_cell = grid.world_to_cell(goal)
     source = int(goal_cell[0] * grid.shape[1] + goal_cell[1])
     blocked = out.blocked
@@ -160,7 +203,7 @@ def _one_change(
             lambda: csgraph.dijkstra(grid_graph(blocked, cost), directed=False, indices=source), 1
         )
     )
-    return repair, rebuild, scipy, int(np.count_nonzero(out.values != nav.values))
+    return repair, rebuild, scipy, int(np.count_nonzero(out.values != nav.values)), error
 
 
 def bench_build(size: int = 2000, repeats: int = 3, seed: int = 0) -> list[float]:
@@ -231,6 +274,8 @@ def report() -> str:
     lines = [
         bench_replan().report(),
         bench_replan(clearance_weight=2.0).report(),
+        bench_replan(clearance_weight=2.0, change="cleared").report(),
+        bench_replan(clearance_weight=2.0, change="moved").report(),
         f"full build at 2000 x 2000: median {statistics.median(times):.3f} s (target <= 0.25 s)",
     ]
     lines += [
