@@ -126,56 +126,6 @@ def _upwind(t: NDArray[np.float64], reach: NDArray[np.bool_], f: float, r: int, 
 
 
 @njit(cache=True)
-def _heap_push(
-    keys: NDArray[np.float64], ids: NDArray[np.int64], n: int, key: float, cell: int
-) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    # Push onto the binary min-heap keys[:n], ids[:n], growing the arrays when full.
-    if n == keys.shape[0]:
-        grown_keys = np.empty(2 * n)
-        grown_ids = np.empty(2 * n, dtype=np.int64)
-        grown_keys[:n] = keys
-        grown_ids[:n] = ids
-        keys, ids = grown_keys, grown_ids
-    i = n
-    while i > 0:
-        parent = (i - 1) // 2
-        if keys[parent] <= key:
-            break
-        keys[i] = keys[parent]
-        ids[i] = ids[parent]
-        i = parent
-    keys[i] = key
-    ids[i] = cell
-    return keys, ids
-
-
-@njit(cache=True)
-def _heap_pop(keys: NDArray[np.float64], ids: NDArray[np.int64], n: int) -> tuple[float, int]:
-    # Pop the smallest of the binary min-heap keys[:n], ids[:n] (n > 0; n - 1 remain).
-    key = keys[0]
-    cell = ids[0]
-    last_key = keys[n - 1]
-    last_id = ids[n - 1]
-    n -= 1
-    i = 0
-    while True:
-        child = 2 * i + 1
-        if child >= n:
-            break
-        if child + 1 < n and keys[child + 1] < keys[child]:
-            child += 1
-        if keys[child] >= last_key:
-            break
-        keys[i] = keys[child]
-        ids[i] = ids[child]
-        i = child
-    if n > 0:
-        keys[i] = last_key
-        ids[i] = last_id
-    return key, cell
-
-
-@njit(cache=True)
 def lower(
     t: NDArray[np.float64],
     reach: NDArray[np.bool_],
@@ -183,17 +133,20 @@ def lower(
     cost: NDArray[np.float64],
     seeds: NDArray[np.int64],
     unit: float,
+    lo: float,
+    hi: float,
 ) -> tuple[int, float]:
     """Lower arrival times after cells got cheaper or were unblocked, in place.
 
     ``t`` on the reachable cells must be the fast-marching fixed point for the costs before the
     change, which bound the new fixed point from above; only the seeds' own updates can differ.
     The seeds are updated from their neighbours, and every value that falls (by more than 1e-12
-    relative, as fast marching accepts) is accepted from a heap in increasing order and updates
-    the passable neighbours above it, a cell being filed again when its value falls again.  An
-    update only uses neighbours below its result, so a cell is taken from the heap after every
-    value its update depends on has settled: the result is the fixed point of the upwind scheme
-    on the new costs, as a rebuild gives, in time proportional to the cells whose value fell.
+    relative, as fast marching accepts) is filed in a bucket queue as fast marching's
+    (:func:`~qpshare.planning._wavefront.eikonal`, buckets ``lo * unit / sqrt(2)`` wide) and
+    updates the passable neighbours above it, a cell being filed again when its value falls
+    again.  An update only uses neighbours below its result and exceeds them by at least a
+    bucket, so the result is the fixed point of the upwind scheme on the new costs, as a rebuild
+    gives, in time proportional to the cells whose value fell.
 
     Args:
         t: Arrival times (rows, cols) in the unit of ``cost * unit``, lowered in place; only the
@@ -203,14 +156,16 @@ def lower(
         cost: Cost per cell (rows, cols), after the change.
         seeds: Flat indices of the cells that got cheaper or were unblocked.
         unit: Length of a cell in the unit of ``t``.
+        lo: A lower bound of the cost of the passable cells (positive).
+        hi: An upper bound of it.
 
     Returns:
         (how many times a value fell, the largest value that fell; 0 for none).
     """
     rows, cols = t.shape
-    keys = np.empty(max(64, 4 * seeds.shape[0]))
-    ids = np.empty(keys.shape[0], dtype=np.int64)
-    n = 0
+    flat = t.reshape(rows * cols)
+    order = np.empty(seeds.shape[0], dtype=np.int64)
+    m = 0
     fell = 0
     top = 0.0
     for s in seeds:
@@ -222,35 +177,65 @@ def lower(
         if new < _known(t, reach, r, c) - 1e-12 * (1.0 + new):
             t[r, c] = new
             reach[r, c] = True
-            keys, ids = _heap_push(keys, ids, n, new, s)
-            n += 1
+            order[m] = s
+            m += 1
             fell += 1
             top = max(top, new)
+    if m == 0:
+        return 0, 0.0
+    order = order[:m][np.argsort(flat[order[:m]])]
+    width = lo * unit / math.sqrt(2.0)
+    inv_width = 1.0 / width
+    buckets, count, mask = _wavefront._new_queue(hi * unit / width, 4 * m)
+    cap = buckets.shape[1]
+    fullest = 0
     dr = (-1, 1, 0, 0)
     dc = (0, 0, -1, 1)
-    while n > 0:
-        key, u = _heap_pop(keys, ids, n)
-        n -= 1
-        ur = u // cols
-        uc = u - ur * cols
-        if key != t[ur, uc]:
-            continue  # filed again since with a lower value
-        for j in range(4):
-            r = ur + dr[j]
-            c = uc + dc[j]
-            if r < 0 or r >= rows or c < 0 or c >= cols or blocked[r, c]:
-                continue
-            old = _known(t, reach, r, c)
-            if old <= key:
-                continue  # its update cannot use u
-            new = _upwind(t, reach, cost[r, c] * unit, r, c)
-            if new < old - 1e-12 * (1.0 + new):
-                t[r, c] = new
-                reach[r, c] = True
-                keys, ids = _heap_push(keys, ids, n, new, r * cols + c)
-                n += 1
-                fell += 1
-                top = max(top, new)
+    pending = 0
+    si = 0
+    k = int(flat[order[0]] * inv_width)
+    while pending > 0 or si < m:
+        if pending == 0:
+            k = max(k, int(flat[order[si]] * inv_width))
+        slot = k & mask
+        buckets, si, added = _wavefront._enqueue_sources(
+            buckets, count, slot, order, si, k, flat, inv_width
+        )
+        cap = buckets.shape[1]
+        fullest = max(fullest, count[slot])
+        pending += added
+        i = 0
+        while i < count[slot]:
+            u = buckets[slot, i]
+            i += 1
+            pending -= 1
+            if fullest + 4 > cap:
+                buckets = _wavefront._grow(buckets)
+                cap = buckets.shape[1]
+            ur = u // cols
+            uc = u - ur * cols
+            tu = flat[u]
+            for j in range(4):
+                r = ur + dr[j]
+                c = uc + dc[j]
+                if r < 0 or r >= rows or c < 0 or c >= cols or blocked[r, c]:
+                    continue
+                old = _known(t, reach, r, c)
+                if old <= tu:
+                    continue  # its update cannot use u
+                new = _upwind(t, reach, cost[r, c] * unit, r, c)
+                if new < old - 1e-12 * (1.0 + new):
+                    t[r, c] = new
+                    reach[r, c] = True
+                    w = r * cols + c
+                    size = _wavefront._push(buckets, count, mask, k, new * inv_width, w)
+                    fullest = max(fullest, size)
+                    pending += 1
+                    fell += 1
+                    top = max(top, new)
+        count[slot] = 0
+        fullest = count.max()
+        k += 1
     return fell, top
 
 
@@ -431,6 +416,6 @@ def repair(
     seeds = np.flatnonzero(cheaper)
     if len(seeds):
         seeds = ((seeds // w + r0) * cols + (seeds % w + c0)).astype(np.int64)
-        _fell, low_top = lower(t, reach, blocked, cost, seeds, resolution)
+        _fell, low_top = lower(t, reach, blocked, cost, seeds, resolution, 1.0, 1.0 + weight)
         top = max(top, low_top)
     return Repaired(distance, blocked, cost, t, reach, top)
