@@ -107,19 +107,28 @@ def shadow(
 
 
 @njit(cache=True, inline="always")
-def _known(t: NDArray[np.float64], reach: NDArray[np.bool_], r: int, c: int) -> float:
-    rows, cols = t.shape
-    if r < 0 or r >= rows or c < 0 or c >= cols or not reach[r, c]:
-        return np.inf
-    return float(t[r, c])
-
-
-@njit(cache=True)
-def _upwind(t: NDArray[np.float64], reach: NDArray[np.bool_], f: float, r: int, c: int) -> float:
-    # The first-order upwind update of fast marching (see _wavefront.eikonal) from the
-    # reachable neighbours' values.
-    a = min(_known(t, reach, r - 1, c), _known(t, reach, r + 1, c))
-    b = min(_known(t, reach, r, c - 1), _known(t, reach, r, c + 1))
+def _upwind(
+    flat: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    f: float,
+    i: int,
+    r: int,
+    c: int,
+    rows: int,
+    cols: int,
+) -> float:
+    # The first-order upwind update of fast marching (see _wavefront.eikonal) of flat cell i at
+    # (r, c) from the reachable neighbours' values.
+    a = np.inf
+    if r > 0 and reach[i - cols]:
+        a = flat[i - cols]
+    if r < rows - 1 and reach[i + cols]:
+        a = min(a, flat[i + cols])
+    b = np.inf
+    if c > 0 and reach[i - 1]:
+        b = flat[i - 1]
+    if c < cols - 1 and reach[i + 1]:
+        b = min(b, flat[i + 1])
     if abs(a - b) < f:
         return 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
     return min(a, b) + f
@@ -164,6 +173,9 @@ def lower(
     """
     rows, cols = t.shape
     flat = t.reshape(rows * cols)
+    known = reach.reshape(rows * cols)
+    wall = blocked.reshape(rows * cols)
+    fcost = cost.reshape(rows * cols)
     order = np.empty(seeds.shape[0], dtype=np.int64)
     m = 0
     fell = 0
@@ -171,12 +183,12 @@ def lower(
     for s in seeds:
         r = s // cols
         c = s - r * cols
-        if blocked[r, c]:
+        if wall[s]:
             continue
-        new = _upwind(t, reach, cost[r, c] * unit, r, c)
-        if new < _known(t, reach, r, c) - 1e-12 * (1.0 + new):
-            t[r, c] = new
-            reach[r, c] = True
+        new = _upwind(flat, known, fcost[s] * unit, s, r, c, rows, cols)
+        if new < (flat[s] if known[s] else np.inf) - 1e-12 * (1.0 + new):
+            flat[s] = new
+            known[s] = True
             order[m] = s
             m += 1
             fell += 1
@@ -218,16 +230,18 @@ def lower(
             for j in range(4):
                 r = ur + dr[j]
                 c = uc + dc[j]
-                if r < 0 or r >= rows or c < 0 or c >= cols or blocked[r, c]:
+                if r < 0 or r >= rows or c < 0 or c >= cols:
                     continue
-                old = _known(t, reach, r, c)
+                w = r * cols + c
+                if wall[w]:
+                    continue
+                old = flat[w] if known[w] else np.inf
                 if old <= tu:
                     continue  # its update cannot use u
-                new = _upwind(t, reach, cost[r, c] * unit, r, c)
+                new = _upwind(flat, known, fcost[w] * unit, w, r, c, rows, cols)
                 if new < old - 1e-12 * (1.0 + new):
-                    t[r, c] = new
-                    reach[r, c] = True
-                    w = r * cols + c
+                    flat[w] = new
+                    known[w] = True
                     size = _wavefront._push(buckets, count, mask, k, new * inv_width, w)
                     fullest = max(fullest, size)
                     pending += 1
