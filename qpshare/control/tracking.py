@@ -35,10 +35,17 @@ The estimate, for each current return p (world frame, within ``reach`` of q):
    rows treat it as still, and a chair that creeps toward it at a centimetre per second is
    still moving toward it when it arrives).
    Any body moving faster than ``turn_speed`` may also turn toward q (``turns``).
-5. A prediction stands for the time it predicts: each predicted point is kept until the time at
-   which the body was to be there, although later scans no longer see the body (it has gone
-   into the blind sector beside the chair, or behind another).  A track that leaves the field of
-   view is not a track that has stopped.
+5. The way of a closing return runs along its velocity for ``horizon``, or until it meets the
+   chair's disc (the first root of |p − q + v·s| = radius, closed form): a body that will pass
+   beside the chair is predicted all the way past it, not only up to the gap divided by the
+   closing speed, which shrinks to nothing as it comes abeam.
+6. A prediction stands for the horizon: every point of a tick's prediction is held until
+   ``horizon`` after the tick, although later scans no longer see the body (it has gone into the
+   blind sector beside the chair, or behind another), unless a beam of the current laser scan
+   passes ``clear_margin`` beyond it, which shows that space free.  A track that leaves the
+   field of view is not a track that has stopped: the body stays wherever it could be until the
+   horizon passes or a beam shows it is not there, and the rows from those points keep the chair
+   from moving toward any of them.
 
 The tracker keeps only the scans of the last ``baseline`` (and a tick), only returns within
 ``reach`` and only predictions of the next ``horizon``, so its memory is bounded.  It belongs to
@@ -58,6 +65,7 @@ from scipy.spatial import cKDTree
 
 from qpshare.control.inputs import points as as_points
 from qpshare.control.inputs import real, vec2
+from qpshare.control.scan import Scan
 from qpshare.errors import InputError
 
 __all__ = ["MotionTracker"]
@@ -93,6 +101,29 @@ class _Scan:
         return cls(t, pts, tree, tangents)
 
 
+def _entry(to_q: NDArray[np.float64], v: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
+    """When each point p moving at v first reaches the disc of ``radius`` round q [s].
+
+    The smaller root s of |p − q + v·s| = radius, that is of a·s² + b·s + c = 0 with a = |v|²,
+    b = 2·(p − q)·v and c = |p − q|² − radius²; 0 for a point already on or in the disc, +inf
+    for one whose way misses it (or that moves away from it).
+
+    Args:
+        to_q: q − p of each point (k, 2) [m].
+        v: The velocity of each (k, 2) [m/s].
+        radius: The disc's radius [m].
+    """
+    rel = -to_q
+    a = np.sum(v * v, axis=1)
+    b = 2.0 * np.sum(rel * v, axis=1)
+    c = np.sum(rel * rel, axis=1) - radius * radius
+    disc = b * b - 4.0 * a * c
+    meets = (disc >= 0.0) & (b < 0.0) & (a > 0.0)
+    root = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.maximum(a, 1e-300))
+    out: NDArray[np.float64] = np.where(c <= 0.0, 0.0, np.where(meets, root, np.inf))
+    return out
+
+
 @dataclass
 class MotionTracker:
     """Velocities of nearby returns between scans, and the predicted points of approaching ones.
@@ -118,8 +149,9 @@ class MotionTracker:
         turns: A return that moves faster than ``turn_speed`` in any direction may turn toward
             q: it also gets points on the straight way to q at its speed.  A person walking
             beside or ahead of the chair can turn round faster than the chair can stop.
-        hold: Keep each predicted point until the time it was predicted for (point 5 above);
-            False gives this tick's predictions only.
+        hold: Keep each predicted point for ``horizon`` after its tick, or until a beam shows
+            it free (point 6 above); False gives this tick's predictions only.
+        clear_margin: A beam clears a held point only if it reaches this much beyond it [m].
         cell: Held points are thinned to one per square of this size [m] (the one held
             longest), and none is given in a square that this tick's predictions reach:
             successive predictions of one body overlap, and each point is a row of the QP.
@@ -139,11 +171,12 @@ class MotionTracker:
     turns: bool = True
     hold: bool = True
     cell: float = 0.04
+    clear_margin: float = 0.1
     _scans: deque[_Scan] = field(default_factory=deque, init=False, repr=False)
     _held: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 3)), init=False, repr=False
     )
-    """Earlier predictions still ahead in time: rows (x [m], y [m], the time they are for [s])."""
+    """Earlier predictions still held: rows (x [m], y [m], the time they are held until [s])."""
     velocities: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
     )
@@ -154,7 +187,7 @@ class MotionTracker:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InputError(f"MotionTracker.{name}: expected a positive number, got {value}")
-        for name in ("min_speed", "turn_speed", "noise"):
+        for name in ("min_speed", "turn_speed", "noise", "clear_margin"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise InputError(
@@ -174,7 +207,12 @@ class MotionTracker:
         self.velocities = np.zeros((0, 2))
 
     def update(
-        self, points: ArrayLike, q: ArrayLike, t: float, radius: float
+        self,
+        points: ArrayLike,
+        q: ArrayLike,
+        t: float,
+        radius: float,
+        scan: Scan | None = None,
     ) -> NDArray[np.float64]:
         """Take this tick's returns and give back where the approaching ones will be.
 
@@ -183,11 +221,13 @@ class MotionTracker:
             q: The chair's controlled point [m].
             t: Time [s]; a time earlier than the last starts the tracker again.
             radius: The chair's disc: predicted points stop this far from q [m].
+            scan: The current laser scan, whose beams clear the held points they pass
+                ``clear_margin`` beyond; None clears none.
 
         Returns:
             Predicted world points (m, 2) of the approaching returns [m], this tick's and the
-            earlier ones for a time not yet past; empty when nothing approaches (or no older
-            scan is at hand yet, or q or t is not finite).
+            earlier ones held (for less than ``horizon``, and not seen free); empty when
+            nothing approaches (or no older scan is at hand yet, or q or t is not finite).
 
         Raises:
             InputError: ``points`` is not (k, 2), ``q`` not a 2-vector, ``t`` or ``radius`` not
@@ -205,23 +245,53 @@ class MotionTracker:
         pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self.clear()
-        scan = _Scan.of(t, pts, self.cluster)
-        self._scans.append(scan)
+        current = _Scan.of(t, pts, self.cluster)
+        self._scans.append(current)
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
         held = self._held[self._held[:, 2] >= t - 1e-9]
+        if scan is not None and len(held):
+            held = held[~self._seen_free(held[:, :2], scan)]
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
             fresh = np.zeros((0, 3))
         else:
-            self.velocities = self._smooth(pts, scan.tree, self._chain(pts))
+            self.velocities = self._smooth(pts, current.tree, self._chain(pts))
             fresh = self._predict(pts, self.velocities, p_q, radius)
-            fresh[:, 2] += t
+            fresh[:, 2] = t + self.horizon
         if self.hold:
             self._held = self._thin(np.concatenate([fresh, held]))
             out = np.concatenate([fresh[:, :2], self._outside(self._held, fresh)[:, :2]])
         else:
             self._held, out = fresh, fresh[:, :2].copy()
+        return out
+
+    def _seen_free(self, pts: NDArray[np.float64], scan: Scan) -> NDArray[np.bool_]:
+        """Whether a beam of ``scan`` passes ``clear_margin`` beyond each point.
+
+        The beam is the one whose angle lies nearest the point's bearing from the sensor, within
+        half a beam's spacing (the angles are evenly spaced, in scan order); NaN (invalid) and
+        −inf (closer than the minimum) clear nothing, +inf (nothing within range) clears.
+        """
+        out = np.zeros(len(pts), dtype=bool)
+        angles = scan.angles
+        if len(angles) < 2:
+            return out
+        sx, sy, heading = scan.origin
+        rel = pts - np.array([sx, sy])
+        dist = np.hypot(*rel.T)
+        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - heading
+        bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+        a0, da = float(angles[0]), float(angles[1] - angles[0])
+        if not (math.isfinite(da) and da != 0.0):
+            return out
+        j = np.floor((bearing - a0) / da + 0.5).astype(np.int64)
+        inside = (j >= 0) & (j < len(angles))
+        j = np.where(inside, j, 0)
+        inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
+        seen = np.asarray(scan.ranges, dtype=float)[j]
+        with np.errstate(invalid="ignore"):
+            out = inside & (seen > dist + self.clear_margin)
         return out
 
     def _squares(self, pts: NDArray[np.float64]) -> NDArray[np.void]:
@@ -326,6 +396,9 @@ class MotionTracker:
     ) -> NDArray[np.float64]:
         """Points on the way of the moving returns that close on q, or could by turning.
 
+        A closing return's way runs along its velocity to the horizon or to the disc, whichever
+        comes first; a turning one's straight to q, to the disc's edge.
+
         Returns:
             Rows (x [m], y [m], how far ahead [s]) of the predicted points.
         """
@@ -345,7 +418,7 @@ class MotionTracker:
         closing = np.sum(v * e, axis=1)
         coming = closing > self.min_speed
         if coming.any():
-            tau = np.minimum(self.horizon, room[coming] / closing[coming])
+            tau = np.minimum(self.horizon, _entry(to_q[coming], v[coming], radius))
             at = tau[:, None] * steps
             way = p[coming, None, :] + v[coming, None, :] * at[..., None]
             out.append(np.concatenate([way, at[..., None]], axis=2))

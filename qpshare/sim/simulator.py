@@ -223,7 +223,7 @@ class Simulator:
         ahead = (
             None
             if self.tracker is None
-            else self.tracker.update(returns, q, self.time, self.chair.radius)
+            else self.tracker.update(returns, q, self.time, self.chair.radius, scan=laser)
         )
         if self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)
