@@ -9,6 +9,8 @@ import pytest
 from numpy.typing import NDArray
 
 from qpshare.control.chair import ChairParams
+from qpshare.control.constraints import ObstacleConstraint
+from qpshare.control.scan import Scan
 from qpshare.control.tracking import MotionTracker
 from qpshare.errors import InputError
 from qpshare.planning.grid import OccupancyGrid
@@ -106,8 +108,8 @@ def test_a_body_slower_than_a_walker_but_above_the_noise_floor_is_predicted(spee
     np.testing.assert_allclose(out, p + v * (tracker.horizon * steps)[:, None], atol=1e-12)
 
 
-def test_a_prediction_is_held_until_its_time_when_the_body_goes_unseen() -> None:
-    """Each predicted point stays until t + s·τ, the time it is for; then it goes."""
+def test_a_prediction_is_held_for_the_horizon_when_the_body_goes_unseen() -> None:
+    """With no beam to clear them, each tick's points stay until that tick + horizon; then go."""
     tracker = MotionTracker(support=1, turns=False, cell=1e-6)  # no thinning
     q = np.zeros(2)
     v = np.array([-1.0, 0.0])
@@ -121,16 +123,156 @@ def test_a_prediction_is_held_until_its_time_when_the_body_goes_unseen() -> None
     for k in range(6, 40):  # the body is seen no more (it went into the blind sector)
         t = k * DT
         out = tracker.update(np.zeros((0, 2)), q, t, RADIUS)
-        # what is left of tick 5's prediction: the points for a time not yet past
-        keep = t5 + tracker.horizon * steps >= t - 1e-9
         got = {tuple(np.round(p, 9)) for p in out}
-        assert {tuple(np.round(p, 9)) for p in last[keep]} <= got
-        # and of every earlier tick j its points with t_j + s·τ >= t, nothing else
-        expected = sum(
-            int(np.sum(j * DT + tracker.horizon * steps >= t - 1e-9)) for j in range(3, 6)
-        )
+        if t <= t5 + tracker.horizon + 1e-9:
+            assert {tuple(np.round(p, 9)) for p in last} <= got
+        # every point of each predicting tick j (3, 4, 5) while t_j + horizon >= t, nothing else
+        expected = sum(tracker.samples for j in range(3, 6) if j * DT + tracker.horizon >= t - 1e-9)
         assert len(out) == expected, (k, len(out), expected)
     assert len(out) == 0
+
+
+def test_a_passing_body_is_predicted_past_the_chair_for_the_whole_horizon() -> None:
+    """Abeam, the gap over the closing speed is short; the way still runs to the horizon."""
+    tracker = MotionTracker(support=1, turns=False, hold=False)
+    q = np.zeros(2)
+    v = np.array([-1.0, 0.0])
+    start = np.array([0.75, 0.45])  # on y = 0.45, which misses the disc of 0.35
+    for k in range(6):
+        out = tracker.update([start + v * k * DT], q, k * DT, RADIUS)
+    p = start + v * 5 * DT
+    closing = float(-(v @ p) / math.hypot(*p))
+    assert (math.hypot(*p) - RADIUS) / closing < tracker.horizon  # the old, shrunk horizon
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    np.testing.assert_allclose(out, p + v * (tracker.horizon * steps)[:, None], atol=1e-12)
+    assert np.all(np.hypot(*out.T) > RADIUS)
+
+
+def test_an_oblique_way_ends_where_it_meets_the_disc() -> None:
+    """The way stops at the first root of |p + v·s| = radius: x = √(radius² − y²)."""
+    tracker = MotionTracker(support=1, turns=False, hold=False)
+    q = np.zeros(2)
+    v = np.array([-1.0, 0.0])
+    start = np.array([1.25, 0.2])
+    for k in range(6):
+        out = tracker.update([start + v * k * DT], q, k * DT, RADIUS)
+    p = start + v * 5 * DT  # (1.0, 0.2)
+    entry = math.sqrt(RADIUS**2 - 0.2**2)
+    s_hit = p[0] - entry
+    assert s_hit < tracker.horizon
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    np.testing.assert_allclose(out, p + v * (s_hit * steps)[:, None], atol=1e-12)
+    np.testing.assert_allclose(out[-1], [entry, 0.2], atol=1e-12)
+
+
+def _front_scan(ranges: float, fov: float = math.pi) -> Scan:
+    """A laser at the origin facing +x over ``fov``, every beam reading ``ranges``."""
+    angles = np.linspace(-fov / 2, fov / 2, 361 if fov <= math.pi else 721)
+    return Scan(angles, np.full(len(angles), ranges), (0.0, 0.0, 0.0), 0.05, 8.0)
+
+
+def _passing(tracker: MotionTracker, scan: Scan | None) -> list[NDArray[np.float64]]:
+    """A body at (1.52, 0.45) walking at (−1, 0) m/s past a still chair at the origin facing +x.
+
+    The laser (180° ahead) sees it while x > 0, i.e. up to tick 30; from tick 31 it is in
+    the blind sector beside and behind the chair and gives no returns.
+    """
+    outs = []
+    for k in range(50):
+        x = 1.52 - k * DT
+        pts = np.array([[x, 0.45]]) if x > 0.0 else np.zeros((0, 2))
+        outs.append(tracker.update(pts, np.zeros(2), k * DT, RADIUS, scan=scan))
+    return outs
+
+
+def _could_be(tracker: MotionTracker, k: int) -> set[tuple[float, float]]:
+    """Closed form of where the body of :func:`_passing` could be at tick k > 30, and unseen.
+
+    Each tick j whose velocity is known (j >= 3, half the baseline) and that closes on q faster
+    than ``min_speed`` predicts p_j + v·s for s = horizon·i/samples; the way misses the disc,
+    so it runs the whole horizon; its points stay until t_j + horizon, and the laser's
+    beams (+inf ahead) clear those ahead of the chair (x > 0).
+    """
+    out = set()
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    for j in range(3, 31):
+        p = np.array([1.52 - j * DT, 0.45])
+        if p[0] / math.hypot(*p) <= tracker.min_speed:  # the closing speed v·(q − p)/|q − p|
+            continue
+        if j * DT + tracker.horizon < k * DT - 1e-9:
+            continue
+        for s in tracker.horizon * steps:
+            w = p + np.array([-s, 0.0])
+            if w[0] < 0.0:
+                out.add((round(float(w[0]), 9), round(float(w[1]), 9)))
+    return out
+
+
+def test_a_body_entering_the_blind_sector_stays_wherever_it_could_be_for_the_horizon() -> None:
+    """Unseen, the body is held on every place its velocity takes it to, until the horizon.
+
+    The true position p_last + v·(t − t_last) is among them at every tick until the last
+    prediction's horizon has passed; then nothing is left (a body is not held for ever).
+    """
+    tracker = MotionTracker(support=1, turns=False, cell=1e-6)
+    outs = _passing(tracker, _front_scan(math.inf))
+    last = max(j for j in range(3, 31) if (1.52 - j * DT) / math.hypot(1.52 - j * DT, 0.45) > 0.25)
+    assert last == 28
+    for k in range(31, 50):
+        got = {(round(float(a), 9), round(float(b), 9)) for a, b in outs[k]}
+        assert got == _could_be(tracker, k), k
+        if k * DT <= last * DT + tracker.horizon + 1e-9:
+            true = (round(1.52 - k * DT, 9), 0.45)
+            assert true in got, k
+    assert len(outs[44]) and not len(outs[45])  # t_28 + horizon = t_44
+
+
+def test_a_beam_that_passes_a_held_point_clears_it_and_an_invalid_one_does_not() -> None:
+    none = MotionTracker(support=1, turns=False, cell=1e-6)
+    unseen = _passing(none, None)
+    assert len(unseen[40])
+
+    def run(ranges: float) -> list[NDArray[np.float64]]:
+        tracker = MotionTracker(support=1, turns=False, cell=1e-6)
+        return _passing(tracker, _front_scan(ranges, fov=2 * math.pi - 1e-3))  # all round
+
+    # every beam to +inf (nothing within range): the space is free, nothing stays held
+    assert all(len(o) == 0 for o in run(math.inf)[31:])
+    # NaN beams (invalid): unknown is not free; beams that end at 0.3 m, nearer than every
+    # held point (|p| > 0.45 m): what lies behind an obstacle is not seen free either
+    for ranges in (math.nan, 0.3):
+        for a, b in zip(run(ranges), unseen, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_the_rows_forbid_moving_toward_every_place_the_unseen_body_could_be() -> None:
+    """Brute force over u: no command the rows allow closes on any place faster than the barrier.
+
+    The rows are the obstacle rows of the tracker's points (barrier α, c_min); the places are
+    the closed form of :func:`_could_be`, built without the tracker.
+    """
+    alpha, c_min, delta = 2.0, 0.05, 0.5
+    rows = ObstacleConstraint(ChairParams(radius=RADIUS), delta, alpha, c_min, sweep=0.0)
+    tracker = MotionTracker(support=1, turns=False, cell=1e-6)
+    outs = _passing(tracker, _front_scan(math.inf))
+    grid = np.stack(np.meshgrid(*[np.linspace(-1.0, 1.0, 201)] * 2), axis=-1).reshape(-1, 2)
+    checked = 0
+    for k in range(31, 45):
+        pts = outs[k]
+        d = np.hypot(*pts.T)
+        near = d - RADIUS < delta
+        half = rows.rows_from(pts[near] / d[near, None], d[near] - RADIUS)
+        assert half is not None
+        allowed = grid[np.all(grid @ half.G.T <= half.h + 1e-12, axis=1)]
+        assert len(allowed)  # moving away is allowed
+        for place in _could_be(tracker, k):
+            c = math.hypot(*place) - RADIUS
+            if c >= delta:
+                continue
+            n = np.array(place) / math.hypot(*place)
+            assert np.max(allowed @ n) <= alpha * (c - c_min) + 1e-9, (k, place)
+            checked += 1
+    assert checked > 20
 
 
 def test_held_points_are_thinned_to_one_a_square_and_still_cover_the_way() -> None:

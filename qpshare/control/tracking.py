@@ -291,8 +291,8 @@ class MotionTracker:
         inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
         seen = np.asarray(scan.ranges, dtype=float)[j]
         with np.errstate(invalid="ignore"):
-            out = inside & (seen > dist + self.clear_margin)
-        return out
+            free: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
+        return free
 
     def _squares(self, pts: NDArray[np.float64]) -> NDArray[np.void]:
         """The ``cell`` square of each point, as one comparable value."""
