@@ -28,28 +28,7 @@ from numpy.typing import NDArray
 def _envelope(f: NDArray[np.float64], v: NDArray[np.int64], z: NDArray[np.float64]) -> int:
     # Felzenszwalb & Huttenlocher (2012): the lower envelope of the parabolas rooted at finite f;
     # v holds their roots, z the boundaries between them.  Returns the last index, -1 for none.
-    n = f.shape[0]
-    k = -1
-    for q in range(n):
-        if not math.isfinite(f[q]):
-            continue
-        fq = f[q] + q * q
-        while k >= 0:
-            p = v[k]
-            s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-            if s <= z[k]:
-                k -= 1
-            else:
-                break
-        k += 1
-        v[k] = q
-        if k == 0:
-            z[k] = -np.inf
-        else:
-            p = v[k - 1]
-            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-        z[k + 1] = np.inf
-    return k
+    return _envelope_between(f, 0, f.shape[0] - 1, v, z)
 
 
 @njit(cache=True)
