@@ -40,6 +40,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from _common import ROOT, maps_dir, parser, report
 
+from qpshare.apps.plotting import save_figure
 from qpshare.control.chair import ChairState
 from qpshare.control.coordinators_passthrough import PassThroughCoordinator
 from qpshare.errors import QPShareError
@@ -480,9 +481,7 @@ def _figure(res: dict[str, Any], path: Path) -> Path:
     ax.legend()
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def main() -> list[Path]:

@@ -30,6 +30,7 @@ import numpy as np
 from _common import ROOT, parser, report
 from numpy.typing import NDArray
 
+from qpshare.apps.plotting import save_figure
 from qpshare.sim.scenarios import load_scenario
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.users import Wandering
@@ -181,9 +182,7 @@ def _figure(res: dict[str, Any], path: Path) -> Path:
     ax.set_title(f"soak: tick p50 {res['tick_ms_p50']:.2f} ms, p99 {res['tick_ms_p99']:.2f} ms")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def main() -> list[Path]:
