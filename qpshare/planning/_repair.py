@@ -129,9 +129,7 @@ def _upwind(
         b = flat[i - 1]
     if c < cols - 1 and reach[i + 1]:
         b = min(b, flat[i + 1])
-    if abs(a - b) < f:
-        return 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
-    return min(a, b) + f
+    return _wavefront.upwind_value(a, b, f)
 
 
 @njit(cache=True)

@@ -141,6 +141,23 @@ def _padded_eikonal(
     return state2.reshape(n), cst, flat2.reshape(n), flat2, src
 
 
+@njit(cache=True, inline="always")
+def upwind_value(a: float, b: float, f: float) -> float:
+    """First-order upwind update of one cell from its best vertical and horizontal neighbours.
+
+    Args:
+        a: The smaller arrival time of the two vertical neighbours [m] (inf for none).
+        b: The smaller arrival time of the two horizontal neighbours [m] (inf for none).
+        f: The cell's cost times the cell size [m].
+
+    Returns:
+        The cell's arrival time [m].
+    """
+    if abs(a - b) < f:
+        return 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
+    return min(a, b) + f
+
+
 @njit(cache=True)
 def _new_queue(spread: float, n: int) -> tuple[NDArray[np.int32], NDArray[np.int64], int]:
     """A circular bucket queue: enough buckets (a power of two) to hold ``spread`` bucket widths.
@@ -442,11 +459,7 @@ def _march(
                 east = flat[w + 1]
                 a = min(north, south)
                 b = min(west, east)
-                f = lo if uniform else cst[w]
-                if abs(a - b) < f:
-                    t = 0.5 * (a + b + math.sqrt(2.0 * f * f - (a - b) * (a - b)))
-                else:
-                    t = min(a, b) + f
+                t = upwind_value(a, b, lo if uniform else cst[w])
                 if t < flat[w] - 1e-12 * (1.0 + t):
                     flat[w] = t
                     fullest = max(fullest, _push(buckets, count, mask, k, t * inv_width, w))
