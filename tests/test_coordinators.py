@@ -178,6 +178,14 @@ def test_bad_input_has_a_defined_reaction() -> None:
     for c in (PaperCoordinator(), QPCoordinator()):
         d = c.decide(t)
         assert d.mode == Mode.STOPPED and np.all(d.u == 0) and "return_inside" in d.flags
+    for contact in (0.5, math.nan):  # a body on its way (or a tracker that cannot tell)
+        t = build_tick(**kw, stick=(1.0, 0.0), gradient=(1.0, 0.0), contact_time=contact)
+        assert "body_closing" in t.flags and not t.faults
+        for c in (PaperCoordinator(), QPCoordinator()):
+            d = c.decide(t)
+            assert d.mode == Mode.STOPPED and np.all(d.u == 0) and "body_closing" in d.flags
+    t = build_tick(**kw, stick=(1.0, 0.0), contact_time=math.inf)
+    assert "body_closing" not in t.flags and QPCoordinator().decide(t).mode != Mode.STOPPED
 
 
 def test_infeasible_rows_give_way_in_order_and_the_chair_stops_last() -> None:

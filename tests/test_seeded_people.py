@@ -7,7 +7,9 @@ for issue 16, and recorded again twice, each time for a change meant to move beh
 tracker of moving returns (the walkers' predicted points add rows and slow the chair a little
 near them: seed 0 reaches the goal at 15.80 s instead of 15.75 s), then the ray caster that
 times every hit from the cell boundary instead of a running sum (the ``violation`` column of
-seed 0 moved by 3e-16, nothing else).
+seed 0 moved by 3e-16, nothing else), then the tracker's coasting tracks of bodies that leave
+the field of view (more predicted points near the walkers: only ``n_rows`` moved, in 8 and 12
+ticks; every command is the same).
 """
 
 from __future__ import annotations

@@ -110,7 +110,7 @@ def test_a_body_slower_than_a_walker_but_above_the_noise_floor_is_predicted(spee
 
 def test_a_prediction_is_held_for_the_horizon_when_the_body_goes_unseen() -> None:
     """With no beam to clear them, each tick's points stay until that tick + horizon; then go."""
-    tracker = MotionTracker(support=1, turns=False, cell=1e-6)  # no thinning
+    tracker = MotionTracker(support=1, turns=False, cell=1e-6, coast=0.0)  # no thinning
     q = np.zeros(2)
     v = np.array([-1.0, 0.0])
     start = np.array([3.0, 0.0])
@@ -245,6 +245,86 @@ def test_a_beam_that_passes_a_held_point_clears_it_and_an_invalid_one_does_not()
             np.testing.assert_array_equal(a, b)
 
 
+def test_a_slow_body_whose_way_grazes_the_disc_counts_as_approaching() -> None:
+    """Closing on q slower than ``min_speed``, but its way meets the grown disc within τ.
+
+    A body at 0.3 m/s on y = 0.38 (between the disc, 0.35, and the disc grown by the margin,
+    0.40): its way misses the disc, so it runs the whole horizon; it meets the grown disc at
+    x = √(0.40² − 0.38²), which gives ``contact_time`` in closed form.
+    """
+    v = np.array([-0.3, 0.0])
+    start = np.array([0.36 + 5 * DT * 0.3, 0.38])
+    q = np.zeros(2)
+
+    def run(margin: float) -> tuple[NDArray[np.float64], float]:
+        tracker = MotionTracker(support=1, turns=False, hold=False, contact_margin=margin)
+        for k in range(6):
+            out = tracker.update([start + v * k * DT], q, k * DT, RADIUS)
+        return out, tracker.contact_time
+
+    p = start + v * 5 * DT
+    assert float(-(v @ p) / math.hypot(*p)) < MotionTracker.min_speed  # too slow to close
+    out, contact = run(0.05)
+    steps = np.arange(1, MotionTracker.samples + 1) / MotionTracker.samples
+    np.testing.assert_allclose(out, p + v * (MotionTracker.horizon * steps)[:, None], atol=1e-12)
+    touch = (p[0] - math.sqrt((RADIUS + 0.05) ** 2 - 0.38**2)) / 0.3
+    assert touch < MotionTracker.horizon
+    assert contact == pytest.approx(touch, abs=1e-12)
+    out, contact = run(0.0)  # without the margin it misses the disc and closes too slowly
+    assert len(out) == 0 and contact == math.inf
+
+
+def _walks_at(tracker: MotionTracker, scan: Scan | None) -> list[tuple[NDArray[np.float64], float]]:
+    """A body at (1.5, 0) walking at (−0.5, 0) m/s toward a still chair, seen up to tick 5."""
+    outs = []
+    for k in range(40):
+        pts = np.array([[1.5 - 0.5 * k * DT, 0.0]]) if k <= 5 else np.zeros((0, 2))
+        out = tracker.update(pts, np.zeros(2), k * DT, RADIUS, scan=scan)
+        outs.append((out, tracker.contact_time))
+    return outs
+
+
+def test_an_unseen_body_coasts_on_its_velocity_for_the_coast_time() -> None:
+    """Unseen, the body is predicted again each tick from p₅ + v·(t − t₅), until t₅ + coast.
+
+    Head-on at 0.5 m/s: the way runs to the disc (|x| = radius) or the horizon, and the body
+    reaches the grown disc (radius + margin) after (x − radius − margin)/0.5 s (closed form).
+    """
+    tracker = MotionTracker(support=1, turns=False, hold=False)
+    steps = np.arange(1, tracker.samples + 1) / tracker.samples
+    outs = _walks_at(tracker, None)
+    for k in range(6, 40):
+        out, contact = outs[k]
+        if k * DT > 5 * DT + tracker.coast + 1e-9:
+            assert len(out) == 0 and contact == math.inf, k
+            continue
+        x = 1.5 - 0.5 * k * DT  # where the body is now, unseen
+        tau = min(tracker.horizon, (x - RADIUS) / 0.5)
+        way = np.column_stack([x - 0.5 * tau * steps, np.zeros(len(steps))])
+        got = {tuple(np.round(p, 9)) for p in out}
+        assert got == {tuple(np.round(p, 9)) for p in way}, k
+        touch = (x - RADIUS - tracker.contact_margin) / 0.5
+        expected = touch if touch <= tracker.horizon else math.inf
+        assert contact == pytest.approx(expected, abs=1e-9), k
+    assert any(c < math.inf for _, c in outs[6:36])  # it comes within the horizon unseen
+    # without coasting the body is forgotten as soon as it is unseen
+    bare = _walks_at(MotionTracker(support=1, turns=False, hold=False, coast=0.0), None)
+    assert all(len(o) == 0 and c == math.inf for o, c in bare[6:])
+
+
+def test_a_beam_that_passes_where_a_track_would_be_ends_it_and_an_invalid_one_does_not() -> None:
+    tracker = MotionTracker(support=1, turns=False, hold=False)
+    free = _walks_at(tracker, _front_scan(math.inf))  # nothing within range ahead: not there
+    assert all(len(o) == 0 and c == math.inf for o, c in free[6:])
+    for reading in (math.nan, 8.5):  # invalid, and a finite reading beyond range_max (8 m)
+        tracker = MotionTracker(support=1, turns=False, hold=False)
+        blind = _walks_at(tracker, _front_scan(reading))
+        reference = _walks_at(MotionTracker(support=1, turns=False, hold=False), None)
+        for (a, ca), (b, cb) in zip(blind, reference, strict=True):
+            np.testing.assert_array_equal(a, b)
+            assert ca == cb
+
+
 def test_the_rows_forbid_moving_toward_every_place_the_unseen_body_could_be() -> None:
     """Brute force over u: no command the rows allow closes on any place faster than the barrier.
 
@@ -288,7 +368,7 @@ def test_held_points_are_thinned_to_one_a_square_and_still_cover_the_way() -> No
     for k in range(30):
         p = np.array([start + v * k * DT])
         a, b = thin.update(p, q, k * DT, RADIUS), full.update(p, q, k * DT, RADIUS)
-        now = thin._predict(p, thin.velocities, q, RADIUS)[:, :2] if k >= 3 else a[:0]
+        now = thin._predict(p, thin.velocities, q, RADIUS, True)[0][:, :2] if k >= 3 else a[:0]
         np.testing.assert_array_equal(a[: len(now)], now)  # this tick's, exactly
         assert squares(a) == squares(b)  # the same squares covered as with every point held
         held = a[len(now) :]
@@ -357,7 +437,7 @@ def test_a_translating_circle_is_seen_to_close_and_a_still_one_is_not() -> None:
 
 def test_a_body_walking_past_a_still_one_keeps_its_own_velocity() -> None:
     rng = np.random.default_rng(3)
-    tracker = MotionTracker(turns=False, hold=False)
+    tracker = MotionTracker(turns=False, hold=False, coast=0.0)  # this tick's predictions only
     q = np.zeros(2)
     for k in range(12):
         t = k * DT

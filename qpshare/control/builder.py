@@ -27,6 +27,8 @@ gradient of zero or denormal length            no goal this tick (``at_goal``)
 goal_speed above the chair's v_max             v_max (``goal_speed_clipped``)
 a return NaN or infinite                       that return is dropped (``returns_dropped``)
 a return inside the chair's disc               the chair stops (``return_inside``)
+a tracked body reaching the disc (finite       the chair stops (``body_closing``): it is at rest
+``contact_time``, or NaN)                      when the body arrives
 a tracked agent's state NaN or infinite        that agent is unknown this tick
                                                (``agents_dropped``): its behaviours do not apply
 =============================================  ==============================================
@@ -130,6 +132,7 @@ def build_tick(
     user_u: ArrayLike | None = None,
     policy: SensorPolicy = DEFAULT_POLICY,
     scan_returns: bool = True,
+    contact_time: float = math.inf,
 ) -> Tick:
     """Build a clean Tick from raw inputs, handling bad values as the module table says.
 
@@ -156,6 +159,9 @@ def build_tick(
         policy: Timeouts and thresholds of the sensor checks.
         scan_returns: Whether the scans' returns join ``returns`` (False when ``returns``
             already holds them, e.g. from a memory fed with these scans).
+        contact_time: How soon a moving body reaches the chair's disc if the chair stays
+            where it is [s] (:attr:`~qpshare.control.tracking.MotionTracker.contact_time`);
+            finite or NaN stops the chair (``body_closing``), inf: no body on its way.
 
     Returns:
         The tick; ``flags`` lists what was handled, ``faults`` those that stop the chair.
@@ -257,6 +263,8 @@ def build_tick(
         flags.append("returns_dropped")
     if nearest < chair.radius:
         flags.append("return_inside")
+    if real(contact_time, "contact_time") != math.inf:
+        flags.append("body_closing")
     known: tuple[Agent, ...] = ()
     if not (type(agents) is tuple and not agents):
         if isinstance(agents, Agent) or not all(isinstance(a, Agent) for a in agents):

@@ -231,7 +231,7 @@ class QPCoordinator:
         weight = _NO_WEIGHT
         if self.behaviours:
             G, h, kind, weight = self._behaviour_rows(tick, G, h, kind)
-        stop = stop or "return_inside" in tick.flags
+        stop = stop or tick.stops
         return _TickRows(G, h, kind, weight, rx, ry, base, stop)
 
     def _behaviour_rows(

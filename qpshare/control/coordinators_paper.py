@@ -58,7 +58,7 @@ class PaperCoordinator:
         t0 = time.perf_counter()
         if tick.faults:
             return fault_decision(tick, "heuristic")
-        if "return_inside" in tick.flags:
+        if tick.stops:
             return _stop(tick, self.chair, SolverInfo("heuristic", "heuristic"))
         u_bar = _ZERO.copy()
         mode = Mode.IDLE

@@ -272,6 +272,23 @@ def beam_range(r: float, range_min: float, range_max: float) -> float:
 
 
 @njit(cache=True)
+def beam_ranges(
+    ranges: NDArray[np.float64], range_min: float, range_max: float
+) -> NDArray[np.float64]:
+    """:func:`beam_range` of every beam: where each reading puts a return [m] (NaN: invalid).
+
+    Args:
+        ranges: The beams' ranges (n,) [m].
+        range_min: The scan's minimum range [m].
+        range_max: The scan's maximum range [m].
+    """
+    out = np.empty(ranges.shape[0])
+    for i in range(ranges.shape[0]):
+        out[i] = beam_range(ranges[i], range_min, range_max)
+    return out
+
+
+@njit(cache=True)
 def _obstacle_points(
     ranges: NDArray[np.float64],
     angles: NDArray[np.float64],

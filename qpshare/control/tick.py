@@ -27,6 +27,7 @@ from qpshare.control.sensing import FAULT_FLAGS
 from qpshare.errors import InputError
 
 __all__ = [
+    "STOP_FLAGS",
     "Agent",
     "Decision",
     "Mode",
@@ -34,6 +35,11 @@ __all__ = [
     "Tick",
     "fault_decision",
 ]
+
+
+STOP_FLAGS = frozenset({"return_inside", "body_closing"})
+"""Flags that stop the chair although no input failed: a return inside its disc, a body that
+will reach it (a stop, :attr:`Mode.STOPPED`, not a fault)."""
 
 
 class Mode(StrEnum):
@@ -138,6 +144,11 @@ class Tick:
         object.__setattr__(self, "nu_prev", np.zeros(2) if nu is None else nu)
         if not (math.isfinite(q[0]) and math.isfinite(q[1]) and math.isfinite(self.theta)):
             raise InputError("Tick: q and theta must be finite (build_tick flags a failed pose)")
+
+    @property
+    def stops(self) -> bool:
+        """Whether a flag stops the chair although nothing failed (:data:`STOP_FLAGS`)."""
+        return any(f in STOP_FLAGS for f in self.flags)
 
     @property
     def faults(self) -> tuple[str, ...]:

@@ -24,7 +24,10 @@ The estimate, for each current return p (world frame, within ``reach`` of q):
    within ``cluster`` of p (at least ``support`` of them with a velocity), so that one wrong
    association at an occlusion edge, or a lone return, does not count.
 4. A return counts as approaching when that velocity, clipped to ``max_speed``, closes on q at
-   more than ``min_speed``: the noise floor of the estimate.  Over the chain's 0.2 s the range
+   more than ``min_speed`` (the noise floor of the estimate), or when it is faster than
+   ``min_speed`` and its way meets the chair's disc, grown by ``contact_margin``, within the
+   horizon: a slow body that passes the chair so close that it grazes it closes on q at less
+   than its speed.  Over the chain's 0.2 s the range
    noise of a laser (σ = 1 cm) gives a still point √2·σ/0.2 s ≈ 0.07 m/s, the median of five
    about half that; a wall seen from a chair driving along it for 50 s (145,000 medians) reaches
    0.14–0.16 m/s, and the still circles of the soak's room seen from a chair that wanders and
@@ -46,6 +49,18 @@ The estimate, for each current return p (world frame, within ``reach`` of q):
    field of view is not a track that has stopped: the body stays wherever it could be until the
    horizon passes or a beam shows it is not there, and the rows from those points keep the chair
    from moving toward any of them.
+7. A body that leaves the field of view goes on moving: each approaching return is also kept as
+   a track (position, velocity, time seen) and, for up to ``coast`` seconds, moved along its
+   velocity and predicted again from where it would be now, until a beam shows that place free.
+   A person who walks on past the laser's edge into the blind sector beside the chair is still
+   predicted where they walk, not only where they were last seen.
+8. The chair yields: :attr:`MotionTracker.contact_time` is how soon any approaching return
+   (seen or coasting) reaches the disc grown by ``contact_margin`` if the chair stays where it
+   is; a finite value, passed to :func:`~qpshare.control.builder.build_tick` as
+   ``contact_time``, stops the chair (``body_closing``).  The horizon is the chair's stopping
+   time, so a chair that brakes at once is at rest when a body on a collision course arrives:
+   rows alone keep q from closing on the predicted points, but not from sliding across the
+   body's way, and a chair moving across a person's way when they meet has run into them.
 
 The tracker keeps only the scans of the last ``baseline`` (and a tick), only returns within
 ``reach`` and only predictions of the next ``horizon``, so its memory is bounded.  It belongs to
@@ -63,65 +78,13 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from qpshare.control._tracking import ScanPoints, entry, latest, squares
 from qpshare.control.inputs import points as as_points
 from qpshare.control.inputs import real, vec2
-from qpshare.control.scan import Scan
+from qpshare.control.scan import Scan, beam_ranges
 from qpshare.errors import InputError
 
 __all__ = ["MotionTracker"]
-
-
-@dataclass(frozen=True)
-class _Scan:
-    """One tick's returns, their k-d tree and the unit tangent of the surface at each."""
-
-    time: float
-    points: NDArray[np.float64]
-    tree: cKDTree
-    tangents: NDArray[np.float64]
-
-    @classmethod
-    def of(cls, t: float, pts: NDArray[np.float64], cluster: float) -> _Scan:
-        """The scan, with the unit tangent of the surface at each return.
-
-        The tangent runs through the return's two nearest neighbours within ``cluster`` [m];
-        it is zero for a return with fewer (that return keeps its whole displacement).
-        """
-        tree = cKDTree(pts)
-        tangents = np.zeros_like(pts)
-        if len(pts) >= 3:
-            nd, nj = tree.query(pts, k=3, distance_upper_bound=cluster)
-            surface = np.isfinite(nd[:, 2])
-            a = pts[np.where(surface, nj[:, 1], 0)]
-            b = pts[np.where(surface, nj[:, 2], 0)]
-            tangent = a - b
-            length = np.hypot(*tangent.T)
-            surface &= length > 0.0
-            tangents[surface] = tangent[surface] / length[surface, None]
-        return cls(t, pts, tree, tangents)
-
-
-def _entry(to_q: NDArray[np.float64], v: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
-    """When each point p moving at v first reaches the disc of ``radius`` round q [s].
-
-    The smaller root s of |p − q + v·s| = radius, that is of a·s² + b·s + c = 0 with a = |v|²,
-    b = 2·(p − q)·v and c = |p − q|² − radius²; 0 for a point already on or in the disc, +inf
-    for one whose way misses it (or that moves away from it).
-
-    Args:
-        to_q: q − p of each point (k, 2) [m].
-        v: The velocity of each (k, 2) [m/s].
-        radius: The disc's radius [m].
-    """
-    rel = -to_q
-    a = np.sum(v * v, axis=1)
-    b = 2.0 * np.sum(rel * v, axis=1)
-    c = np.sum(rel * rel, axis=1) - radius * radius
-    disc = b * b - 4.0 * a * c
-    meets = (disc >= 0.0) & (b < 0.0) & (a > 0.0)
-    root = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.maximum(a, 1e-300))
-    out: NDArray[np.float64] = np.where(c <= 0.0, 0.0, np.where(meets, root, np.inf))
-    return out
 
 
 @dataclass
@@ -151,6 +114,10 @@ class MotionTracker:
             beside or ahead of the chair can turn round faster than the chair can stop.
         hold: Keep each predicted point for ``horizon`` after its tick, or until a beam shows
             it free (point 6 above); False gives this tick's predictions only.
+        coast: How long a track of an approaching return is moved on along its velocity after
+            it was last seen (point 7 above) [s]; 0 keeps no tracks.
+        contact_margin: The disc grown by this much is what a body's way must meet to count
+            as approaching whatever its closing speed, and to stop the chair [m].
         clear_margin: A beam clears a held point only if it reaches this much beyond it [m].
         cell: Held points are thinned to one per square of this size [m] (the one held
             longest), and none is given in a square that this tick's predictions reach:
@@ -172,11 +139,19 @@ class MotionTracker:
     hold: bool = True
     cell: float = 0.04
     clear_margin: float = 0.1
-    _scans: deque[_Scan] = field(default_factory=deque, init=False, repr=False)
+    coast: float = 1.5
+    contact_margin: float = 0.05
+    _scans: deque[ScanPoints] = field(default_factory=deque, init=False, repr=False)
     _held: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 3)), init=False, repr=False
     )
     """Earlier predictions still held: rows (x [m], y [m], the time they are held until [s])."""
+    _tracks: NDArray[np.float64] = field(
+        default_factory=lambda: np.zeros((0, 5)), init=False, repr=False
+    )
+    """Tracks of approaching returns: rows (x, y [m] when seen, vx, vy [m/s], time seen [s])."""
+    contact_time: float = field(default=math.inf, init=False)
+    """How soon an approaching return reaches the grown disc if the chair stays [s]; inf: none."""
     velocities: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
     )
@@ -187,7 +162,7 @@ class MotionTracker:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InputError(f"MotionTracker.{name}: expected a positive number, got {value}")
-        for name in ("min_speed", "turn_speed", "noise", "clear_margin"):
+        for name in ("min_speed", "turn_speed", "noise", "clear_margin", "coast", "contact_margin"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise InputError(
@@ -204,7 +179,9 @@ class MotionTracker:
         """Forget every scan (a new episode, or a jump of the pose)."""
         self._scans.clear()
         self._held = np.zeros((0, 3))
+        self._tracks = np.zeros((0, 5))
         self.velocities = np.zeros((0, 2))
+        self.contact_time = math.inf
 
     def update(
         self,
@@ -225,9 +202,10 @@ class MotionTracker:
                 ``clear_margin`` beyond; None clears none.
 
         Returns:
-            Predicted world points (m, 2) of the approaching returns [m], this tick's and the
-            earlier ones held (for less than ``horizon``, and not seen free); empty when
-            nothing approaches (or no older scan is at hand yet, or q or t is not finite).
+            Predicted world points (m, 2) of the approaching returns [m], this tick's (of the
+            returns seen and of the tracks coasting) and the earlier ones held (for less than
+            ``horizon``, and not seen free); empty when nothing approaches (or no older scan is
+            at hand yet, or q or t is not finite).  :attr:`contact_time` is set too.
 
         Raises:
             InputError: ``points`` is not (k, 2), ``q`` not a 2-vector, ``t`` or ``radius`` not
@@ -239,39 +217,80 @@ class MotionTracker:
         t = real(t, "t")
         radius = real(radius, "radius")
         pts = pts[np.all(np.isfinite(pts), axis=1)]
+        self.contact_time = math.inf
         if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
             self.clear()  # no pose or no clock: nothing to follow
             return np.zeros((0, 2))
         pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self.clear()
-        current = _Scan.of(t, pts, self.cluster)
+        current = ScanPoints.of(t, pts, self.cluster)
         self._scans.append(current)
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
         held = self._held[self._held[:, 2] >= t - 1e-9]
         if scan is not None and len(held):
             held = held[~self._seen_free(held[:, :2], scan)]
+        tracks, coasting = self._coasting(p_q, t, scan, current)
+        contact = math.inf
+        if len(tracks):
+            fresh, _, contact = self._predict(coasting, tracks[:, 2:4], p_q, radius, turns=False)
+        else:
+            fresh = np.zeros((0, 3))
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
-            fresh = np.zeros((0, 3))
         else:
             self.velocities = self._smooth(pts, current.tree, self._chain(pts))
-            fresh = self._predict(pts, self.velocities, p_q, radius)
-            fresh[:, 2] = t + self.horizon
+            seen, coming, soonest = self._predict(pts, self.velocities, p_q, radius, self.turns)
+            fresh = np.concatenate([seen, fresh])
+            contact = min(contact, soonest)
+            if self.coast > 0.0 and len(coming):
+                v = self.velocities[coming]
+                v = v * np.minimum(1.0, self.max_speed / np.maximum(np.hypot(*v.T), 1e-12))[:, None]
+                new = np.column_stack([pts[coming], v, np.full(len(coming), t)])
+                tracks = np.concatenate([new, tracks])
+                coasting = np.concatenate([pts[coming], coasting])
+        self._tracks = latest(tracks, coasting, 4, self.cell)
+        self.contact_time = contact
+        fresh[:, 2] = t + self.horizon
         if self.hold:
-            self._held = self._thin(np.concatenate([fresh, held]))
+            both = np.concatenate([fresh, held])
+            self._held = latest(both, both, 2, self.cell)
             out = np.concatenate([fresh[:, :2], self._outside(self._held, fresh)[:, :2]])
         else:
             self._held, out = fresh, fresh[:, :2].copy()
         return out
 
+    def _coasting(
+        self, q: NDArray[np.float64], t: float, scan: Scan | None, current: ScanPoints
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The tracks still coasting at time t, and where each would be now [m].
+
+        A track coasts for ``coast`` after it was seen, while it stays within ``reach`` of q,
+        no beam of ``scan`` passes ``clear_margin`` beyond where it would be, and no current
+        return lies within ``noise`` of it (a body seen again is followed by its own returns).
+        """
+        tracks = self._tracks
+        if not len(tracks):
+            return tracks, np.zeros((0, 2))
+        tracks = tracks[t - tracks[:, 4] <= self.coast + 1e-9]
+        at = tracks[:, :2] + tracks[:, 2:4] * (t - tracks[:, 4])[:, None]
+        keep = np.hypot(*(at - q).T) <= self.reach
+        if scan is not None and keep.any():
+            keep[keep] = ~self._seen_free(at[keep], scan)
+        if len(current.points) and keep.any():
+            dist, _ = current.tree.query(at[keep], k=1, distance_upper_bound=self.noise)
+            keep[keep] = ~np.isfinite(dist)
+        return tracks[keep], at[keep]
+
     def _seen_free(self, pts: NDArray[np.float64], scan: Scan) -> NDArray[np.bool_]:
         """Whether a beam of ``scan`` passes ``clear_margin`` beyond each point.
 
         The beam is the one whose angle lies nearest the point's bearing from the sensor, within
-        half a beam's spacing (the angles are evenly spaced, in scan order); NaN (invalid) and
-        −inf (closer than the minimum) clear nothing, +inf (nothing within range) clears.
+        half a beam's spacing (the angles are evenly spaced, in scan order).  Each beam is read
+        as :func:`~qpshare.control.scan.beam_range` reads it: an invalid beam (NaN, a finite
+        value out of range, 0) clears nothing, −inf is a return at the minimum range, +inf
+        (nothing within range) clears.
         """
         out = np.zeros(len(pts), dtype=bool)
         angles = scan.angles
@@ -289,28 +308,13 @@ class MotionTracker:
         inside = (j >= 0) & (j < len(angles))
         j = np.where(inside, j, 0)
         inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
-        seen = np.asarray(scan.ranges, dtype=float)[j]
+        reading = beam_ranges(
+            np.asarray(scan.ranges, dtype=float), float(scan.range_min), float(scan.range_max)
+        )
+        seen = reading[j]
         with np.errstate(invalid="ignore"):
             free: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
         return free
-
-    def _squares(self, pts: NDArray[np.float64]) -> NDArray[np.void]:
-        """The ``cell`` square of each point, as one comparable value."""
-        key = np.ascontiguousarray(np.floor(pts[:, :2] / self.cell).astype(np.int64))
-        out: NDArray[np.void] = key.view(np.dtype((np.void, 16))).ravel()
-        return out
-
-    def _thin(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
-        """One point per ``cell`` square: the one predicted for the latest time."""
-        if len(pts) < 2:
-            return pts
-        square = self._squares(pts)
-        order = np.lexsort((-pts[:, 2], square))
-        square, pts = square[order], pts[order]
-        first = np.ones(len(pts), dtype=bool)
-        first[1:] = square[1:] != square[:-1]
-        kept: NDArray[np.float64] = pts[first]
-        return kept
 
     def _outside(
         self, held: NDArray[np.float64], fresh: NDArray[np.float64]
@@ -318,7 +322,9 @@ class MotionTracker:
         """The held points in squares that none of this tick's predictions reach."""
         if not len(fresh) or not len(held):
             return held
-        out: NDArray[np.float64] = held[~np.isin(self._squares(held), self._squares(fresh))]
+        out: NDArray[np.float64] = held[
+            ~np.isin(squares(held, self.cell), squares(fresh, self.cell))
+        ]
         return out
 
     def _chain(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -393,18 +399,22 @@ class MotionTracker:
         vel: NDArray[np.float64],
         q: NDArray[np.float64],
         radius: float,
-    ) -> NDArray[np.float64]:
-        """Points on the way of the moving returns that close on q, or could by turning.
+        turns: bool,
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64], float]:
+        """Points on the way of the moving returns that approach q, or could by turning.
 
-        A closing return's way runs along its velocity to the horizon or to the disc, whichever
-        comes first; a turning one's straight to q, to the disc's edge.
+        An approaching return's way runs along its velocity to the horizon or to the disc,
+        whichever comes first; a turning one's (with ``turns``) straight to q, to the disc's
+        edge.
 
         Returns:
-            Rows (x [m], y [m], how far ahead [s]) of the predicted points.
+            Rows (x [m], y [m], how far ahead [s]) of the predicted points; the indices into
+            ``pts`` of the approaching returns; and the soonest time one of them reaches the
+            disc grown by ``contact_margin`` [s] (inf when none does within the horizon).
         """
-        known = np.all(np.isfinite(vel), axis=1)
-        if not known.any():
-            return np.zeros((0, 3))
+        known = np.flatnonzero(np.all(np.isfinite(vel), axis=1))
+        if not len(known):
+            return np.zeros((0, 3)), known, math.inf
         p, v = pts[known], vel[known]
         speed = np.hypot(*v.T)
         v = v * np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-12))[:, None]
@@ -416,13 +426,16 @@ class MotionTracker:
         steps = np.arange(1, self.samples + 1) / self.samples
         out = []
         closing = np.sum(v * e, axis=1)
-        coming = closing > self.min_speed
+        touch = entry(to_q, v, radius + self.contact_margin)
+        meets = touch <= self.horizon
+        coming = (closing > self.min_speed) | ((speed > self.min_speed) & meets)
+        soonest = float(touch[coming & meets].min()) if np.any(coming & meets) else math.inf
         if coming.any():
-            tau = np.minimum(self.horizon, _entry(to_q[coming], v[coming], radius))
+            tau = np.minimum(self.horizon, entry(to_q[coming], v[coming], radius))
             at = tau[:, None] * steps
             way = p[coming, None, :] + v[coming, None, :] * at[..., None]
             out.append(np.concatenate([way, at[..., None]], axis=2))
-        if self.turns:
+        if turns:
             moving = speed > self.turn_speed
             if moving.any():
                 tau = np.minimum(self.horizon, room[moving] / speed[moving])
@@ -430,7 +443,5 @@ class MotionTracker:
                 run = (speed[moving, None] * at)[..., None]
                 way = p[moving, None, :] + e[moving, None, :] * run
                 out.append(np.concatenate([way, at[..., None]], axis=2))
-        if not out:
-            return np.zeros((0, 3))
-        result: NDArray[np.float64] = np.concatenate([o.reshape(-1, 3) for o in out])
-        return result
+        result = np.concatenate([o.reshape(-1, 3) for o in out]) if out else np.zeros((0, 3))
+        return result, known[coming], soonest

@@ -255,6 +255,7 @@ class Simulator:
             returns=returns,
             scans=(laser, ir),
             scan_returns=False,  # returns holds them already
+            contact_time=math.inf if self.tracker is None else self.tracker.contact_time,
             nu_prev=self.state.nu,
             dt=self.dt,
             time=self.time,
