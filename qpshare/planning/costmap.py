@@ -170,20 +170,14 @@ class Costmap:
         self._time = float(time)
         m = len(scans)
         sensors = np.empty((m, 4))
-        starts = np.zeros(m + 1, dtype=np.int64)
-        ranges: list[NDArray[np.float64]] = []
-        cos_a: list[NDArray[np.float64]] = []
-        sin_a: list[NDArray[np.float64]] = []
+        starts = [0]
+        angles: list[NDArray[np.float64]] = []
         for s, scan in enumerate(scans):
-            r = scan.ranges
-            use = ~np.isnan(r)
             x, y, heading = scan.origin
-            a = scan.angles[use] + heading
-            ranges.append(r[use])
-            cos_a.append(np.cos(a))
-            sin_a.append(np.sin(a))
+            angles.append(scan.angles + heading)
             sensors[s] = (x, y, scan.range_min, scan.range_max)
-            starts[s + 1] = starts[s] + len(a)
+            starts.append(starts[-1] + len(scan.ranges))
+        a = np.concatenate(angles) if m else np.zeros(0)
         l_hit, l_miss, l_min, l_max = self._params
         became, left, self._returns, _ = _k.integrate_scans(
             self._static,
@@ -192,10 +186,10 @@ class Costmap:
             self._evidence,
             self._stamp,
             sensors,
-            starts,
-            np.concatenate(ranges) if m else np.zeros(0),
-            np.concatenate(cos_a) if m else np.zeros(0),
-            np.concatenate(sin_a) if m else np.zeros(0),
+            np.array(starts, dtype=np.int64),
+            np.concatenate([scan.ranges for scan in scans]) if m else np.zeros(0),
+            np.cos(a),
+            np.sin(a),
             self._frame,
             self._time,
             self._rate,
