@@ -24,7 +24,7 @@ def _decayed(
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _explained(
     static: NDArray[np.bool_],
     near: NDArray[np.bool_],
@@ -65,115 +65,6 @@ STATIC = -np.inf
 
 
 @njit(cache=True)
-def _start(
-    ox: float, oy: float, ex: float, ey: float, rows: int, cols: int
-) -> tuple[int, int, int, int, float, float, float, float, int, int, int, bool]:
-    """Amanatides & Woo's start of the walk from grid point (ox, oy) to (ex, ey).
-
-    Returns:
-        (column, row, column step, row step, the beam parameter per column and per row, the
-        parameter of the next column and row boundary, end column, end row, the most cells the
-        walk visits, whether the box of its end cells lies inside the grid).
-    """
-    end_c = int(math.floor(ex))
-    end_r = int(math.floor(ey))
-    c = int(math.floor(ox))
-    r = int(math.floor(oy))
-    dx = ex - ox
-    dy = ey - oy
-    step_c = 1 if dx > 0 else -1
-    step_r = 1 if dy > 0 else -1
-    t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
-    t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
-    t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
-    t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
-    guard = abs(end_c - c) + abs(end_r - r) + 2
-    # the walk stays in the box of its end cells: inside the grid when both ends are
-    inside = 0 <= r < rows and 0 <= c < cols and 0 <= end_r < rows and 0 <= end_c < cols
-    return c, r, step_c, step_r, t_dc, t_dr, t_c, t_r, end_c, end_r, guard, inside
-
-
-@njit(cache=True)
-def _advance(
-    c: int,
-    r: int,
-    step_c: int,
-    step_r: int,
-    t_dc: float,
-    t_dr: float,
-    t_c: float,
-    t_r: float,
-    guard: int,
-) -> tuple[int, int, float, float, bool]:
-    """The walk's step to the next cell: (column, row, the two boundary parameters, go on)."""
-    # the same steps as an if/else on t_c < t_r, as selects (that branch is a coin toss)
-    along_c = t_c < t_r
-    on = not (t_c if along_c else t_r) > 1.0 and guard > 0
-    t_c = t_c + t_dc if along_c else t_c
-    t_r = t_r if along_c else t_r + t_dr
-    c += step_c if along_c else 0
-    r += 0 if along_c else step_r
-    return c, r, t_c, t_r, on
-
-
-@njit(cache=True)
-def _trace(
-    evidence: NDArray[np.float32],
-    floor_: np.float32,
-    rows: int,
-    cols: int,
-    start: NDArray[np.float64],
-    end: NDArray[np.float64],
-    first: NDArray[np.int64],
-    cells: NDArray[np.int32],
-    count: NDArray[np.int64],
-    ends_on_last: NDArray[np.bool_],
-) -> None:
-    """Walk every beam and keep, in order, the cells of each that its update can change.
-
-    Those are the cells the beam visits (Amanatides & Woo) that are not static and not at the
-    lower clamp, and its end cell; whatever else it crosses its update leaves as it is.  Most
-    cells a scan crosses are at the clamp, so the updates then run on a short list.
-
-    Args:
-        evidence: Log-odds before the update, flat (rows * cols,); a cell that a beam of this
-            update may raise holds ``nan``.
-        floor_: The lower clamp as stored.
-        rows: Grid rows.
-        cols: Grid columns.
-        start: Grid point each beam starts from (n, 2) [cells].
-        end: Grid point each beam ends at (n, 2) [cells].
-        first: Where each beam's cells go in ``cells`` (n + 1,): room for its whole walk.
-        cells: Out: flat cell indices.
-        count: Out: how many cells each beam keeps (n,).
-        ends_on_last: Out: whether the last kept cell of each beam is its end cell (n,).
-    """
-    for b in range(start.shape[0]):
-        c, r, step_c, step_r, t_dc, t_dr, t_c, t_r, end_c, end_r, guard, inside = _start(
-            start[b, 0], start[b, 1], end[b, 0], end[b, 1], rows, cols
-        )
-        w = first[b]
-        last = kept = False
-        on = True
-        while on:
-            guard -= 1
-            last = c == end_c and r == end_r
-            kept = False
-            if inside or (0 <= r < rows and 0 <= c < cols):
-                i = r * cols + c
-                stored = evidence[i]
-                if (stored != floor_ or last) and stored != STATIC:
-                    cells[w] = i
-                    w += 1
-                    kept = True
-            if last:
-                break
-            c, r, t_c, t_r, on = _advance(c, r, step_c, step_r, t_dc, t_dr, t_c, t_r, guard)
-        count[b] = w - first[b]
-        ends_on_last[b] = last and kept
-
-
-@njit(cache=True)
 def integrate_scans(
     static: NDArray[np.bool_],
     near: NDArray[np.bool_],
@@ -201,26 +92,23 @@ def integrate_scans(
     Scan s has the beams ``starts[s]`` to ``starts[s + 1]``, taken from ``sensors[s]``; the scans
     are integrated in turn, and ``nan`` ranges are skipped.  A beam ends at its range, at
     ``range_max`` for ``+inf`` (no return) and at ``range_min`` for ``-inf`` (a return too close
-    to measure).  The cells it crosses before the end lose ``l_miss`` of log-odds, and on a
-    return the end cell gains ``l_hit`` unless the return lies within ``explain`` of a static
-    occupied square (then it is the known wall, seen with noise, and the layer learns nothing
-    from it).  Static occupied cells hold :data:`STATIC` and never change; a cell crossed at the
-    lower clamp is left as it is (its stamp is read only while its log-odds are positive).  An
-    unknown cell of the static map is unseen space, blocked like a wall, until beams have crossed
-    it enough for its log-odds to fall to ``-l_seen``: then it is seen free (``unseen`` and
-    ``static`` lose it) and from then on a layer cell like any other.  The cell a return ends in
-    is not crossed, so an unknown cell that gives returns stays unseen.
-
-    The beams are walked first (:func:`_trace`, which keeps of each walk the cells its update
-    can change), then updated beam after beam on those cells alone: the same cells, the same
-    floating-point operations in the same order as walking and updating one beam at a time.
+    to measure).  The cells it crosses before the end lose ``l_miss`` of log-odds, and on a return
+    the end cell gains ``l_hit`` unless the return lies within ``explain`` of a static occupied
+    square (then it is the known wall, seen with noise, and the layer learns nothing from
+    it).  Static occupied cells hold :data:`STATIC` and never change; a cell crossed at the lower
+    clamp is left as it is (its stamp is read only while its log-odds are positive).  An unknown
+    cell of the static map is unseen space, blocked like a wall, until beams have crossed it
+    enough for its log-odds to fall to ``-l_seen``: then it is seen free (``unseen`` and
+    ``static`` lose it) and from then on a layer cell like any other.  The cell a return ends in is
+    not crossed, so an unknown cell that gives returns stays unseen.
 
     Args:
         static: Static occupied cells and unseen unknown ones (rows, cols), updated in place.
         near: Cells with a static cell within ``ceil(explain) + 1`` rows and columns (rows, cols).
         unseen: Unknown cells of the static map that no beams have shown free (rows, cols),
             updated in place.
-        evidence: Log-odds of the layer, flat (rows * cols,), updated in place.
+        evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
+            updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
         sensors: Each scan's sensor x [m], y [m], range_min [m] and range_max [m] (m, 4).
         starts: First beam of each scan and the number of beams (m + 1,).
@@ -247,34 +135,32 @@ def integrate_scans(
         (``8 n + 64`` for n beams that are not ``nan``).
     """
     rows, cols = static.shape
-    flat_static = static.reshape(-1)
-    flat_unseen = unseen.reshape(-1)
+    n = 0
+    for b in range(ranges.shape[0]):
+        n += not math.isnan(ranges[b])
     m = sensors.shape[0]
     rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
     floor_ = np.float32(l_min)  # what the clamp reads back as
     reach = int(math.ceil(explain)) + 1
-    n = 0
-    for b in range(ranges.shape[0]):
-        n += not math.isnan(ranges[b])
-    # each beam's ends, world end point and whether it is a return, in beam order
-    start = np.empty((n, 2))
-    end = np.empty((n, 2))
-    world = np.empty((n, 2))
-    hit = np.empty(n, dtype=np.bool_)
-    scan_end = np.empty(m + 1, dtype=np.int64)  # beams of scan s: scan_end[s] to scan_end[s + 1]
-    first = np.empty(n + 1, dtype=np.int64)
-    first[0] = 0
-    raised = np.empty(n, dtype=np.int64)  # end cells that may rise, held at nan while walking
-    n_raised = 0
-    k = 0
+    became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
+    left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
+    n_became_all = 0
+    n_left_all = 0
+    n_seen = 0
+    returns = np.empty((n, 2))
+    n_returns = 0
     for s in range(m):
-        scan_end[s] = k
         sx = sensors[s, 0]
         sy = sensors[s, 1]
         ox = (rc * (sx - gx0) + rs * (sy - gy0)) / res
         oy = ((-rs) * (sx - gx0) + rc * (sy - gy0)) / res
-        c0 = int(math.floor(ox))
-        r0 = int(math.floor(oy))
+        cap = 64
+        for b in range(starts[s], starts[s + 1]):
+            cap += 0 if math.isnan(ranges[b]) else 8
+        b0 = n_became_all
+        l0 = n_left_all
+        n_became = 0
+        n_left = 0
         for b in range(starts[s], starts[s + 1]):
             length = ranges[b]
             if math.isnan(length):
@@ -286,79 +172,67 @@ def integrate_scans(
             wy = sy + length * sin_a[b]
             ex = (rc * (wx - gx0) + rs * (wy - gy0)) / res
             ey = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
-            start[k, 0] = ox
-            start[k, 1] = oy
-            end[k, 0] = ex
-            end[k, 1] = ey
-            world[k, 0] = wx
-            world[k, 1] = wy
-            hit[k] = hit_b
             end_c = int(math.floor(ex))
             end_r = int(math.floor(ey))
-            first[k + 1] = first[k] + abs(end_c - c0) + abs(end_r - r0) + 2
-            if hit_b and 0 <= end_r < rows and 0 <= end_c < cols:
-                i = end_r * cols + end_c
-                if evidence[i] == floor_:
-                    evidence[i] = np.nan
-                    raised[n_raised] = i
-                    n_raised += 1
-            k += 1
-    scan_end[m] = k
-    cells = np.empty(first[n], dtype=np.int32)
-    count = np.empty(n, dtype=np.int64)
-    ends_on_last = np.empty(n, dtype=np.bool_)
-    _trace(evidence, floor_, rows, cols, start, end, first, cells, count, ends_on_last)
-    for j in range(n_raised):
-        evidence[raised[j]] = floor_
-    became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
-    left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
-    n_became_all = 0
-    n_left_all = 0
-    n_seen = 0
-    returns = np.empty((n, 2))
-    n_returns = 0
-    for s in range(m):
-        cap = 8 * (scan_end[s + 1] - scan_end[s]) + 64
-        b0 = n_became_all
-        l0 = n_left_all
-        n_became = 0
-        n_left = 0
-        for k in range(scan_end[s], scan_end[s + 1]):
-            hit_b = hit[k]
-            mark = hit_b and not _explained(static, near, reach, end[k, 0], end[k, 1], explain)
+            mark = hit_b and not _explained(static, near, reach, ex, ey, explain)
             if mark:
-                returns[n_returns, 0] = world[k, 0]
-                returns[n_returns, 1] = world[k, 1]
+                returns[n_returns, 0] = wx
+                returns[n_returns, 1] = wy
                 n_returns += 1
-            stop = first[k] + count[k]
-            for j in range(first[k], stop):
-                i = cells[j]
-                last = ends_on_last[k] and j == stop - 1
-                stored = evidence[i]
-                if (stored != floor_ or last) and stored != STATIC:
-                    before = float(stored)
-                    if before > 0.0 and rate > 0.0:
-                        before *= math.exp(-rate * (t - stamp[i]))
-                    if last and mark:
-                        after = min(before + l_hit, l_max)
-                    elif last and hit_b:
-                        after = before
-                    else:
-                        after = max(before - l_miss, l_min)
-                    evidence[i] = after
-                    stamp[i] = t
-                    if after <= -l_seen and flat_unseen[i]:
-                        flat_unseen[i] = False
-                        flat_static[i] = False
-                        n_seen += 1
-                    if before < threshold <= after:
-                        if n_became < cap:
-                            became[b0 + n_became] = i
-                        n_became += 1
-                    elif after < threshold <= before:
-                        if n_left < cap:
-                            left[l0 + n_left] = i
-                        n_left += 1
+            # Amanatides & Woo: walk the cells the segment crosses, in order.
+            c = int(math.floor(ox))
+            r = int(math.floor(oy))
+            dx = ex - ox
+            dy = ey - oy
+            step_c = 1 if dx > 0 else -1
+            step_r = 1 if dy > 0 else -1
+            t_dc = abs(1.0 / dx) if dx != 0.0 else np.inf
+            t_dr = abs(1.0 / dy) if dy != 0.0 else np.inf
+            t_c = ((c + 1 - ox) if dx > 0 else (ox - c)) * t_dc if dx != 0.0 else np.inf
+            t_r = ((r + 1 - oy) if dy > 0 else (oy - r)) * t_dr if dy != 0.0 else np.inf
+            guard = abs(end_c - c) + abs(end_r - r) + 2
+            # the walk stays in the box of its end cells: inside the grid when both ends are
+            inside = 0 <= r < rows and 0 <= c < cols and 0 <= end_r < rows and 0 <= end_c < cols
+            while guard > 0:
+                guard -= 1
+                last = c == end_c and r == end_r
+                if inside or (0 <= r < rows and 0 <= c < cols):
+                    i = r * cols + c
+                    stored = evidence[i]
+                    if (stored != floor_ or last) and stored != STATIC:
+                        before = float(stored)
+                        if before > 0.0 and rate > 0.0:
+                            before *= math.exp(-rate * (t - stamp[i]))
+                        if last and mark:
+                            after = min(before + l_hit, l_max)
+                        elif last and hit_b:
+                            after = before
+                        else:
+                            after = max(before - l_miss, l_min)
+                        evidence[i] = after
+                        stamp[i] = t
+                        if after <= -l_seen and unseen[r, c]:
+                            unseen[r, c] = False
+                            static[r, c] = False
+                            n_seen += 1
+                        if before < threshold <= after:
+                            if n_became < cap:
+                                became[b0 + n_became] = i
+                            n_became += 1
+                        elif after < threshold <= before:
+                            if n_left < cap:
+                                left[l0 + n_left] = i
+                            n_left += 1
+                if last:
+                    break
+                # the same steps as an if/else on t_c < t_r, as selects (that branch is a coin toss)
+                along_c = t_c < t_r
+                if (t_c if along_c else t_r) > 1.0:
+                    break
+                t_c = t_c + t_dc if along_c else t_c
+                t_r = t_r if along_c else t_r + t_dr
+                c += step_c if along_c else 0
+                r += 0 if along_c else step_r
         if n_became > cap or n_left > cap:  # more than the buffers hold: report every cell
             became[b0] = -1
             left[l0] = -1
