@@ -108,6 +108,7 @@ class Replanner:
         self._last_replan = -math.inf
         self._best = (math.inf, 0.0)
         self._pending = False
+        self._at: tuple[float, float, NavigationFunction, float, NDArray[np.float64]] | None = None
         self.no_path = False
         self.replans = 0
         # wall time of each of the last REPLAN_TIMES_KEPT replans [s]: bounded, so that an
@@ -142,7 +143,7 @@ class Replanner:
             self._pending = True
         phi = math.nan
         if self._nav is not None:
-            phi = float(self._nav.evaluate_point(float(p[0]), float(p[1]))[0])
+            phi = self._evaluate_at(self._nav, float(p[0]), float(p[1]))[0]
             best, since = self._best
             if phi < best - self.progress:
                 self._best = (phi, time)
@@ -159,6 +160,8 @@ class Replanner:
         self, became: NDArray[np.int64], left: NDArray[np.int64], q: NDArray[np.float64]
     ) -> bool:
         """Whether a layer change near the chair touches the plan."""
+        if not (len(became) or len(left)):
+            return False
         if (len(became) and became[0] < 0) or (len(left) and left[0] < 0):
             return True
         grid = self._grid
@@ -210,7 +213,7 @@ class Replanner:
         self._nav = nav
         self.no_path = nav is None
         if nav is not None:
-            self._best = (float(nav.evaluate_point(float(p[0]), float(p[1]))[0]), time)
+            self._best = (self._evaluate_at(nav, float(p[0]), float(p[1]))[0], time)
         self.replan_times.append(_time.perf_counter() - t0)
 
     def _reaches(self, nav: NavigationFunction, q: NDArray[np.float64]) -> bool:
@@ -224,12 +227,25 @@ class Replanner:
         ]
         return bool(window.any())
 
+    def _evaluate_at(
+        self, nav: NavigationFunction, x: float, y: float
+    ) -> tuple[float, NDArray[np.float64]]:
+        """φ and ∇φ of nav at (x, y) [m], kept for :meth:`evaluate` at the same point."""
+        phi, grad = nav.evaluate_point(x, y)
+        self._at = (x, y, nav, float(phi), grad)
+        return float(phi), grad
+
     def evaluate(self, q: ArrayLike) -> tuple[float, NDArray[np.float64] | None]:
         """φ and ∇φ at q, or (nan, None) when no path remains."""
         if self._nav is None:
             return math.nan, None
         p = np.asarray(q, dtype=float).reshape(2)
-        phi, grad = self._nav.evaluate_point(float(p[0]), float(p[1]))
+        x, y = float(p[0]), float(p[1])
+        at, self._at = self._at, None
+        # the tick's update evaluated φ at the same q on the same plan: hand that on, once
+        if at is not None and at[0] == x and at[1] == y and at[2] is self._nav:
+            return at[3], at[4]
+        phi, grad = self._nav.evaluate_point(x, y)
         return phi, grad
 
     def obstacle_points(self, q: ArrayLike) -> NDArray[np.float64]:
