@@ -24,27 +24,38 @@ def _decayed(
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _explained(
-    static: NDArray[np.bool_], near: NDArray[np.bool_], x: float, y: float, explain: float
+    static: NDArray[np.bool_],
+    near: NDArray[np.bool_],
+    reach: int,
+    x: float,
+    y: float,
+    explain: float,
 ) -> bool:
     """Whether a grid point lies within ``explain`` [cells] of a static occupied square.
 
-    ``near`` marks the cells with a static cell within ``ceil(explain) + 1`` rows and columns;
-    elsewhere no square is that close and nothing needs measuring.
+    ``near`` marks the cells with a static cell within ``reach = ceil(explain) + 1`` rows and
+    columns; elsewhere no square is that close and nothing needs measuring.
     """
     rows, cols = static.shape
-    reach = int(math.ceil(explain)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
-    if 0 <= r0 < rows and 0 <= c0 < cols and not near[r0, c0]:
+    inside = 0 <= r0 < rows and 0 <= c0 < cols
+    if inside and not near[r0, c0]:
         return False
+    if inside and static[r0, c0]:  # on a known wall (half the returns): at distance 0
+        return True
     for r in range(max(r0 - reach, 0), min(r0 + reach + 1, rows)):
         for c in range(max(c0 - reach, 0), min(c0 + reach + 1, cols)):
             if static[r, c]:
                 dx = max(c - x, 0.0, x - c - 1.0)
                 dy = max(r - y, 0.0, y - r - 1.0)
-                if math.hypot(dx, dy) <= explain:
+                # hypot(d, 0) is d, and hypot(dx, dy) >= max(dx, dy): hypot only when it decides
+                if dx == 0.0 or dy == 0.0:
+                    if max(dx, dy) <= explain:
+                        return True
+                elif max(dx, dy) <= explain and math.hypot(dx, dy) <= explain:
                     return True
     return False
 
@@ -79,17 +90,17 @@ def integrate_scans(
     """Clear every cell the beams of several scans cross and mark every unexplained return.
 
     Scan s has the beams ``starts[s]`` to ``starts[s + 1]``, taken from ``sensors[s]``; the scans
-    are integrated in turn.  A beam ends at its range, at ``range_max`` for ``+inf`` (no return)
-    and at ``range_min`` for ``-inf`` (a return too close to measure).  The cells it crosses
-    before the end lose ``l_miss`` of log-odds, and on a return the end cell gains ``l_hit``
-    unless the return lies within ``explain`` of a static occupied square (then it is the known
-    wall, seen with noise, and the layer learns nothing from it).  Static occupied cells hold
-    :data:`STATIC` and never change; a cell crossed at the lower clamp is left as it is (its
-    stamp is read only while its log-odds are positive).  An unknown cell of the static map is
-    unseen space, blocked like a wall, until beams have crossed it enough for its log-odds to
-    fall to ``-l_seen``: then it is seen free (``unseen`` and ``static`` lose it) and from then
-    on a layer cell like any other.  The cell a return ends in is not crossed, so an unknown cell
-    that gives returns stays unseen.
+    are integrated in turn, and ``nan`` ranges are skipped.  A beam ends at its range, at
+    ``range_max`` for ``+inf`` (no return) and at ``range_min`` for ``-inf`` (a return too close
+    to measure).  The cells it crosses before the end lose ``l_miss`` of log-odds, and on a return
+    the end cell gains ``l_hit`` unless the return lies within ``explain`` of a static occupied
+    square (then it is the known wall, seen with noise, and the layer learns nothing from
+    it).  Static occupied cells hold :data:`STATIC` and never change; a cell crossed at the lower
+    clamp is left as it is (its stamp is read only while its log-odds are positive).  An unknown
+    cell of the static map is unseen space, blocked like a wall, until beams have crossed it
+    enough for its log-odds to fall to ``-l_seen``: then it is seen free (``unseen`` and
+    ``static`` lose it) and from then on a layer cell like any other.  The cell a return ends in is
+    not crossed, so an unknown cell that gives returns stays unseen.
 
     Args:
         static: Static occupied cells and unseen unknown ones (rows, cols), updated in place.
@@ -101,7 +112,7 @@ def integrate_scans(
         stamp: Time of each cell's last update, flat [s], updated in place.
         sensors: Each scan's sensor x [m], y [m], range_min [m] and range_max [m] (m, 4).
         starts: First beam of each scan and the number of beams (m + 1,).
-        ranges: Range of each beam, none ``nan`` (n,) [m].
+        ranges: Range of each beam (n,) [m]; ``nan`` ones are skipped.
         cos_a: Cosine of each beam's world angle (n,).
         sin_a: Sine of each beam's world angle (n,).
         frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
@@ -121,13 +132,16 @@ def integrate_scans(
         the number of unknown cells seen free);
         each scan adds its cells
         in beam order, or ``[-1]`` when more of its cells changed than it keeps track of
-        (``8 n + 64`` for n beams).
+        (``8 n + 64`` for n beams that are not ``nan``).
     """
     rows, cols = static.shape
-    n = ranges.shape[0]
+    n = 0
+    for b in range(ranges.shape[0]):
+        n += not math.isnan(ranges[b])
     m = sensors.shape[0]
     rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
     floor_ = np.float32(l_min)  # what the clamp reads back as
+    reach = int(math.ceil(explain)) + 1
     became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
     left = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
     n_became_all = 0
@@ -140,13 +154,17 @@ def integrate_scans(
         sy = sensors[s, 1]
         ox = (rc * (sx - gx0) + rs * (sy - gy0)) / res
         oy = ((-rs) * (sx - gx0) + rc * (sy - gy0)) / res
-        cap = 8 * (starts[s + 1] - starts[s]) + 64
+        cap = 64
+        for b in range(starts[s], starts[s + 1]):
+            cap += 0 if math.isnan(ranges[b]) else 8
         b0 = n_became_all
         l0 = n_left_all
         n_became = 0
         n_left = 0
         for b in range(starts[s], starts[s + 1]):
             length = ranges[b]
+            if math.isnan(length):
+                continue
             hit_b = length != np.inf
             if not math.isfinite(length):
                 length = sensors[s, 2] if length < 0 else sensors[s, 3]
@@ -156,7 +174,7 @@ def integrate_scans(
             ey = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
             end_c = int(math.floor(ex))
             end_r = int(math.floor(ey))
-            mark = hit_b and not _explained(static, near, ex, ey, explain)
+            mark = hit_b and not _explained(static, near, reach, ex, ey, explain)
             if mark:
                 returns[n_returns, 0] = wx
                 returns[n_returns, 1] = wy
