@@ -3,7 +3,10 @@
 The reference logs in ``tests/data/seeded_logs.npz`` were recorded by ``tests/seeded_cases.py``
 at commit 5280e0c, before any of the hot paths were rewritten, and once more for the ray caster
 that times each hit from the cell boundary instead of a running sum of crossing times: positions
-moved by at most 1e-13 m, and no episode's outcome, time or collision count changed.
+moved by at most 1e-13 m, and no episode's outcome, time or collision count changed.  The
+episodes with the mapping layer and the tracker (``willow_qp``) are recorded again when a change
+is meant to move them, the last time for the tracker's coasting tracks (from tick 290 on; the
+same 502 ticks); the others have stayed bit for bit the same.
 """
 
 from __future__ import annotations

@@ -8,8 +8,9 @@ tracker of moving returns (the walkers' predicted points add rows and slow the c
 near them: seed 0 reaches the goal at 15.80 s instead of 15.75 s), then the ray caster that
 times every hit from the cell boundary instead of a running sum (the ``violation`` column of
 seed 0 moved by 3e-16, nothing else), then the tracker's coasting tracks of bodies that leave
-the field of view (more predicted points near the walkers: only ``n_rows`` moved, in 8 and 12
-ticks; every command is the same).
+the field of view, which goes on while the body is in view (more predicted points near the
+walkers: seed 0's path moves from tick 243 on and still reaches the goal at 15.75 s with the same
+least clearance; seed 1 moved only in ``n_rows`` and the violation columns).
 """
 
 from __future__ import annotations

@@ -357,7 +357,8 @@ def test_the_rows_forbid_moving_toward_every_place_the_unseen_body_could_be() ->
 
 def test_held_points_are_thinned_to_one_a_square_and_still_cover_the_way() -> None:
     """Successive predictions of one body overlap: one held point per square is enough."""
-    thin, full = MotionTracker(support=1), MotionTracker(support=1, cell=1e-6)
+    thin = MotionTracker(support=1, coast=0.0)  # the held points alone
+    full = MotionTracker(support=1, cell=1e-6, coast=0.0)
     q = np.zeros(2)
     v = np.array([-0.3, 0.05])
     start = np.array([2.0, -0.2])

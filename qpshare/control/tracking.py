@@ -231,18 +231,20 @@ class MotionTracker:
         held = self._held[self._held[:, 2] >= t - 1e-9]
         if scan is not None and len(held):
             held = held[~self._seen_free(held[:, :2], scan)]
-        tracks, coasting = self._coasting(p_q, t, scan, current)
+        if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
+            self.velocities = np.full((len(pts), 2), np.nan)
+        else:
+            self.velocities = self._smooth(pts, current.tree, self._chain(pts))
+        tracks, coasting = self._coasting(p_q, t, scan)
         contact = math.inf
         if len(tracks):
             fresh, _, contact = self._predict(coasting, tracks[:, 2:4], p_q, radius, turns=False)
         else:
             fresh = np.zeros((0, 3))
-        if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
-            self.velocities = np.full((len(pts), 2), np.nan)
-        else:
-            self.velocities = self._smooth(pts, current.tree, self._chain(pts))
+        if np.isfinite(self.velocities[:, 0]).any():
             seen, coming, soonest = self._predict(pts, self.velocities, p_q, radius, self.turns)
-            fresh = np.concatenate([seen, fresh])
+            # a track of a body still in view predicts what its own returns do, mostly
+            fresh = np.concatenate([seen, self._outside(fresh, seen)])
             contact = min(contact, soonest)
             if self.coast > 0.0 and len(coming):
                 v = self.velocities[coming]
@@ -262,13 +264,15 @@ class MotionTracker:
         return out
 
     def _coasting(
-        self, q: NDArray[np.float64], t: float, scan: Scan | None, current: ScanPoints
+        self, q: NDArray[np.float64], t: float, scan: Scan | None
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The tracks still coasting at time t, and where each would be now [m].
 
-        A track coasts for ``coast`` after it was seen, while it stays within ``reach`` of q,
-        no beam of ``scan`` passes ``clear_margin`` beyond where it would be, and no current
-        return lies within ``noise`` of it (a body seen again is followed by its own returns).
+        A track coasts for ``coast`` after it was seen, while it stays within ``reach`` of q and
+        no beam of ``scan`` passes ``clear_margin`` beyond where it would be.  A body seen again
+        keeps its track besides the new ones: where the laser's view of it ends (at the edge of
+        the field of view, half hidden) its estimate is at its worst, and the last good one
+        goes on.
         """
         tracks = self._tracks
         if not len(tracks):
@@ -278,9 +282,6 @@ class MotionTracker:
         keep = np.hypot(*(at - q).T) <= self.reach
         if scan is not None and keep.any():
             keep[keep] = ~self._seen_free(at[keep], scan)
-        if len(current.points) and keep.any():
-            dist, _ = current.tree.query(at[keep], k=1, distance_upper_bound=self.noise)
-            keep[keep] = ~np.isfinite(dist)
         return tracks[keep], at[keep]
 
     def _seen_free(self, pts: NDArray[np.float64], scan: Scan) -> NDArray[np.bool_]:
