@@ -5,7 +5,9 @@ navigation function needs the distance [m], the cells within the growth radius a
 metre of path.  Computed here cell by cell with the same floating-point operations as the numpy
 expressions they replace (``sqrt(sq) * res``, ``distance <= threshold`` and
 ``1 + weight * clip(1 - max(distance - grow, 0) / reach, 0, 1)``), so the results are bit for bit
-theirs, without their full-size temporaries; the same kernel serves the window of a repair.
+theirs, without their full-size temporaries.  :func:`geometry_of_occupied` takes the occupied
+cells instead and does it row by row as the distance transform's second pass gives each row, for
+a full build and for the window of a repair, with the cost range that fast marching needs.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import math
 import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
+
+from qpshare.planning import _edt
 
 
 @njit(cache=True, inline="always")
@@ -103,3 +107,124 @@ def geometry(
     kernel = _geometry_serial if squared.size <= _SERIAL_CELLS else _geometry_parallel
     kernel(squared, blocked, cost, resolution, threshold, grow, weight, reach)
     return squared, blocked, cost
+
+
+@njit(cache=True)
+def _occupied_row(
+    near: NDArray[np.int32],
+    r: int,
+    c0: int,
+    distance: NDArray[np.float64],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+) -> tuple[float, float]:
+    # Row r's squared box distance over the whole width, then the geometry of its columns c0...
+    # into the output rows; returns the smallest and the largest cost of its free cells.
+    line = np.empty(near.shape[1])
+    _edt.squared_row(near, r, line, True)
+    lo = np.inf
+    hi = 0.0
+    for c in range(distance.shape[0]):
+        d = math.sqrt(line[c0 + c]) * resolution
+        distance[c] = d
+        b = d <= threshold
+        blocked[c] = b
+        k = _cost_of(d, grow, weight, reach) if weight > 0.0 else 1.0
+        cost[c] = k
+        if not b:
+            lo = min(lo, k)
+            hi = max(hi, k)
+    return lo, hi
+
+
+@njit(cache=True, parallel=True)
+def _occupied_parallel(
+    occupied: NDArray[np.bool_],
+    window: tuple[int, int, int, int],
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], float, float]:
+    r0, r1, c0, c1 = window
+    near = _edt.columns(occupied)
+    distance = np.empty((r1 - r0, c1 - c0))
+    blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
+    cost = np.empty((r1 - r0, c1 - c0))
+    lows = np.empty(r1 - r0)
+    highs = np.empty(r1 - r0)
+    for i in prange(r1 - r0):
+        lows[i], highs[i] = _occupied_row(
+            near, r0 + i, c0, distance[i], blocked[i], cost[i],
+            resolution, threshold, grow, weight, reach,
+        )  # fmt: skip
+    return distance, blocked, cost, lows.min(), highs.max()
+
+
+@njit(cache=True)
+def _occupied_serial(
+    occupied: NDArray[np.bool_],
+    window: tuple[int, int, int, int],
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], float, float]:
+    r0, r1, c0, c1 = window
+    near = _edt.columns_serial(occupied)
+    distance = np.empty((r1 - r0, c1 - c0))
+    blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
+    cost = np.empty((r1 - r0, c1 - c0))
+    lo = np.inf
+    hi = 0.0
+    for i in range(r1 - r0):
+        row_lo, row_hi = _occupied_row(
+            near, r0 + i, c0, distance[i], blocked[i], cost[i],
+            resolution, threshold, grow, weight, reach,
+        )  # fmt: skip
+        lo = min(lo, row_lo)
+        hi = max(hi, row_hi)
+    return distance, blocked, cost, lo, hi
+
+
+def geometry_of_occupied(
+    occupied: NDArray[np.bool_],
+    resolution: float,
+    threshold: float,
+    grow: float,
+    weight: float,
+    reach: float,
+    window: tuple[int, int, int, int] | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], float, float]:
+    """:func:`geometry` of the squared box distance to occupied cells, row by row as it comes.
+
+    The same bits as :func:`geometry` of :func:`~qpshare.planning._edt.squared_box_edt`, in
+    one pass after the transform's first instead of two more over the whole grid, and with the
+    range of the cost over the free cells, which fast marching needs.
+
+    Args:
+        occupied: Boolean array (rows, cols) of occupied cells.
+        resolution: Cell size [m].
+        threshold: A cell is blocked when its distance is at most this [m].
+        grow: Radius the obstacles are grown by [m]; the clearance is measured beyond it.
+        weight: Extra cost per metre at zero clearance; with 0 the cost is 1 everywhere.
+        reach: Clearance at which the extra cost vanishes [m]; positive when ``weight`` is.
+        window: Rows and columns ``(r0, r1, c0, c1)`` of ``occupied`` to return (half-open);
+            the whole grid by default.  The distance is still to every occupied cell.
+
+    Returns:
+        (distance [m], blocked, cost, each of the window's shape; the smallest and the largest
+        cost of its cells not blocked, inf and 0 when there are none).
+    """
+    rows, cols = occupied.shape
+    box = (0, rows, 0, cols) if window is None else window
+    big = occupied.size > _SERIAL_CELLS and box[1] - box[0] > 1
+    kernel = _occupied_parallel if big else _occupied_serial
+    return kernel(occupied, box, resolution, threshold, grow, weight, reach)

@@ -99,11 +99,28 @@ def _column_strip(features: NDArray[np.bool_], near: NDArray[np.int32], s: int) 
 
 
 @njit(cache=True, parallel=True)
-def _columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
-    # The first pass over every strip, strips in parallel.
+def columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """First pass: every cell's nearest feature row in its column, -1 for none; strips in parallel.
+
+    Args:
+        features: Boolean array (rows, cols).
+
+    Returns:
+        Array (rows, cols) of rows.
+    """
     rows, cols = features.shape
     near = np.empty((rows, cols), dtype=np.int32)
     for s in prange((cols + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+    return near
+
+
+@njit(cache=True)
+def columns_serial(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """:func:`columns` in one thread (for a window, waking the others costs more than the work)."""
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in range((cols + _STRIP - 1) // _STRIP):
         _column_strip(features, near, s)
     return near
 
@@ -125,24 +142,31 @@ def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> floa
 
 
 @njit(cache=True)
-def _row(near: NDArray[np.int32], out: NDArray[np.float64], r: int, box: bool) -> None:
-    # Second pass along row r from the first pass's nearest rows.
+def squared_row(near: NDArray[np.int32], r: int, out: NDArray[np.float64], box: bool) -> None:
+    """Second pass along row r from the first pass's nearest rows (:func:`columns`).
+
+    Args:
+        near: The first pass's nearest feature row per cell (rows, cols), -1 for none.
+        r: The row.
+        out: Written with the row's squared distances (cols,) [cells²].
+        box: To the nearest square rather than the nearest centre.
+    """
     cols = near.shape[1]
     f = np.empty(cols)
     for c in range(cols):
         f[c] = _column_distance(near, r, c, box)
     v = np.empty(cols, dtype=np.int64)
     z = np.empty(cols + 1)
-    _line(f, out[r], v, z, box)
+    _line(f, out, v, z, box)
 
 
 @njit(cache=True, parallel=True)
 def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     rows, cols = features.shape
-    near = _columns(features)
+    near = columns(features)
     out = np.empty((rows, cols))
     for r in prange(rows):
-        _row(near, out, r, box)
+        squared_row(near, r, out[r], box)
     return out
 
 
@@ -150,12 +174,10 @@ def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
 def _two_pass_serial(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     # The same in one thread: for a window, waking the other threads costs more than the work.
     rows, cols = features.shape
-    near = np.empty((rows, cols), dtype=np.int32)
-    for s in range((cols + _STRIP - 1) // _STRIP):
-        _column_strip(features, near, s)
+    near = columns_serial(features)
     out = np.empty((rows, cols))
     for r in range(rows):
-        _row(near, out, r, box)
+        squared_row(near, r, out[r], box)
     return out
 
 
@@ -226,7 +248,7 @@ def nearest_feature(features: NDArray[np.bool_]) -> tuple[NDArray[np.float64], N
         (squared distance [cells²], flat index of the nearest True cell), both (rows, cols).
     """
     rows, cols = features.shape
-    near = _columns(features)
+    near = columns(features)
     out = np.empty((rows, cols))
     index = np.empty((rows, cols), dtype=np.int64)
     for r in prange(rows):
@@ -277,21 +299,31 @@ def _extend_row(
     features: NDArray[np.bool_],
     near: NDArray[np.int32],
     values: NDArray[np.float64],
+    pad: int,
+    out: NDArray[np.float64],
     penalty: float,
+    scale: float,
+    copy: bool,
     r: int,
 ) -> None:
-    # Row r of :func:`extend_from_nearest`, run by run.
+    # Row r of :func:`extend_from_nearest`, run by run: values (padded by `pad` cells) read at
+    # the True cells, out written at the others, scaled; with copy, the True cells' own scaled
+    # values too (without, out is values and the scale 1: in place).
     cols = features.shape[1]
-    if features[r].all():
-        return
-    f = np.empty(cols)
-    v = np.empty(cols, dtype=np.int64)
-    z = np.empty(cols + 1)
     start = 0
+    f = np.empty(0)
+    v = np.empty(0, dtype=np.int64)
+    z = np.empty(0)
     while start < cols:
         if features[r, start]:
+            if copy:
+                out[r, start] = values[r + pad, start + pad] * scale
             start += 1
             continue
+        if f.shape[0] == 0:
+            f = np.empty(cols)
+            v = np.empty(cols, dtype=np.int64)
+            z = np.empty(cols + 1)
         end = start
         while end < cols and not features[r, end]:
             end += 1
@@ -305,29 +337,39 @@ def _extend_row(
             while j < top and z[j + 1] < c:
                 j += 1
             p = v[j]
-            values[r, c] = values[near[r, p], p] + penalty * math.sqrt((c - p) * (c - p) + f[p])
+            reached = values[near[r, p] + pad, p + pad]
+            out[r, c] = (reached + penalty * math.sqrt((c - p) * (c - p) + f[p])) * scale
         start = end
 
 
 @njit(cache=True, parallel=True)
 def _extend_parallel(
-    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+    features: NDArray[np.bool_],
+    values: NDArray[np.float64],
+    pad: int,
+    out: NDArray[np.float64],
+    penalty: float,
+    scale: float,
+    copy: bool,
 ) -> None:
-    near = _columns(features)
+    near = columns(features)
     for r in prange(features.shape[0]):
-        _extend_row(features, near, values, penalty, r)
+        _extend_row(features, near, values, pad, out, penalty, scale, copy, r)
 
 
 @njit(cache=True)
 def _extend_serial(
-    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+    features: NDArray[np.bool_],
+    values: NDArray[np.float64],
+    pad: int,
+    out: NDArray[np.float64],
+    penalty: float,
+    scale: float,
+    copy: bool,
 ) -> None:
-    rows, cols = features.shape
-    near = np.empty((rows, cols), dtype=np.int32)
-    for s in range((cols + _STRIP - 1) // _STRIP):
-        _column_strip(features, near, s)
-    for r in range(rows):
-        _extend_row(features, near, values, penalty, r)
+    near = columns_serial(features)
+    for r in range(features.shape[0]):
+        _extend_row(features, near, values, pad, out, penalty, scale, copy, r)
 
 
 def extend_from_nearest(
@@ -347,4 +389,31 @@ def extend_from_nearest(
         penalty: Value per cell of distance to the nearest True cell.
     """
     kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
-    kernel(features, values, penalty)
+    kernel(features, values, 0, values, penalty, 1.0, False)
+
+
+def extended_scaled(
+    features: NDArray[np.bool_], padded: NDArray[np.float64], penalty: float, scale: float
+) -> NDArray[np.float64]:
+    """:func:`extend_from_nearest` into a new array, from values with a border, times ``scale``.
+
+    Every cell of the result is ``scale`` times what :func:`extend_from_nearest` would leave in
+    it (the same operations, so the same bits as extending and then scaling), in one pass.
+
+    Args:
+        features: Boolean array (rows, cols) with at least one True cell.
+        padded: Array (rows + 2, cols + 2): the values with a border of one cell, read at the
+            True cells.
+        penalty: Value per cell of distance to the nearest True cell.
+        scale: Factor applied to every result.
+
+    Returns:
+        Array (rows, cols).
+    """
+    if features.all():
+        inner: NDArray[np.float64] = padded[1:-1, 1:-1] * scale
+        return inner
+    out = np.empty(features.shape)
+    kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
+    kernel(features, padded, 1, out, penalty, scale, True)
+    return out

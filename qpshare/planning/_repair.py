@@ -25,7 +25,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from qpshare.errors import GoalError
-from qpshare.planning import _cost, _edt, _wavefront
+from qpshare.planning import _cost, _wavefront
 
 
 @njit(cache=True)
@@ -373,14 +373,14 @@ def repair(
     c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
     o0, o1 = max(r0 - k, 0), min(r1 + k, rows)
     p0, p1 = max(c0 - k, 0), min(c1 + k, cols)
-    squared = _edt.squared_box_edt(np.ascontiguousarray(new[o0:o1, p0:p1]))
-    d_w, b_w, c_w = _cost.geometry(
-        np.ascontiguousarray(squared[r0 - o0 : r1 - o0, c0 - p0 : c1 - p0]),
+    d_w, b_w, c_w, _lo, _hi = _cost.geometry_of_occupied(
+        np.ascontiguousarray(new[o0:o1, p0:p1]),
         resolution,
         grow + 1e-9 * resolution,
         grow,
         weight,
         fade,
+        (r0 - o0, r1 - o0, c0 - p0, c1 - p0),
     )
     distance = field.distance.copy()
     distance[r0:r1, c0:c1] = d_w

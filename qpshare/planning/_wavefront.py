@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
 
 _SQRT2 = math.sqrt(2.0)
@@ -351,62 +351,65 @@ def eikonal(
     dist[:, :] = flat2[1:-1, 1:-1]
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def eikonal_from_goal(
-    blocked: NDArray[np.bool_], cost: NDArray[np.float64], goal_row: int, goal_col: int
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    goal_row: int,
+    goal_col: int,
+    lo: float,
+    hi: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], float]:
     """:func:`eikonal` from one goal cell at 0 over the cells not blocked, for a full build.
 
-    The same values bit for bit, without a passable mask, an input array or a pass for the
-    cost range, and with the reachable cells and the largest value read off in the final copy.
+    The same values bit for bit, without a passable mask, an input array, a pass for the cost
+    range or a copy out of the padded array, and with the padding filled and the reachable
+    cells and the largest value read off in parallel, rows at a time.
 
     Args:
         blocked: Boolean array (rows, cols) of cells that may not be entered.
         cost: Positive cost per cell length (rows, cols).
         goal_row: Row of the goal cell.
         goal_col: Column of the goal cell.
+        lo: The smallest cost of the cells not blocked.
+        hi: The largest cost of the cells not blocked.
 
     Returns:
-        (arrival times (rows, cols) [cells], ``inf`` where the goal cannot be reached; the
-        reachable cells; the largest arrival time, 0 when only the goal is reachable).
+        (arrival times [cells] with a border of one cell (rows + 2, cols + 2), ``inf`` where
+        the goal cannot be reached and on the border; the reachable cells (rows, cols); the
+        largest arrival time, 0 when only the goal is reachable).
     """
     rows, cols = blocked.shape
     pc = cols + 2
     n = (rows + 2) * pc
-    state2 = np.zeros((rows + 2, pc), dtype=np.uint8)
-    flat2 = np.full((rows + 2, pc), np.inf)
-    lo = np.inf
-    hi = 0.0
-    for r in range(rows):
-        for c in range(cols):
-            if not blocked[r, c]:
-                state2[r + 1, c + 1] = _DIRTY
-                lo = min(lo, cost[r, c])
-                hi = max(hi, cost[r, c])
     lo = min(lo, cost[goal_row, goal_col])
     hi = max(hi, cost[goal_row, goal_col])
     uniform = lo == hi
-    if uniform:
-        cst = np.empty(1)
-    else:
-        cst2 = np.ones((rows + 2, pc))
-        cst2[1:-1, 1:-1] = cost
-        cst = cst2.reshape(n)
+    state2 = np.empty((rows + 2, pc), dtype=np.uint8)
+    flat2 = np.empty((rows + 2, pc))
+    cst2 = np.empty((rows + 2, pc) if not uniform else (1, 1))
+    for r in prange(rows + 2):
+        for c in range(pc):
+            inner = 0 < r <= rows and 0 < c <= cols
+            state2[r, c] = _DIRTY if inner and not blocked[r - 1, c - 1] else 0
+            flat2[r, c] = np.inf
+            if not uniform:
+                cst2[r, c] = cost[r - 1, c - 1] if inner else 1.0
     flat2[goal_row + 1, goal_col + 1] = 0.0
     src = np.array([(goal_row + 1) * pc + goal_col + 1], dtype=np.int64)
-    _march(state2.reshape(n), cst, flat2.reshape(n), src, lo, hi, pc)
-    phi = np.empty((rows, cols))
+    _march(state2.reshape(n), cst2.reshape(-1), flat2.reshape(n), src, lo, hi, pc)
     reach = np.empty((rows, cols), dtype=np.bool_)
-    top = 0.0
-    for r in range(rows):
+    tops = np.empty(rows)
+    for r in prange(rows):
+        top = 0.0
         for c in range(cols):
             t = flat2[r + 1, c + 1]
-            phi[r, c] = t
             ok = math.isfinite(t)
             reach[r, c] = ok
             if ok and t > top:
                 top = t
-    return phi, reach, top
+        tops[r] = top
+    return flat2, reach, tops.max()
 
 
 @njit(cache=True)

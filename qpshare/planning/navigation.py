@@ -111,8 +111,8 @@ class NavigationFunction:
         grow = self._radius + self._margin
         self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
         weight = float(clearance_weight) if self._weighted else 0.0
-        distance, blocked, cost = _cost.geometry(
-            _edt.squared_box_edt(self._occupied),
+        distance, blocked, cost, lo, hi = _cost.geometry_of_occupied(
+            self._occupied,
             res,
             grow + 1e-9 * res,
             grow,
@@ -134,7 +134,7 @@ class NavigationFunction:
         _rows, cols = grid.shape
         reach: NDArray[np.bool_]
         if metric == "eikonal":
-            phi, reach, top = _wavefront.eikonal_from_goal(blocked, cost, gr, gc)
+            padded, reach, top = _wavefront.eikonal_from_goal(blocked, cost, gr, gc, lo, hi)
         else:
             phi = np.full(grid.shape, np.inf)
             phi[gr, gc] = 0.0
@@ -142,6 +142,7 @@ class NavigationFunction:
             _wavefront.dijkstra(~blocked, cost, phi, source, False)
             reach = np.isfinite(phi)
             top = float(np.max(phi, where=reach, initial=0.0))
+            padded = np.pad(phi, 1, constant_values=np.inf)
         self.metric = metric
         self._clearance = (float(clearance_weight), float(clearance_distance))
         self._cost = cost
@@ -151,11 +152,8 @@ class NavigationFunction:
         # Cells off the plan: the value of the nearest reachable cell plus a penalty per cell of
         # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
         # per cell, so with the penalty above twice every value each such cell has a lower
-        # neighbour, and the field leads out.
-        if not reach.all():
-            _edt.extend_from_nearest(reach, phi, 2.0 * (self._phi_max / res + 1.0))
-        phi *= res
-        self._phi = phi
+        # neighbour, and the field leads out.  Then everything in metres.
+        self._phi = _edt.extended_scaled(reach, padded, 2.0 * (self._phi_max / res + 1.0), res)
         self._phi.setflags(write=False)
         if start is not None:
             self.check_reachable(start)
