@@ -47,24 +47,27 @@ def _line(
             out[q] = np.inf
         return
     j = 0
-    for q in range(n):
-        if not box:
+    if not box:
+        for q in range(n):
             while z[j + 1] < q:
                 j += 1
             p = v[j]
             out[q] = (q - p) * (q - p) + f[p]
-            continue
-        x = q - 0.5
-        while z[j + 1] < x:
-            j += 1
-        p = v[j]
-        best = (x - p) * (x - p) + f[p]
+        return
+    # The envelope at q + 1/2 is also the one at (q + 1) - 1/2: read once, used twice.
+    x = -0.5
+    while z[j + 1] < x:
+        j += 1
+    p = v[j]
+    before = (x - p) * (x - p) + f[p]
+    for q in range(n):
         x = q + 0.5
         while z[j + 1] < x:
             j += 1
         p = v[j]
-        best = min(best, (x - p) * (x - p) + f[p], f[q])
-        out[q] = best
+        after = (x - p) * (x - p) + f[p]
+        out[q] = min(before, after, f[q])
+        before = after
 
 
 _STRIP = 64
@@ -77,25 +80,28 @@ def _column_strip(features: NDArray[np.bool_], near: NDArray[np.int32], s: int) 
     # every cell's column (-1 for none), the one above on a tie, as the lower envelope of
     # parabolas rooted at the features picks it.  Two sweeps over the rows, a strip of columns
     # at a time, read the grid in memory order instead of column by column.
+    # Selects instead of branches, on row slices, so that the strip's columns go in vectors.
     rows, cols = features.shape
     c0 = s * _STRIP
     c1 = min(c0 + _STRIP, cols)
-    last = np.full(c1 - c0, -1, dtype=np.int64)
+    width = c1 - c0
+    last = np.full(width, -1, dtype=np.int32)
     for r in range(rows):
-        for c in range(c0, c1):
-            if features[r, c]:
-                last[c - c0] = r
-            near[r, c] = last[c - c0]
-    for c in range(c0, c1):
-        last[c - c0] = -1
+        here = features[r, c0:c1]
+        out = near[r, c0:c1]
+        for c in range(width):
+            up = np.int32(r) if here[c] else last[c]
+            last[c] = up
+            out[c] = up
+    last[:] = -1
     for r in range(rows - 1, -1, -1):
-        for c in range(c0, c1):
-            if features[r, c]:
-                last[c - c0] = r
-            up = near[r, c]
-            down = last[c - c0]
-            if up < 0 or (down >= 0 and down - r < r - up):
-                near[r, c] = down
+        here = features[r, c0:c1]
+        out = near[r, c0:c1]
+        for c in range(width):
+            down = np.int32(r) if here[c] else last[c]
+            last[c] = down
+            up = out[c]
+            out[c] = down if (up < 0) | ((down >= 0) & (down - r < r - up)) else up
 
 
 @njit(cache=True, parallel=True)
@@ -271,25 +277,25 @@ def _envelope_between(
 ) -> int:
     # :func:`_envelope` of the parabolas rooted at lo..hi (inclusive), indices kept absolute so
     # that every intersection is computed as over the whole line.
+    # The intersection with the parabola that stays on top is the new boundary: one division
+    # per parabola removed or kept, not two.
     k = -1
     for q in range(lo, hi + 1):
         if not math.isfinite(f[q]):
             continue
         fq = f[q] + q * q
+        s = -np.inf
         while k >= 0:
             p = v[k]
             s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-            if s <= z[k]:
-                k -= 1
-            else:
+            if s > z[k]:
                 break
+            k -= 1
+        if k < 0:
+            s = -np.inf
         k += 1
         v[k] = q
-        if k == 0:
-            z[k] = -np.inf
-        else:
-            p = v[k - 1]
-            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        z[k] = s
         z[k + 1] = np.inf
     return k
 

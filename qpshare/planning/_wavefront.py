@@ -13,6 +13,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from qpshare.planning import _tiles
+
 _SQRT2 = math.sqrt(2.0)
 _CLEAN = 1
 """State of a passable cell none of whose neighbours fell since its last upwind update."""
@@ -97,48 +99,40 @@ def _cost_range(
 
 
 @njit(cache=True)
-def _padded_eikonal(
-    passable: NDArray[np.bool_],
+def _fill_band(
+    b: int,
+    mask: NDArray[np.bool_],
+    free_when: bool,
+    values: NDArray[np.float64],
     cost: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    sources: NDArray[np.int64],
     uniform: bool,
-) -> tuple[
-    NDArray[np.uint8],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-]:
-    """:func:`_padded` for fast marching: the cells' states instead of their passability.
+    per_row: int,
+    state: NDArray[np.uint8],
+    flat: NDArray[np.float64],
+    cst: NDArray[np.float64],
+) -> None:
+    """Row of tiles b of fast marching's arrays (:mod:`~qpshare.planning._tiles`) from a grid.
 
-    A cell's state is 0 when it may not be entered, else ``_CLEAN`` or ``_DIRTY``; every
-    passable cell starts dirty.  The cost is left out when it is uniform.
+    A cell's state is 0 when it may not be entered (the border, and the cells whose ``mask`` is
+    not ``free_when``), else ``_DIRTY``.  Its value is from ``values`` when that has the grid's
+    shape, else inf; its cost is written only when the cost is not uniform.
     """
-    rows, cols = passable.shape
-    pc = cols + 2
-    n = (rows + 2) * pc
-    state2 = np.zeros((rows + 2, pc), dtype=np.uint8)
-    flat2 = np.empty((rows + 2, pc))
-    flat2[0, :] = np.inf
-    flat2[-1, :] = np.inf
-    flat2[:, 0] = np.inf
-    flat2[:, -1] = np.inf
-    for r in range(rows):
-        for c in range(cols):
-            state2[r + 1, c + 1] = _DIRTY if passable[r, c] else 0
-            flat2[r + 1, c + 1] = dist[r, c]
-    if uniform:
-        cst = np.empty(1)
-    else:
-        cst2 = np.ones((rows + 2, pc))
-        cst2[1:-1, 1:-1] = cost
-        cst = cst2.reshape(n)
-    src = np.empty(sources.shape[0], dtype=np.int64)
-    for i in range(sources.shape[0]):
-        r = sources[i] // cols
-        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
-    return state2.reshape(n), cst, flat2.reshape(n), flat2, src
+    rows, cols = mask.shape
+    band = per_row * _tiles.TILE_CELLS
+    with_values = values.shape == mask.shape
+    for i in range(b * band, (b + 1) * band):
+        state[i] = 0
+        flat[i] = np.inf
+        if not uniform:
+            cst[i] = 1.0
+    for r in range(max(b * _tiles.TILE, 1), min((b + 1) * _tiles.TILE, rows + 1)):
+        for c in range(1, cols + 1):
+            i = _tiles.index(r, c, per_row)
+            state[i] = _DIRTY if mask[r - 1, c - 1] == free_when else 0
+            if with_values:
+                flat[i] = values[r - 1, c - 1]
+            if not uniform:
+                cst[i] = cost[r - 1, c - 1]
 
 
 @njit(cache=True, inline="always")
@@ -342,13 +336,20 @@ def eikonal(
     """
     if sources.shape[0] == 0:
         return
-    pc = passable.shape[1] + 2
+    rows, cols = passable.shape
     lo, hi = _cost_range(passable, cost, sources)
-    # A uniform cost (no clearance term) is read from a register, not from a padded copy.
+    # A uniform cost (no clearance term) is read from a register, not from a tiled copy.
     uniform = lo == hi
-    state, cst, flat, flat2, src = _padded_eikonal(passable, cost, dist, sources, uniform)
-    _march(state, cst, flat, src, lo, hi, pc)
-    dist[:, :] = flat2[1:-1, 1:-1]
+    per_row, band, bands = _tiles.layout(rows, cols)
+    state = np.empty(bands * band, dtype=np.uint8)
+    flat = np.empty(bands * band)
+    cst = np.empty(1 if uniform else bands * band)
+    for b in range(bands):
+        _fill_band(b, passable, True, dist, cost, uniform, per_row, state, flat, cst)
+    _march(state, cst, flat, _tiles.indices(sources, cols, per_row), lo, hi, band)
+    for r in range(rows):
+        for c in range(cols):
+            dist[r, c] = flat[_tiles.index(r + 1, c + 1, per_row)]
 
 
 @njit(cache=True, parallel=True)
@@ -380,36 +381,38 @@ def eikonal_from_goal(
         largest arrival time, 0 when only the goal is reachable).
     """
     rows, cols = blocked.shape
-    pc = cols + 2
-    n = (rows + 2) * pc
     lo = min(lo, cost[goal_row, goal_col])
     hi = max(hi, cost[goal_row, goal_col])
     uniform = lo == hi
-    state2 = np.empty((rows + 2, pc), dtype=np.uint8)
-    flat2 = np.empty((rows + 2, pc))
-    cst2 = np.empty((rows + 2, pc) if not uniform else (1, 1))
-    for r in prange(rows + 2):
-        for c in range(pc):
-            inner = 0 < r <= rows and 0 < c <= cols
-            state2[r, c] = _DIRTY if inner and not blocked[r - 1, c - 1] else 0
-            flat2[r, c] = np.inf
-            if not uniform:
-                cst2[r, c] = cost[r - 1, c - 1] if inner else 1.0
-    flat2[goal_row + 1, goal_col + 1] = 0.0
-    src = np.array([(goal_row + 1) * pc + goal_col + 1], dtype=np.int64)
-    _march(state2.reshape(n), cst2.reshape(-1), flat2.reshape(n), src, lo, hi, pc)
+    per_row, band, bands = _tiles.layout(rows, cols)
+    state = np.empty(bands * band, dtype=np.uint8)
+    flat = np.empty(bands * band)
+    cst = np.empty(1 if uniform else bands * band)
+    no_values = np.empty((0, 0))
+    for b in prange(bands):
+        _fill_band(b, blocked, False, no_values, cost, uniform, per_row, state, flat, cst)
+    goal = _tiles.index(goal_row + 1, goal_col + 1, per_row)
+    flat[goal] = 0.0
+    _march(state, cst, flat, np.array([goal], dtype=np.int64), lo, hi, band)
+    padded = np.empty((rows + 2, cols + 2))
     reach = np.empty((rows, cols), dtype=np.bool_)
-    tops = np.empty(rows)
-    for r in prange(rows):
+    tops = np.zeros(rows + 2)
+    for r in prange(rows + 2):
+        if r == 0 or r == rows + 1:
+            padded[r, :] = np.inf
+            continue
+        padded[r, 0] = np.inf
+        padded[r, cols + 1] = np.inf
         top = 0.0
-        for c in range(cols):
-            t = flat2[r + 1, c + 1]
+        for c in range(1, cols + 1):
+            t = flat[_tiles.index(r, c, per_row)]
+            padded[r, c] = t
             ok = math.isfinite(t)
-            reach[r, c] = ok
+            reach[r - 1, c - 1] = ok
             if ok and t > top:
                 top = t
         tops[r] = top
-    return flat2, reach, tops.max()
+    return padded, reach, tops.max()
 
 
 @njit(cache=True)
@@ -420,9 +423,9 @@ def _march(
     src: NDArray[np.int64],
     lo: float,
     hi: float,
-    pc: int,
+    band: int,
 ) -> None:
-    # The marching of :func:`eikonal` on the padded flat arrays.
+    # The marching of :func:`eikonal` on the tiled arrays (band: cells per row of tiles).
     uniform = lo == hi
     n = flat.shape[0]
     width = lo / _SQRT2
@@ -430,7 +433,6 @@ def _march(
     buckets, count, mask = _new_queue(hi / width, n)
     cap = buckets.shape[1]
     fullest = 0
-    offsets = np.array([-pc, -1, 1, pc], dtype=np.int64)
     order = src[np.argsort(flat[src])]
     pending = 0
     si = 0
@@ -452,14 +454,25 @@ def _march(
                 buckets = _grow(buckets)
                 cap = buckets.shape[1]
             for j in range(4):
-                w = u + offsets[j]
+                if j == 0:
+                    w = _tiles.north(u, band)
+                elif j == 1:
+                    w = _tiles.west(u)
+                elif j == 2:
+                    w = _tiles.east(u)
+                else:
+                    w = _tiles.south(u, band)
                 if state[w] != _DIRTY:
                     continue
                 state[w] = _CLEAN
-                north = flat[w - pc]
-                south = flat[w + pc]
-                west = flat[w - 1]
-                east = flat[w + 1]
+                up = _tiles.north(w, band)
+                down = _tiles.south(w, band)
+                left = _tiles.west(w)
+                right = _tiles.east(w)
+                north = flat[up]
+                south = flat[down]
+                west = flat[left]
+                east = flat[right]
                 a = min(north, south)
                 b = min(west, east)
                 t = upwind_value(a, b, lo if uniform else cst[w])
@@ -470,13 +483,13 @@ def _march(
                     # A neighbour at or below t gives the same update as before, or one it
                     # rejects (see the docstring), so only the ones above t are made dirty.
                     if t < north:
-                        state[w - pc] |= 2
+                        state[up] |= 2
                     if t < south:
-                        state[w + pc] |= 2
+                        state[down] |= 2
                     if t < west:
-                        state[w - 1] |= 2
+                        state[left] |= 2
                     if t < east:
-                        state[w + 1] |= 2
+                        state[right] |= 2
         count[slot] = 0
         fullest = count.max()
         k += 1
