@@ -32,9 +32,8 @@ def test_geometry_of_occupied_is_the_geometry_of_the_transform(shape: tuple[int,
         occ = _occupied(shape, rng)
         full = _edt.squared_box_edt(occ)
         args = (0.05, 0.1 + 5e-11, 0.1, weight, reach)
-        d_ref, b_ref, c_ref = _cost.geometry(full.copy(), *args)
-        d, b, c, lo, hi = _cost.geometry_of_occupied(occ, *args)
-        np.testing.assert_array_equal(d, d_ref)
+        _, b_ref, c_ref = _cost.geometry(full.copy(), *args)
+        b, c, lo, hi = _cost.geometry_of_occupied(occ, *args)
         np.testing.assert_array_equal(b, b_ref)
         np.testing.assert_array_equal(c, c_ref)
         free = ~b_ref
@@ -43,8 +42,7 @@ def test_geometry_of_occupied_is_the_geometry_of_the_transform(shape: tuple[int,
         rows, cols = shape
         r0, c0 = int(rng.integers(0, rows)), int(rng.integers(0, cols))
         r1, c1 = int(rng.integers(r0 + 1, rows + 1)), int(rng.integers(c0 + 1, cols + 1))
-        d_w, b_w, c_w, _, _ = _cost.geometry_of_occupied(occ, *args, (r0, r1, c0, c1))
-        np.testing.assert_array_equal(d_w, d_ref[r0:r1, c0:c1])
+        b_w, c_w, _, _ = _cost.geometry_of_occupied(occ, *args, (r0, r1, c0, c1))
         np.testing.assert_array_equal(b_w, b_ref[r0:r1, c0:c1])
         np.testing.assert_array_equal(c_w, c_ref[r0:r1, c0:c1])
 

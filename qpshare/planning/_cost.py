@@ -7,7 +7,8 @@ expressions they replace (``sqrt(sq) * res``, ``distance <= threshold`` and
 ``1 + weight * clip(1 - max(distance - grow, 0) / reach, 0, 1)``), so the results are bit for bit
 theirs, without their full-size temporaries.  :func:`geometry_of_occupied` takes the occupied
 cells instead and does it row by row as the distance transform's second pass gives each row, for
-a full build and for the window of a repair, with the cost range that fast marching needs.
+a full build and for the window of a repair, with the cost range that fast marching needs and
+without the distance itself, which planning needs only through the blocked cells and the cost.
 """
 
 from __future__ import annotations
@@ -114,7 +115,6 @@ def _occupied_row(
     near: NDArray[np.int32],
     r: int,
     c0: int,
-    distance: NDArray[np.float64],
     blocked: NDArray[np.bool_],
     cost: NDArray[np.float64],
     resolution: float,
@@ -129,9 +129,8 @@ def _occupied_row(
     _edt.squared_row(near, r, line, True)
     lo = np.inf
     hi = 0.0
-    for c in range(distance.shape[0]):
+    for c in range(blocked.shape[0]):
         d = math.sqrt(line[c0 + c]) * resolution
-        distance[c] = d
         b = d <= threshold
         blocked[c] = b
         k = _cost_of(d, grow, weight, reach) if weight > 0.0 else 1.0
@@ -151,20 +150,19 @@ def _occupied_parallel(
     grow: float,
     weight: float,
     reach: float,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], float, float]:
+) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
     r0, r1, c0, c1 = window
     near = _edt.columns(occupied)
-    distance = np.empty((r1 - r0, c1 - c0))
     blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
     cost = np.empty((r1 - r0, c1 - c0))
     lows = np.empty(r1 - r0)
     highs = np.empty(r1 - r0)
     for i in prange(r1 - r0):
         lows[i], highs[i] = _occupied_row(
-            near, r0 + i, c0, distance[i], blocked[i], cost[i],
+            near, r0 + i, c0, blocked[i], cost[i],
             resolution, threshold, grow, weight, reach,
         )  # fmt: skip
-    return distance, blocked, cost, lows.min(), highs.max()
+    return blocked, cost, lows.min(), highs.max()
 
 
 @njit(cache=True)
@@ -176,22 +174,21 @@ def _occupied_serial(
     grow: float,
     weight: float,
     reach: float,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], float, float]:
+) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
     r0, r1, c0, c1 = window
     near = _edt.columns_serial(occupied)
-    distance = np.empty((r1 - r0, c1 - c0))
     blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
     cost = np.empty((r1 - r0, c1 - c0))
     lo = np.inf
     hi = 0.0
     for i in range(r1 - r0):
         row_lo, row_hi = _occupied_row(
-            near, r0 + i, c0, distance[i], blocked[i], cost[i],
+            near, r0 + i, c0, blocked[i], cost[i],
             resolution, threshold, grow, weight, reach,
         )  # fmt: skip
         lo = min(lo, row_lo)
         hi = max(hi, row_hi)
-    return distance, blocked, cost, lo, hi
+    return blocked, cost, lo, hi
 
 
 def geometry_of_occupied(
@@ -202,12 +199,14 @@ def geometry_of_occupied(
     weight: float,
     reach: float,
     window: tuple[int, int, int, int] | None = None,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], NDArray[np.float64], float, float]:
+) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
     """:func:`geometry` of the squared box distance to occupied cells, row by row as it comes.
 
-    The same bits as :func:`geometry` of :func:`~qpshare.planning._edt.squared_box_edt`, in
-    one pass after the transform's first instead of two more over the whole grid, and with the
-    range of the cost over the free cells, which fast marching needs.
+    The blocked cells and the cost of :func:`geometry` of
+    :func:`~qpshare.planning._edt.squared_box_edt`, bit for bit, in one pass after the
+    transform's first instead of two more over the whole grid, without keeping the distance
+    (planning needs it only through these), and with the range of the cost over the free cells,
+    which fast marching needs.
 
     Args:
         occupied: Boolean array (rows, cols) of occupied cells.
@@ -220,8 +219,8 @@ def geometry_of_occupied(
             the whole grid by default.  The distance is still to every occupied cell.
 
     Returns:
-        (distance [m], blocked, cost, each of the window's shape; the smallest and the largest
-        cost of its cells not blocked, inf and 0 when there are none).
+        (blocked, cost, each of the window's shape; the smallest and the largest cost of its
+        cells not blocked, inf and 0 when there are none).
     """
     rows, cols = occupied.shape
     box = (0, rows, 0, cols) if window is None else window

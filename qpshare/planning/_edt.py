@@ -316,14 +316,18 @@ def _extend_row(
     # the True cells, out written at the others, scaled; with copy, the True cells' own scaled
     # values too (without, out is values and the scale 1: in place).
     cols = features.shape[1]
+    if copy:
+        # The whole row first, in vectors; the runs below overwrite the other cells.
+        source = values[r + pad, pad : pad + cols]
+        row = out[r]
+        for c in range(cols):
+            row[c] = source[c] * scale
     start = 0
     f = np.empty(0)
     v = np.empty(0, dtype=np.int64)
     z = np.empty(0)
     while start < cols:
         if features[r, start]:
-            if copy:
-                out[r, start] = values[r + pad, start + pad] * scale
             start += 1
             continue
         if f.shape[0] == 0:

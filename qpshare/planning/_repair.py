@@ -319,7 +319,6 @@ def touches(mask: NDArray[np.bool_], diagonal: bool = True) -> NDArray[np.bool_]
 class Repaired(NamedTuple):
     """The arrays of a navigation function after :func:`repair` (φ in metres)."""
 
-    distance: NDArray[np.float64]
     blocked: NDArray[np.bool_]
     cost: NDArray[np.float64]
     values: NDArray[np.float64]
@@ -341,9 +340,9 @@ def repair(
 
     A cell whose distance to the squares can change lies within ``grow + fade`` (the reach of
     the cost, plus two cells) of a changed cell, and the squares that set its distance, where
-    that matters, within as much of it: the distance, the blocked cells and the cost are
-    recomputed from the squares of the window around the changes widened twice by that reach,
-    bit for bit what a rebuild gives where they matter.  Then the values are repaired in two
+    that matters, within as much of it: the blocked cells and the cost are recomputed from the
+    squares of the window around the changes widened twice by that reach, bit for bit what a
+    rebuild gives.  Then the values are repaired in two
     steps through a grid between the two: first only the cells made blocked or dearer change
     (their upwind shadow is marched again and the cells that lost the goal get the off-plan
     penalty), then the cells unblocked or made cheaper (:func:`lower`).  The first only raises
@@ -360,8 +359,7 @@ def repair(
         fade: Clearance at which the cost vanishes [m] (1 when ``weight`` is 0).
 
     Returns:
-        The repaired arrays; the distance is exact within the reach of the cost and no smaller
-        than the exact one beyond.
+        The repaired arrays.
 
     Raises:
         GoalError: The goal cell is blocked now.
@@ -373,7 +371,7 @@ def repair(
     c0, c1 = max(int(cc.min()) - k, 0), min(int(cc.max()) + k + 1, cols)
     o0, o1 = max(r0 - k, 0), min(r1 + k, rows)
     p0, p1 = max(c0 - k, 0), min(c1 + k, cols)
-    d_w, b_w, c_w, _lo, _hi = _cost.geometry_of_occupied(
+    b_w, c_w, _lo, _hi = _cost.geometry_of_occupied(
         np.ascontiguousarray(new[o0:o1, p0:p1]),
         resolution,
         grow + 1e-9 * resolution,
@@ -382,8 +380,6 @@ def repair(
         fade,
         (r0 - o0, r1 - o0, c0 - p0, c1 - p0),
     )
-    distance = field.distance.copy()
-    distance[r0:r1, c0:c1] = d_w
     blocked = field.blocked.copy()
     cost = field.cost.copy() if weight > 0.0 else field.cost
     was_b = blocked[r0:r1, c0:c1]
@@ -430,4 +426,4 @@ def repair(
         seeds = ((seeds // w + r0) * cols + (seeds % w + c0)).astype(np.int64)
         _fell, low_top = lower(t, reach, blocked, cost, seeds, resolution, 1.0, 1.0 + weight)
         top = max(top, low_top)
-    return Repaired(distance, blocked, cost, t, reach, top)
+    return Repaired(blocked, cost, t, reach, top)

@@ -111,7 +111,7 @@ class NavigationFunction:
         grow = self._radius + self._margin
         self._weighted = bool(clearance_weight > 0.0 and clearance_distance > 0.0)
         weight = float(clearance_weight) if self._weighted else 0.0
-        distance, blocked, cost, lo, hi = _cost.geometry_of_occupied(
+        blocked, cost, lo, hi = _cost.geometry_of_occupied(
             self._occupied,
             res,
             grow + 1e-9 * res,
@@ -119,9 +119,7 @@ class NavigationFunction:
             weight,
             float(clearance_distance) if self._weighted else 1.0,
         )
-        distance.setflags(write=False)
-        self._distance = distance
-        self._exact_distance: NDArray[np.float64] | None = distance
+        self._exact_distance: NDArray[np.float64] | None = None
         gr, gc = int(goal_cell[0]), int(goal_cell[1])
         if blocked[gr, gc]:
             raise GoalError(
@@ -190,9 +188,9 @@ class NavigationFunction:
         """φ on other occupied cells, added or cleared, repaired rather than rebuilt.
 
         The distance matters to φ only up to ``robot_radius + margin + clearance_distance``
-        (beyond it a cell is free and its cost is 1), so the distance, the blocked cells and the
-        cost are recomputed in a window of that reach around the changed cells, bit for bit
-        what a rebuild gives.  The values are repaired through the grid in which only the new
+        (beyond it a cell is free and its cost is 1), so the blocked cells and the cost are
+        recomputed in a window of that reach around the changed cells, bit for bit what a
+        rebuild gives.  The values are repaired through the grid in which only the new
         blocked cells and the dearer costs count: the cells made blocked or dearer and every
         reachable cell whose value was computed from them (their upwind shadow,
         :func:`~qpshare.planning._repair.shadow`) are marched again from the unchanged cells
@@ -238,9 +236,7 @@ class NavigationFunction:
                 clearance_distance=reach_d,
                 metric=self.metric,
             )
-        old = _repair.Repaired(
-            self._distance, self._blocked, self._cost, self._phi, self._reachable, self._phi_max
-        )
+        old = _repair.Repaired(self._blocked, self._cost, self._phi, self._reachable, self._phi_max)
         try:
             new = _repair.repair(
                 self._occupied,
@@ -256,9 +252,8 @@ class NavigationFunction:
             raise GoalError(f"goal {self._goal}: {exc}") from None
         out = copy.copy(self)
         out._occupied = occ.copy()
-        for array in new[:5]:
+        for array in new[:4]:
             array.setflags(write=False)
-        out._distance = new.distance
         out._exact_distance = None
         out._blocked = new.blocked
         out._cost = new.cost
@@ -286,8 +281,8 @@ class NavigationFunction:
     def distance(self) -> NDArray[np.float64]:
         """Distance from every cell centre to the nearest occupied square [m]; read-only.
 
-        After :meth:`with_obstacles` the distance kept for planning is exact only where it
-        matters to φ, so the exact one is computed here on first use.
+        Planning needs the distance only through :attr:`blocked` and the cost, so it is
+        computed here on first use (the same bits as the planner's).
         """
         if self._exact_distance is None:
             exact = np.sqrt(_edt.squared_box_edt(self._occupied)) * self._grid.resolution
