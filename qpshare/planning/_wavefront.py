@@ -434,22 +434,22 @@ def _march(
     cap = buckets.shape[1]
     fullest = 0
     order = src[np.argsort(flat[src])]
-    pending = 0
     si = 0
     k = int(flat[order[0]] * inv_width)
-    while pending > 0 or si < order.shape[0]:
-        if pending == 0:
+    while True:
+        # fullest is 0 exactly when every bucket is empty: go to the next source, or stop.
+        if fullest == 0:
+            if si == order.shape[0]:
+                break
             k = max(k, int(flat[order[si]] * inv_width))
         slot = k & mask
-        buckets, si, added = _enqueue_sources(buckets, count, slot, order, si, k, flat, inv_width)
+        buckets, si, _added = _enqueue_sources(buckets, count, slot, order, si, k, flat, inv_width)
         cap = buckets.shape[1]
         fullest = max(fullest, count[slot])
-        pending += added
         i = 0
         while i < count[slot]:
             u = buckets[slot, i]
             i += 1
-            pending -= 1
             if fullest + 4 > cap:
                 buckets = _grow(buckets)
                 cap = buckets.shape[1]
@@ -479,17 +479,13 @@ def _march(
                 if t < flat[w] - 1e-12 * (1.0 + t):
                     flat[w] = t
                     fullest = max(fullest, _push(buckets, count, mask, k, t * inv_width, w))
-                    pending += 1
                     # A neighbour at or below t gives the same update as before, or one it
-                    # rejects (see the docstring), so only the ones above t are made dirty.
-                    if t < north:
-                        state[up] |= 2
-                    if t < south:
-                        state[down] |= 2
-                    if t < west:
-                        state[left] |= 2
-                    if t < east:
-                        state[right] |= 2
+                    # rejects (see the docstring), so only the ones above t are made dirty
+                    # (without branches: which ones are is hard to predict).
+                    state[up] |= np.uint8(2 * (t < north))
+                    state[down] |= np.uint8(2 * (t < south))
+                    state[left] |= np.uint8(2 * (t < west))
+                    state[right] |= np.uint8(2 * (t < east))
         count[slot] = 0
         fullest = count.max()
         k += 1
