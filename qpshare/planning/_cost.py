@@ -122,11 +122,12 @@ def _occupied_row(
     grow: float,
     weight: float,
     reach: float,
+    cutoff: float,
 ) -> tuple[float, float]:
     # Row r's squared box distance over the whole width, then the geometry of its columns c0...
     # into the output rows; returns the smallest and the largest cost of its free cells.
     line = np.empty(near.shape[1])
-    _edt.squared_row(near, r, line, True)
+    _edt.squared_row(near, r, line, True, cutoff)
     lo = np.inf
     hi = 0.0
     for c in range(blocked.shape[0]):
@@ -150,6 +151,7 @@ def _occupied_parallel(
     grow: float,
     weight: float,
     reach: float,
+    cutoff: float,
 ) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
     r0, r1, c0, c1 = window
     near = _edt.columns(occupied)
@@ -160,7 +162,7 @@ def _occupied_parallel(
     for i in prange(r1 - r0):
         lows[i], highs[i] = _occupied_row(
             near, r0 + i, c0, blocked[i], cost[i],
-            resolution, threshold, grow, weight, reach,
+            resolution, threshold, grow, weight, reach, cutoff,
         )  # fmt: skip
     return blocked, cost, lows.min(), highs.max()
 
@@ -174,6 +176,7 @@ def _occupied_serial(
     grow: float,
     weight: float,
     reach: float,
+    cutoff: float,
 ) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
     r0, r1, c0, c1 = window
     near = _edt.columns_serial(occupied)
@@ -184,7 +187,7 @@ def _occupied_serial(
     for i in range(r1 - r0):
         row_lo, row_hi = _occupied_row(
             near, r0 + i, c0, blocked[i], cost[i],
-            resolution, threshold, grow, weight, reach,
+            resolution, threshold, grow, weight, reach, cutoff,
         )  # fmt: skip
         lo = min(lo, row_lo)
         hi = max(hi, row_hi)
@@ -206,7 +209,9 @@ def geometry_of_occupied(
     :func:`~qpshare.planning._edt.squared_box_edt`, bit for bit, in one pass after the
     transform's first instead of two more over the whole grid, without keeping the distance
     (planning needs it only through these), and with the range of the cost over the free cells,
-    which fast marching needs.
+    which fast marching needs.  The second pass leaves out the columns farther than the
+    blocked cells and the reach of the cost (:func:`~qpshare.planning._edt.squared_row`): the
+    cells beyond are free with cost 1 whatever their exact distance.
 
     Args:
         occupied: Boolean array (rows, cols) of occupied cells.
@@ -226,4 +231,7 @@ def geometry_of_occupied(
     box = (0, rows, 0, cols) if window is None else window
     big = occupied.size > _SERIAL_CELLS and box[1] - box[0] > 1
     kernel = _occupied_parallel if big else _occupied_serial
-    return kernel(occupied, box, resolution, threshold, grow, weight, reach)
+    # Beyond the blocked cells and the reach of the cost (two cells more, against rounding) a
+    # cell's distance only has to be known to be greater: it is free and its cost is 1.
+    far = (max(threshold, grow + reach if weight > 0.0 else 0.0) / resolution + 2.0) ** 2
+    return kernel(occupied, box, resolution, threshold, grow, weight, reach, far)

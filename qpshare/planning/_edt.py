@@ -148,19 +148,28 @@ def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> floa
 
 
 @njit(cache=True)
-def squared_row(near: NDArray[np.int32], r: int, out: NDArray[np.float64], box: bool) -> None:
+def squared_row(
+    near: NDArray[np.int32], r: int, out: NDArray[np.float64], box: bool, cutoff: float
+) -> None:
     """Second pass along row r from the first pass's nearest rows (:func:`columns`).
+
+    With a finite ``cutoff``, the columns whose own squared distance exceeds it are left out of
+    the envelope: a cell whose squared distance is at most the cutoff is reached by a feature
+    no farther than that in its column, so it gets its exact value; any other gets a value
+    above the cutoff (inf where no feature is left), never below its own.
 
     Args:
         near: The first pass's nearest feature row per cell (rows, cols), -1 for none.
         r: The row.
         out: Written with the row's squared distances (cols,) [cells²].
         box: To the nearest square rather than the nearest centre.
+        cutoff: Squared distance beyond which values need not be exact [cells²]; inf for none.
     """
     cols = near.shape[1]
     f = np.empty(cols)
     for c in range(cols):
-        f[c] = _column_distance(near, r, c, box)
+        d = _column_distance(near, r, c, box)
+        f[c] = d if d <= cutoff else np.inf
     v = np.empty(cols, dtype=np.int64)
     z = np.empty(cols + 1)
     _line(f, out, v, z, box)
@@ -172,7 +181,7 @@ def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     near = columns(features)
     out = np.empty((rows, cols))
     for r in prange(rows):
-        squared_row(near, r, out[r], box)
+        squared_row(near, r, out[r], box, np.inf)
     return out
 
 
@@ -183,7 +192,7 @@ def _two_pass_serial(features: NDArray[np.bool_], box: bool) -> NDArray[np.float
     near = columns_serial(features)
     out = np.empty((rows, cols))
     for r in range(rows):
-        squared_row(near, r, out[r], box)
+        squared_row(near, r, out[r], box, np.inf)
     return out
 
 
