@@ -15,8 +15,8 @@ from scipy import ndimage
 from qpshare.planning import _cost, _edt, _tiles, _wavefront
 from qpshare.reference import bucket_fast_marching
 
-SHAPES = [(1, 1), (7, 40), (33, 17), (64, 64), (300, 260), (257, 513)]
-"""Shapes on both sides of tile multiples and of the parallel threshold (65,536 cells)."""
+SHAPES = [(1, 1), (7, 40), (33, 17), (64, 64), (300, 260), (1030, 1020)]
+"""Shapes on both sides of tile multiples and of the parallel threshold (2^20 cells)."""
 
 
 def _occupied(shape: tuple[int, int], rng: np.random.Generator) -> np.ndarray:

@@ -77,8 +77,9 @@ def _geometry_serial(
         _geometry_row(squared, blocked, cost, r, resolution, threshold, grow, weight, reach)
 
 
-_SERIAL_CELLS = 1 << 16
-"""Grids up to this many cells are done in one thread: waking the other costs more."""
+_SERIAL_CELLS = 1 << 20
+"""Grids up to this many cells are done in one thread: waking the other costs more (see
+:data:`qpshare.planning._edt._SERIAL_CELLS`)."""
 
 
 def geometry(
@@ -164,7 +165,13 @@ def _occupied_parallel(
             near, r0 + i, c0, blocked[i], cost[i],
             resolution, threshold, grow, weight, reach, cutoff,
         )  # fmt: skip
-    return blocked, cost, lows.min(), highs.max()
+    lo = np.inf
+    hi = 0.0
+    for i in range(r1 - r0):
+        # A loop, not lows.min(): a reduction would be one more parallel region to wake.
+        lo = min(lo, lows[i])
+        hi = max(hi, highs[i])
+    return blocked, cost, lo, hi
 
 
 @njit(cache=True)

@@ -196,8 +196,10 @@ def _two_pass_serial(features: NDArray[np.bool_], box: bool) -> NDArray[np.float
     return out
 
 
-_SERIAL_CELLS = 1 << 16
-"""Grids up to this many cells are transformed in one thread."""
+_SERIAL_CELLS = 1 << 20
+"""Grids up to this many cells are transformed in one thread.  Waking the other thread costs
+about 10 ms a parallel region on a loaded two-core machine (other processes, or the workers of a
+study), more than the whole transform of a 1000 x 1000 grid takes in one thread."""
 
 
 def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:

@@ -6,10 +6,13 @@ longer stays in the cache from one pass to the next.  Here the grid, with a bord
 on every side, is cut into tiles of ``TILE`` x ``TILE`` cells, each contiguous in memory and
 row-major inside, the tiles themselves row-major: a ring crossing a tile touches a few kilobytes
 whichever way it runs.  The last row and column of tiles reach beyond the border; those cells
-are border cells too.  Indices of neighbours cost a compare, not a multiplication.
+are border cells too.  Indices of neighbours cost a compare, not a multiplication.  The arrays
+are filled from the grid and read back into it row by row (:func:`fill_band`, :func:`read_row`).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
@@ -81,3 +84,71 @@ def indices(flat: NDArray[np.int64], cols: int, per_row: int) -> NDArray[np.int6
         r = flat[i] // cols
         out[i] = index(r + 1, flat[i] - r * cols + 1, per_row)
     return out
+
+
+@njit(cache=True)
+def fill_band(
+    b: int,
+    mask: NDArray[np.bool_],
+    free_when: bool,
+    values: NDArray[np.float64],
+    cost: NDArray[np.float64],
+    uniform: bool,
+    per_row: int,
+    free_state: int,
+    state: NDArray[np.uint8],
+    flat: NDArray[np.float64],
+    cst: NDArray[np.float64],
+) -> None:
+    """Row of tiles b of fast marching's arrays from a grid.
+
+    A cell's state is 0 when it may not be entered (the border, and the cells whose ``mask`` is
+    not ``free_when``), else ``free_state``.  Its value is from ``values`` when that has the grid's
+    shape, else inf; its cost is written only when the cost is not uniform.
+    """
+    rows, cols = mask.shape
+    band = per_row * TILE_CELLS
+    with_values = values.shape == mask.shape
+    for i in range(b * band, (b + 1) * band):
+        state[i] = 0
+        flat[i] = np.inf
+        if not uniform:
+            cst[i] = 1.0
+    for r in range(max(b * TILE, 1), min((b + 1) * TILE, rows + 1)):
+        for c in range(1, cols + 1):
+            i = index(r, c, per_row)
+            state[i] = free_state if mask[r - 1, c - 1] == free_when else 0
+            if with_values:
+                flat[i] = values[r - 1, c - 1]
+            if not uniform:
+                cst[i] = cost[r - 1, c - 1]
+
+
+@njit(cache=True)
+def read_row(
+    flat: NDArray[np.float64],
+    per_row: int,
+    padded: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+    r: int,
+) -> float:
+    """Row r of a grid with its border, and of its finite cells, from tiled values.
+
+    Returns:
+        The row's largest finite value (0 for none).
+    """
+    rows, cols = reach.shape
+    if r == 0 or r == rows + 1:
+        padded[r, :] = np.inf
+        return 0.0
+    padded[r, 0] = np.inf
+    padded[r, cols + 1] = np.inf
+    top = 0.0
+    for c in range(1, cols + 1):
+        t = flat[index(r, c, per_row)]
+        padded[r, c] = t
+        ok = math.isfinite(t)
+        reach[r - 1, c - 1] = ok
+        if ok and t > top:
+            top = t
+    return top

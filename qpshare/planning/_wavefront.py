@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 from numpy.typing import NDArray
 
 from qpshare.planning import _tiles
@@ -96,43 +96,6 @@ def _cost_range(
         lo = min(lo, flat_cost[sources[i]])
         hi = max(hi, flat_cost[sources[i]])
     return lo, hi
-
-
-@njit(cache=True)
-def _fill_band(
-    b: int,
-    mask: NDArray[np.bool_],
-    free_when: bool,
-    values: NDArray[np.float64],
-    cost: NDArray[np.float64],
-    uniform: bool,
-    per_row: int,
-    state: NDArray[np.uint8],
-    flat: NDArray[np.float64],
-    cst: NDArray[np.float64],
-) -> None:
-    """Row of tiles b of fast marching's arrays (:mod:`~qpshare.planning._tiles`) from a grid.
-
-    A cell's state is 0 when it may not be entered (the border, and the cells whose ``mask`` is
-    not ``free_when``), else ``_DIRTY``.  Its value is from ``values`` when that has the grid's
-    shape, else inf; its cost is written only when the cost is not uniform.
-    """
-    rows, cols = mask.shape
-    band = per_row * _tiles.TILE_CELLS
-    with_values = values.shape == mask.shape
-    for i in range(b * band, (b + 1) * band):
-        state[i] = 0
-        flat[i] = np.inf
-        if not uniform:
-            cst[i] = 1.0
-    for r in range(max(b * _tiles.TILE, 1), min((b + 1) * _tiles.TILE, rows + 1)):
-        for c in range(1, cols + 1):
-            i = _tiles.index(r, c, per_row)
-            state[i] = _DIRTY if mask[r - 1, c - 1] == free_when else 0
-            if with_values:
-                flat[i] = values[r - 1, c - 1]
-            if not uniform:
-                cst[i] = cost[r - 1, c - 1]
 
 
 @njit(cache=True, inline="always")
@@ -345,14 +308,14 @@ def eikonal(
     flat = np.empty(bands * band)
     cst = np.empty(1 if uniform else bands * band)
     for b in range(bands):
-        _fill_band(b, passable, True, dist, cost, uniform, per_row, state, flat, cst)
+        _tiles.fill_band(b, passable, True, dist, cost, uniform, per_row, _DIRTY, state, flat, cst)
     _march(state, cst, flat, _tiles.indices(sources, cols, per_row), lo, hi, band)
     for r in range(rows):
         for c in range(cols):
             dist[r, c] = flat[_tiles.index(r + 1, c + 1, per_row)]
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def eikonal_from_goal(
     blocked: NDArray[np.bool_],
     cost: NDArray[np.float64],
@@ -364,8 +327,9 @@ def eikonal_from_goal(
     """:func:`eikonal` from one goal cell at 0 over the cells not blocked, for a full build.
 
     The same values bit for bit, without a passable mask, an input array, a pass for the cost
-    range or a copy out of the padded array, and with the padding filled and the reachable
-    cells and the largest value read off in parallel, rows at a time.
+    range or a copy out of the padded array.  The passes before and after the march stay in one
+    thread: they are light, and on a loaded machine waking the other thread for them costs more
+    than it saves.
 
     Args:
         blocked: Boolean array (rows, cols) of cells that may not be entered.
@@ -389,30 +353,19 @@ def eikonal_from_goal(
     flat = np.empty(bands * band)
     cst = np.empty(1 if uniform else bands * band)
     no_values = np.empty((0, 0))
-    for b in prange(bands):
-        _fill_band(b, blocked, False, no_values, cost, uniform, per_row, state, flat, cst)
+    for b in range(bands):
+        _tiles.fill_band(
+            b, blocked, False, no_values, cost, uniform, per_row, _DIRTY, state, flat, cst
+        )
     goal = _tiles.index(goal_row + 1, goal_col + 1, per_row)
     flat[goal] = 0.0
     _march(state, cst, flat, np.array([goal], dtype=np.int64), lo, hi, band)
     padded = np.empty((rows + 2, cols + 2))
     reach = np.empty((rows, cols), dtype=np.bool_)
-    tops = np.zeros(rows + 2)
-    for r in prange(rows + 2):
-        if r == 0 or r == rows + 1:
-            padded[r, :] = np.inf
-            continue
-        padded[r, 0] = np.inf
-        padded[r, cols + 1] = np.inf
-        top = 0.0
-        for c in range(1, cols + 1):
-            t = flat[_tiles.index(r, c, per_row)]
-            padded[r, c] = t
-            ok = math.isfinite(t)
-            reach[r - 1, c - 1] = ok
-            if ok and t > top:
-                top = t
-        tops[r] = top
-    return padded, reach, tops.max()
+    top = 0.0
+    for r in range(rows + 2):
+        top = max(top, _tiles.read_row(flat, per_row, padded, reach, r))
+    return padded, reach, top
 
 
 @njit(cache=True)

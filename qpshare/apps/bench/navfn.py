@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import statistics
 from dataclasses import dataclass
 
@@ -25,6 +26,9 @@ class NavfnBenchmark:
     robot_radius: float
     qpshare_times: list[float]
     scipy_times: list[float]
+    load_average: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """The machine's 1, 5 and 15 minute load averages at the end of the run (times on a shared
+    machine mean little without it)."""
 
     @property
     def qpshare_median(self) -> float:
@@ -43,14 +47,16 @@ class NavfnBenchmark:
 
     def report(self) -> str:
         """A few lines for the terminal."""
+        load = ", ".join(f"{x:.2f}" for x in self.load_average)
         return (
             f"navigation function on a {self.size} x {self.size} grid, radius "
             f"{self.robot_radius} m\n"
             f"  qpshare NavigationFunction : median {self.qpshare_median:.3f} s "
-            f"over {len(self.qpshare_times)} builds (target <= 1 s)\n"
+            f"over {len(self.qpshare_times)} builds (target <= 0.25 s)\n"
             f"  scipy csgraph 8-connected  : median {self.scipy_median:.3f} s "
             f"over {len(self.scipy_times)} builds (graph + Dijkstra)\n"
-            f"  ratio scipy / qpshare      : {self.ratio:.1f}x (target >= 4x)"
+            f"  ratio scipy / qpshare      : {self.ratio:.1f}x (target >= 4x)\n"
+            f"  load average 1/5/15 min    : {load}"
         )
 
 
@@ -89,6 +95,6 @@ def bench_navfn(
         csgraph.dijkstra(graph, directed=False, indices=int(goal_cell[0] * size + goal_cell[1]))
 
     ours()
-    return NavfnBenchmark(
-        size, radius, time_call(ours, repeats), time_call(theirs, baseline_repeats)
-    )
+    ours_times = time_call(ours, repeats)
+    theirs_times = time_call(theirs, baseline_repeats)
+    return NavfnBenchmark(size, radius, ours_times, theirs_times, os.getloadavg())
