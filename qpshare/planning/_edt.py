@@ -47,24 +47,27 @@ def _line(
             out[q] = np.inf
         return
     j = 0
-    for q in range(n):
-        if not box:
+    if not box:
+        for q in range(n):
             while z[j + 1] < q:
                 j += 1
             p = v[j]
             out[q] = (q - p) * (q - p) + f[p]
-            continue
-        x = q - 0.5
-        while z[j + 1] < x:
-            j += 1
-        p = v[j]
-        best = (x - p) * (x - p) + f[p]
+        return
+    # The envelope at q + 1/2 is also the one at (q + 1) - 1/2: read once, used twice.
+    x = -0.5
+    while z[j + 1] < x:
+        j += 1
+    p = v[j]
+    before = (x - p) * (x - p) + f[p]
+    for q in range(n):
         x = q + 0.5
         while z[j + 1] < x:
             j += 1
         p = v[j]
-        best = min(best, (x - p) * (x - p) + f[p], f[q])
-        out[q] = best
+        after = (x - p) * (x - p) + f[p]
+        out[q] = min(before, after, f[q])
+        before = after
 
 
 _STRIP = 64
@@ -77,33 +80,53 @@ def _column_strip(features: NDArray[np.bool_], near: NDArray[np.int32], s: int) 
     # every cell's column (-1 for none), the one above on a tie, as the lower envelope of
     # parabolas rooted at the features picks it.  Two sweeps over the rows, a strip of columns
     # at a time, read the grid in memory order instead of column by column.
+    # Selects instead of branches, on row slices, so that the strip's columns go in vectors.
     rows, cols = features.shape
     c0 = s * _STRIP
     c1 = min(c0 + _STRIP, cols)
-    last = np.full(c1 - c0, -1, dtype=np.int64)
+    width = c1 - c0
+    last = np.full(width, -1, dtype=np.int32)
     for r in range(rows):
-        for c in range(c0, c1):
-            if features[r, c]:
-                last[c - c0] = r
-            near[r, c] = last[c - c0]
-    for c in range(c0, c1):
-        last[c - c0] = -1
+        here = features[r, c0:c1]
+        out = near[r, c0:c1]
+        for c in range(width):
+            up = np.int32(r) if here[c] else last[c]
+            last[c] = up
+            out[c] = up
+    last[:] = -1
     for r in range(rows - 1, -1, -1):
-        for c in range(c0, c1):
-            if features[r, c]:
-                last[c - c0] = r
-            up = near[r, c]
-            down = last[c - c0]
-            if up < 0 or (down >= 0 and down - r < r - up):
-                near[r, c] = down
+        here = features[r, c0:c1]
+        out = near[r, c0:c1]
+        for c in range(width):
+            down = np.int32(r) if here[c] else last[c]
+            last[c] = down
+            up = out[c]
+            out[c] = down if (up < 0) | ((down >= 0) & (down - r < r - up)) else up
 
 
 @njit(cache=True, parallel=True)
-def _columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
-    # The first pass over every strip, strips in parallel.
+def columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """First pass: every cell's nearest feature row in its column, -1 for none; strips in parallel.
+
+    Args:
+        features: Boolean array (rows, cols).
+
+    Returns:
+        Array (rows, cols) of rows.
+    """
     rows, cols = features.shape
     near = np.empty((rows, cols), dtype=np.int32)
     for s in prange((cols + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+    return near
+
+
+@njit(cache=True)
+def columns_serial(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """:func:`columns` in one thread (for a window, waking the others costs more than the work)."""
+    rows, cols = features.shape
+    near = np.empty((rows, cols), dtype=np.int32)
+    for s in range((cols + _STRIP - 1) // _STRIP):
         _column_strip(features, near, s)
     return near
 
@@ -125,24 +148,40 @@ def _column_distance(near: NDArray[np.int32], r: int, c: int, box: bool) -> floa
 
 
 @njit(cache=True)
-def _row(near: NDArray[np.int32], out: NDArray[np.float64], r: int, box: bool) -> None:
-    # Second pass along row r from the first pass's nearest rows.
+def squared_row(
+    near: NDArray[np.int32], r: int, out: NDArray[np.float64], box: bool, cutoff: float
+) -> None:
+    """Second pass along row r from the first pass's nearest rows (:func:`columns`).
+
+    With a finite ``cutoff``, the columns whose own squared distance exceeds it are left out of
+    the envelope: a cell whose squared distance is at most the cutoff is reached by a feature
+    no farther than that in its column, so it gets its exact value; any other gets a value
+    above the cutoff (inf where no feature is left), never below its own.
+
+    Args:
+        near: The first pass's nearest feature row per cell (rows, cols), -1 for none.
+        r: The row.
+        out: Written with the row's squared distances (cols,) [cells²].
+        box: To the nearest square rather than the nearest centre.
+        cutoff: Squared distance beyond which values need not be exact [cells²]; inf for none.
+    """
     cols = near.shape[1]
     f = np.empty(cols)
     for c in range(cols):
-        f[c] = _column_distance(near, r, c, box)
+        d = _column_distance(near, r, c, box)
+        f[c] = d if d <= cutoff else np.inf
     v = np.empty(cols, dtype=np.int64)
     z = np.empty(cols + 1)
-    _line(f, out[r], v, z, box)
+    _line(f, out, v, z, box)
 
 
 @njit(cache=True, parallel=True)
 def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     rows, cols = features.shape
-    near = _columns(features)
+    near = columns(features)
     out = np.empty((rows, cols))
     for r in prange(rows):
-        _row(near, out, r, box)
+        squared_row(near, r, out[r], box, np.inf)
     return out
 
 
@@ -150,17 +189,17 @@ def _two_pass(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
 def _two_pass_serial(features: NDArray[np.bool_], box: bool) -> NDArray[np.float64]:
     # The same in one thread: for a window, waking the other threads costs more than the work.
     rows, cols = features.shape
-    near = np.empty((rows, cols), dtype=np.int32)
-    for s in range((cols + _STRIP - 1) // _STRIP):
-        _column_strip(features, near, s)
+    near = columns_serial(features)
     out = np.empty((rows, cols))
     for r in range(rows):
-        _row(near, out, r, box)
+        squared_row(near, r, out[r], box, np.inf)
     return out
 
 
-_SERIAL_CELLS = 1 << 16
-"""Grids up to this many cells are transformed in one thread."""
+_SERIAL_CELLS = 1 << 20
+"""Grids up to this many cells are transformed in one thread.  Waking the other thread costs
+about 10 ms a parallel region on a loaded two-core machine (other processes, or the workers of a
+study), more than the whole transform of a 1000 x 1000 grid takes in one thread."""
 
 
 def squared_box_edt(features: NDArray[np.bool_]) -> NDArray[np.float64]:
@@ -226,7 +265,7 @@ def nearest_feature(features: NDArray[np.bool_]) -> tuple[NDArray[np.float64], N
         (squared distance [cells²], flat index of the nearest True cell), both (rows, cols).
     """
     rows, cols = features.shape
-    near = _columns(features)
+    near = columns(features)
     out = np.empty((rows, cols))
     index = np.empty((rows, cols), dtype=np.int64)
     for r in prange(rows):
@@ -249,25 +288,25 @@ def _envelope_between(
 ) -> int:
     # :func:`_envelope` of the parabolas rooted at lo..hi (inclusive), indices kept absolute so
     # that every intersection is computed as over the whole line.
+    # The intersection with the parabola that stays on top is the new boundary: one division
+    # per parabola removed or kept, not two.
     k = -1
     for q in range(lo, hi + 1):
         if not math.isfinite(f[q]):
             continue
         fq = f[q] + q * q
+        s = -np.inf
         while k >= 0:
             p = v[k]
             s = (fq - (f[p] + p * p)) / (2.0 * (q - p))
-            if s <= z[k]:
-                k -= 1
-            else:
+            if s > z[k]:
                 break
+            k -= 1
+        if k < 0:
+            s = -np.inf
         k += 1
         v[k] = q
-        if k == 0:
-            z[k] = -np.inf
-        else:
-            p = v[k - 1]
-            z[k] = (fq - (f[p] + p * p)) / (2.0 * (q - p))
+        z[k] = s
         z[k + 1] = np.inf
     return k
 
@@ -277,21 +316,35 @@ def _extend_row(
     features: NDArray[np.bool_],
     near: NDArray[np.int32],
     values: NDArray[np.float64],
+    pad: int,
+    out: NDArray[np.float64],
     penalty: float,
+    scale: float,
+    copy: bool,
     r: int,
 ) -> None:
-    # Row r of :func:`extend_from_nearest`, run by run.
+    # Row r of :func:`extend_from_nearest`, run by run: values (padded by `pad` cells) read at
+    # the True cells, out written at the others, scaled; with copy, the True cells' own scaled
+    # values too (without, out is values and the scale 1: in place).
     cols = features.shape[1]
-    if features[r].all():
-        return
-    f = np.empty(cols)
-    v = np.empty(cols, dtype=np.int64)
-    z = np.empty(cols + 1)
+    if copy:
+        # The whole row first, in vectors; the runs below overwrite the other cells.
+        source = values[r + pad, pad : pad + cols]
+        row = out[r]
+        for c in range(cols):
+            row[c] = source[c] * scale
     start = 0
+    f = np.empty(0)
+    v = np.empty(0, dtype=np.int64)
+    z = np.empty(0)
     while start < cols:
         if features[r, start]:
             start += 1
             continue
+        if f.shape[0] == 0:
+            f = np.empty(cols)
+            v = np.empty(cols, dtype=np.int64)
+            z = np.empty(cols + 1)
         end = start
         while end < cols and not features[r, end]:
             end += 1
@@ -305,29 +358,39 @@ def _extend_row(
             while j < top and z[j + 1] < c:
                 j += 1
             p = v[j]
-            values[r, c] = values[near[r, p], p] + penalty * math.sqrt((c - p) * (c - p) + f[p])
+            reached = values[near[r, p] + pad, p + pad]
+            out[r, c] = (reached + penalty * math.sqrt((c - p) * (c - p) + f[p])) * scale
         start = end
 
 
 @njit(cache=True, parallel=True)
 def _extend_parallel(
-    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+    features: NDArray[np.bool_],
+    values: NDArray[np.float64],
+    pad: int,
+    out: NDArray[np.float64],
+    penalty: float,
+    scale: float,
+    copy: bool,
 ) -> None:
-    near = _columns(features)
+    near = columns(features)
     for r in prange(features.shape[0]):
-        _extend_row(features, near, values, penalty, r)
+        _extend_row(features, near, values, pad, out, penalty, scale, copy, r)
 
 
 @njit(cache=True)
 def _extend_serial(
-    features: NDArray[np.bool_], values: NDArray[np.float64], penalty: float
+    features: NDArray[np.bool_],
+    values: NDArray[np.float64],
+    pad: int,
+    out: NDArray[np.float64],
+    penalty: float,
+    scale: float,
+    copy: bool,
 ) -> None:
-    rows, cols = features.shape
-    near = np.empty((rows, cols), dtype=np.int32)
-    for s in range((cols + _STRIP - 1) // _STRIP):
-        _column_strip(features, near, s)
-    for r in range(rows):
-        _extend_row(features, near, values, penalty, r)
+    near = columns_serial(features)
+    for r in range(features.shape[0]):
+        _extend_row(features, near, values, pad, out, penalty, scale, copy, r)
 
 
 def extend_from_nearest(
@@ -347,4 +410,31 @@ def extend_from_nearest(
         penalty: Value per cell of distance to the nearest True cell.
     """
     kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
-    kernel(features, values, penalty)
+    kernel(features, values, 0, values, penalty, 1.0, False)
+
+
+def extended_scaled(
+    features: NDArray[np.bool_], padded: NDArray[np.float64], penalty: float, scale: float
+) -> NDArray[np.float64]:
+    """:func:`extend_from_nearest` into a new array, from values with a border, times ``scale``.
+
+    Every cell of the result is ``scale`` times what :func:`extend_from_nearest` would leave in
+    it (the same operations, so the same bits as extending and then scaling), in one pass.
+
+    Args:
+        features: Boolean array (rows, cols) with at least one True cell.
+        padded: Array (rows + 2, cols + 2): the values with a border of one cell, read at the
+            True cells.
+        penalty: Value per cell of distance to the nearest True cell.
+        scale: Factor applied to every result.
+
+    Returns:
+        Array (rows, cols).
+    """
+    if features.all():
+        inner: NDArray[np.float64] = padded[1:-1, 1:-1] * scale
+        return inner
+    out = np.empty(features.shape)
+    kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
+    kernel(features, padded, 1, out, penalty, scale, True)
+    return out

@@ -13,6 +13,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from qpshare.planning import _tiles
+
 _SQRT2 = math.sqrt(2.0)
 _CLEAN = 1
 """State of a passable cell none of whose neighbours fell since its last upwind update."""
@@ -94,51 +96,6 @@ def _cost_range(
         lo = min(lo, flat_cost[sources[i]])
         hi = max(hi, flat_cost[sources[i]])
     return lo, hi
-
-
-@njit(cache=True)
-def _padded_eikonal(
-    passable: NDArray[np.bool_],
-    cost: NDArray[np.float64],
-    dist: NDArray[np.float64],
-    sources: NDArray[np.int64],
-    uniform: bool,
-) -> tuple[
-    NDArray[np.uint8],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.float64],
-    NDArray[np.int64],
-]:
-    """:func:`_padded` for fast marching: the cells' states instead of their passability.
-
-    A cell's state is 0 when it may not be entered, else ``_CLEAN`` or ``_DIRTY``; every
-    passable cell starts dirty.  The cost is left out when it is uniform.
-    """
-    rows, cols = passable.shape
-    pc = cols + 2
-    n = (rows + 2) * pc
-    state2 = np.zeros((rows + 2, pc), dtype=np.uint8)
-    flat2 = np.empty((rows + 2, pc))
-    flat2[0, :] = np.inf
-    flat2[-1, :] = np.inf
-    flat2[:, 0] = np.inf
-    flat2[:, -1] = np.inf
-    for r in range(rows):
-        for c in range(cols):
-            state2[r + 1, c + 1] = _DIRTY if passable[r, c] else 0
-            flat2[r + 1, c + 1] = dist[r, c]
-    if uniform:
-        cst = np.empty(1)
-    else:
-        cst2 = np.ones((rows + 2, pc))
-        cst2[1:-1, 1:-1] = cost
-        cst = cst2.reshape(n)
-    src = np.empty(sources.shape[0], dtype=np.int64)
-    for i in range(sources.shape[0]):
-        r = sources[i] // cols
-        src[i] = (r + 1) * pc + 1 + sources[i] - r * cols
-    return state2.reshape(n), cst, flat2.reshape(n), flat2, src
 
 
 @njit(cache=True, inline="always")
@@ -342,71 +299,73 @@ def eikonal(
     """
     if sources.shape[0] == 0:
         return
-    pc = passable.shape[1] + 2
+    rows, cols = passable.shape
     lo, hi = _cost_range(passable, cost, sources)
-    # A uniform cost (no clearance term) is read from a register, not from a padded copy.
+    # A uniform cost (no clearance term) is read from a register, not from a tiled copy.
     uniform = lo == hi
-    state, cst, flat, flat2, src = _padded_eikonal(passable, cost, dist, sources, uniform)
-    _march(state, cst, flat, src, lo, hi, pc)
-    dist[:, :] = flat2[1:-1, 1:-1]
+    per_row, band, bands = _tiles.layout(rows, cols)
+    state = np.empty(bands * band, dtype=np.uint8)
+    flat = np.empty(bands * band)
+    cst = np.empty(1 if uniform else bands * band)
+    for b in range(bands):
+        _tiles.fill_band(b, passable, True, dist, cost, uniform, per_row, _DIRTY, state, flat, cst)
+    _march(state, cst, flat, _tiles.indices(sources, cols, per_row), lo, hi, band)
+    for r in range(rows):
+        for c in range(cols):
+            dist[r, c] = flat[_tiles.index(r + 1, c + 1, per_row)]
 
 
 @njit(cache=True)
 def eikonal_from_goal(
-    blocked: NDArray[np.bool_], cost: NDArray[np.float64], goal_row: int, goal_col: int
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    goal_row: int,
+    goal_col: int,
+    lo: float,
+    hi: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.bool_], float]:
     """:func:`eikonal` from one goal cell at 0 over the cells not blocked, for a full build.
 
-    The same values bit for bit, without a passable mask, an input array or a pass for the
-    cost range, and with the reachable cells and the largest value read off in the final copy.
+    The same values bit for bit, without a passable mask, an input array, a pass for the cost
+    range or a copy out of the padded array.  The passes before and after the march stay in one
+    thread: they are light, and on a loaded machine waking the other thread for them costs more
+    than it saves.
 
     Args:
         blocked: Boolean array (rows, cols) of cells that may not be entered.
         cost: Positive cost per cell length (rows, cols).
         goal_row: Row of the goal cell.
         goal_col: Column of the goal cell.
+        lo: The smallest cost of the cells not blocked.
+        hi: The largest cost of the cells not blocked.
 
     Returns:
-        (arrival times (rows, cols) [cells], ``inf`` where the goal cannot be reached; the
-        reachable cells; the largest arrival time, 0 when only the goal is reachable).
+        (arrival times [cells] with a border of one cell (rows + 2, cols + 2), ``inf`` where
+        the goal cannot be reached and on the border; the reachable cells (rows, cols); the
+        largest arrival time, 0 when only the goal is reachable).
     """
     rows, cols = blocked.shape
-    pc = cols + 2
-    n = (rows + 2) * pc
-    state2 = np.zeros((rows + 2, pc), dtype=np.uint8)
-    flat2 = np.full((rows + 2, pc), np.inf)
-    lo = np.inf
-    hi = 0.0
-    for r in range(rows):
-        for c in range(cols):
-            if not blocked[r, c]:
-                state2[r + 1, c + 1] = _DIRTY
-                lo = min(lo, cost[r, c])
-                hi = max(hi, cost[r, c])
     lo = min(lo, cost[goal_row, goal_col])
     hi = max(hi, cost[goal_row, goal_col])
     uniform = lo == hi
-    if uniform:
-        cst = np.empty(1)
-    else:
-        cst2 = np.ones((rows + 2, pc))
-        cst2[1:-1, 1:-1] = cost
-        cst = cst2.reshape(n)
-    flat2[goal_row + 1, goal_col + 1] = 0.0
-    src = np.array([(goal_row + 1) * pc + goal_col + 1], dtype=np.int64)
-    _march(state2.reshape(n), cst, flat2.reshape(n), src, lo, hi, pc)
-    phi = np.empty((rows, cols))
+    per_row, band, bands = _tiles.layout(rows, cols)
+    state = np.empty(bands * band, dtype=np.uint8)
+    flat = np.empty(bands * band)
+    cst = np.empty(1 if uniform else bands * band)
+    no_values = np.empty((0, 0))
+    for b in range(bands):
+        _tiles.fill_band(
+            b, blocked, False, no_values, cost, uniform, per_row, _DIRTY, state, flat, cst
+        )
+    goal = _tiles.index(goal_row + 1, goal_col + 1, per_row)
+    flat[goal] = 0.0
+    _march(state, cst, flat, np.array([goal], dtype=np.int64), lo, hi, band)
+    padded = np.empty((rows + 2, cols + 2))
     reach = np.empty((rows, cols), dtype=np.bool_)
     top = 0.0
-    for r in range(rows):
-        for c in range(cols):
-            t = flat2[r + 1, c + 1]
-            phi[r, c] = t
-            ok = math.isfinite(t)
-            reach[r, c] = ok
-            if ok and t > top:
-                top = t
-    return phi, reach, top
+    for r in range(rows + 2):
+        top = max(top, _tiles.read_row(flat, per_row, padded, reach, r))
+    return padded, reach, top
 
 
 @njit(cache=True)
@@ -417,9 +376,9 @@ def _march(
     src: NDArray[np.int64],
     lo: float,
     hi: float,
-    pc: int,
+    band: int,
 ) -> None:
-    # The marching of :func:`eikonal` on the padded flat arrays.
+    # The marching of :func:`eikonal` on the tiled arrays (band: cells per row of tiles).
     uniform = lo == hi
     n = flat.shape[0]
     width = lo / _SQRT2
@@ -427,53 +386,59 @@ def _march(
     buckets, count, mask = _new_queue(hi / width, n)
     cap = buckets.shape[1]
     fullest = 0
-    offsets = np.array([-pc, -1, 1, pc], dtype=np.int64)
     order = src[np.argsort(flat[src])]
-    pending = 0
     si = 0
     k = int(flat[order[0]] * inv_width)
-    while pending > 0 or si < order.shape[0]:
-        if pending == 0:
+    while True:
+        # fullest is 0 exactly when every bucket is empty: go to the next source, or stop.
+        if fullest == 0:
+            if si == order.shape[0]:
+                break
             k = max(k, int(flat[order[si]] * inv_width))
         slot = k & mask
-        buckets, si, added = _enqueue_sources(buckets, count, slot, order, si, k, flat, inv_width)
+        buckets, si, _added = _enqueue_sources(buckets, count, slot, order, si, k, flat, inv_width)
         cap = buckets.shape[1]
         fullest = max(fullest, count[slot])
-        pending += added
         i = 0
         while i < count[slot]:
             u = buckets[slot, i]
             i += 1
-            pending -= 1
             if fullest + 4 > cap:
                 buckets = _grow(buckets)
                 cap = buckets.shape[1]
             for j in range(4):
-                w = u + offsets[j]
+                if j == 0:
+                    w = _tiles.north(u, band)
+                elif j == 1:
+                    w = _tiles.west(u)
+                elif j == 2:
+                    w = _tiles.east(u)
+                else:
+                    w = _tiles.south(u, band)
                 if state[w] != _DIRTY:
                     continue
                 state[w] = _CLEAN
-                north = flat[w - pc]
-                south = flat[w + pc]
-                west = flat[w - 1]
-                east = flat[w + 1]
+                up = _tiles.north(w, band)
+                down = _tiles.south(w, band)
+                left = _tiles.west(w)
+                right = _tiles.east(w)
+                north = flat[up]
+                south = flat[down]
+                west = flat[left]
+                east = flat[right]
                 a = min(north, south)
                 b = min(west, east)
                 t = upwind_value(a, b, lo if uniform else cst[w])
                 if t < flat[w] - 1e-12 * (1.0 + t):
                     flat[w] = t
                     fullest = max(fullest, _push(buckets, count, mask, k, t * inv_width, w))
-                    pending += 1
                     # A neighbour at or below t gives the same update as before, or one it
-                    # rejects (see the docstring), so only the ones above t are made dirty.
-                    if t < north:
-                        state[w - pc] |= 2
-                    if t < south:
-                        state[w + pc] |= 2
-                    if t < west:
-                        state[w - 1] |= 2
-                    if t < east:
-                        state[w + 1] |= 2
+                    # rejects (see the docstring), so only the ones above t are made dirty
+                    # (without branches: which ones are is hard to predict).
+                    state[up] |= np.uint8(2 * (t < north))
+                    state[down] |= np.uint8(2 * (t < south))
+                    state[left] |= np.uint8(2 * (t < west))
+                    state[right] |= np.uint8(2 * (t < east))
         count[slot] = 0
         fullest = count.max()
         k += 1
