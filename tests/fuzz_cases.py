@@ -151,6 +151,8 @@ def raw_inputs(draw: st.DrawFn) -> dict[str, Any]:
     if d.chance(0.75):
         kw["scans"] = [_scan(d, qx, qy, t) for _ in range(d.pick([1, 2]))]
     kw["nu_prev"] = d.pair(st.floats(-1.0, 1.0), 0.01)
+    if d.chance(0.1):  # a tracker's time to contact: finite or NaN stops the chair
+        kw["contact_time"] = d.value(st.floats(0.0, 1.0), 0.2)
     if d.chance(0.7):
         kw["dt"] = 0.05
     elif d.chance(0.95):
