@@ -11,8 +11,10 @@ beams have shown free as free (:class:`~qpshare.planning.costmap.Costmap`), when
 * the chair has made no progress on φ (less than ``progress``) for ``stall_time``; or
 * there was no path and ``retry`` has passed (things may have moved away),
 
-at most once per ``min_interval``.  When the goal cannot be reached from the chair on the
-replanned grid, :attr:`Replanner.no_path` is set and :meth:`Replanner.evaluate` gives no
+at most once per ``min_interval``.  When no known way reaches the goal, φ is planned with the
+unknown cells no beam has seen yet taken as free, so that the chair goes to look (its obstacle
+rows keep those cells as obstacles until they are seen).  When the goal cannot be reached from
+the chair even so, :attr:`Replanner.no_path` is set and :meth:`Replanner.evaluate` gives no
 gradient, so the chair stops pulling toward the goal and the user can still drive.
 """
 
@@ -207,11 +209,29 @@ class Replanner:
             nav = None
         if nav is not None and not self._reaches(nav, p):
             nav = None
+        if nav is None and self.costmap.unseen.any():
+            nav = self._through_unseen(base, layer, p)
         self._nav = nav
         self.no_path = nav is None
         if nav is not None:
             self._best = (float(nav.evaluate_point(float(p[0]), float(p[1]))[0]), time)
         self.replan_times.append(_time.perf_counter() - t0)
+
+    def _through_unseen(
+        self, base: NavigationFunction, layer: NDArray[np.bool_], q: NDArray[np.float64]
+    ) -> NavigationFunction | None:
+        """φ with the unknown cells no beam has seen yet taken as free, when nothing known reaches.
+
+        The only way may run through cells the map leaves unknown that no beam has crossed: the
+        chair heads there so that its sensors can look.  The obstacle rows still hold those cells
+        as obstacles until beams show them free (:meth:`Costmap.squares`), so the chair never
+        enters one unseen; the next replan sees what they showed.
+        """
+        try:
+            nav = base.with_occupied((self.costmap.static & ~self.costmap.unseen) | layer)
+        except GoalError:
+            return None
+        return nav if self._reaches(nav, q) else None
 
     def _reaches(self, nav: NavigationFunction, q: NDArray[np.float64]) -> bool:
         """Whether q is on the plan or within the grown margin of a reachable cell."""
