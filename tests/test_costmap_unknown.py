@@ -146,3 +146,39 @@ def test_on_a_real_map_the_plan_uses_seen_cells_and_never_unseen_ones() -> None:
     assert not (nav.occupied & seen).any()  # seen cells are free to the plan
     assert np.array_equal(nav.occupied & grid.unknown, planner.costmap.unseen)
     assert not nav.reachable[planner.costmap.unseen].any()
+
+
+def test_when_the_only_way_runs_through_unseen_cells_the_chair_goes_to_look() -> None:
+    # Two 0.9 m corridors between two halls; a circle closes the upper one, the lower one has 2 m
+    # of unknown map more than 9 m from the start, beyond the laser's 8 m: once the circle is
+    # seen no known way reaches the goal, so the plan runs through the unseen cells.
+    occ = np.ones((60, 320), dtype=bool)
+    occ[1:59, 1:40] = occ[1:59, 260:319] = False
+    occ[36:54, 1:319] = occ[6:24, 1:319] = False
+    unknown = np.zeros_like(occ)
+    unknown[6:24, 200:240] = True
+    grid = OccupancyGrid(occ, resolution=0.05, unknown=unknown)
+    blocker = Circle((4.0, 2.25), 0.5)
+    scenario = Scenario.autonomous(
+        grid, (0.8, 1.5, 0.0), (14.5, 1.5), "qp", obstacles=[blocker], duration=80.0
+    )
+    sim = scenario.simulator()
+    sim.reset(0)
+    assert sim.planner is not None
+    half = grid.resolution / 2
+    through_unseen = False
+    while not sim.done:
+        sim.step()
+        unseen = sim.planner.costmap.unseen
+        nav = sim.planner.nav
+        through_unseen |= nav is not None and bool(nav.reachable[unseen].any())
+        # the chair's disc never reaches into a cell no beam has shown free
+        near = grid.cell_to_world(np.argwhere(unseen)) if unseen.any() else np.zeros((0, 2))
+        if len(near):
+            box = np.hypot(*np.maximum(np.abs(near - sim.q) - half, 0.0).T)
+            assert box.min() >= sim.chair.radius
+    assert through_unseen
+    episode = sim.episode()
+    assert episode.metrics["reason"] == "goal", episode.metrics
+    assert episode.metrics["collisions"] == 0
+    assert not sim.planner.costmap.unseen[6:24, 200:240].any()  # the chair went and saw
