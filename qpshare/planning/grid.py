@@ -248,35 +248,6 @@ class OccupancyGrid:
         sq = _edt.squared_box_edt(self.blocked(unknown_as_obstacle))
         return np.sqrt(sq) * self._resolution
 
-    def refined(self, cell: float) -> OccupancyGrid:
-        """The same map on cells of at most ``cell``: each cell split into k × k equal ones.
-
-        An occupied (or unknown) cell stays the same square, now made of smaller ones, so the
-        obstacles' geometry is unchanged; only what is decided per cell (a planner's free cells,
-        a layer's sensed cells) gets finer.
-
-        Args:
-            cell: Largest cell size wanted [m].
-
-        Returns:
-            This grid when its cells are already that small, else the refined grid.
-
-        Raises:
-            MapError: ``cell`` is not a finite positive number.
-        """
-        if not (math.isfinite(cell) and cell > 0.0):
-            raise MapError(f"cell: expected a finite positive number [m], got {cell!r}")
-        k = max(1, math.ceil(self._resolution / cell - 1e-9))
-        if k == 1:
-            return self
-        block = np.ones((k, k), dtype=bool)
-        return OccupancyGrid(
-            np.kron(self._occupied, block),
-            resolution=self._resolution / k,
-            origin=self.origin,
-            unknown=np.kron(self._unknown, block),
-        )
-
     def inflate(self, radius: float, unknown_as_obstacle: bool = True) -> OccupancyGrid:
         """Grow the obstacles by a radius (Euclidean, between cell centres).
 

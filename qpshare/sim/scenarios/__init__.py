@@ -221,20 +221,16 @@ class Scenario:
         nav = self.navigation()
         planner = None
         if nav is not None and uses_map(self.coordinator_spec):
-            # the layer and the replanned φ on cells of at most PLAN_CELL: on a coarser map the
-            # free cells, decided at cell centres, close passages the disc passes (0.8 m on a
-            # 0.1 m map), and a sensed circle grows to whole coarse cells
-            grid = self.grid.refined(PLAN_CELL)
-            costmap = Costmap(grid, noise_std=max(self.laser.noise_std, self.ir.noise_std))
+            costmap = Costmap(self.grid, noise_std=max(self.laser.noise_std, self.ir.noise_std))
             planner = Replanner(
-                grid,
+                self.grid,
                 nav.goal,
                 robot_radius=nav.robot_radius,
                 margin=nav.margin,
                 clearance_weight=self.clearance_weight,
                 clearance_distance=self.clearance_distance,
                 costmap=costmap,
-                nav=nav if grid is self.grid else None,
+                nav=nav,
             )
         return Simulator(
             world,
@@ -254,10 +250,6 @@ class Scenario:
             planner=planner,
             tracker=None if planner is None else MotionTracker(),
         )
-
-
-PLAN_CELL = 0.05
-"""Largest cell [m] of the mapping layer and of the replanned navigation function."""
 
 
 def _load_grid(f: Fields, base: Path) -> OccupancyGrid:
