@@ -21,6 +21,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+import pandas as pd
 from _common import FIGURES, ROOT, parser, report
 
 from qpshare.apps.analysis import (
@@ -65,14 +66,18 @@ def main(argv: list[str] | None = None) -> list[Path]:
             scheduler=args.scheduler,
         )
         summary_path = RESULTS / "study_summary.md"
-    df = with_solvable(load_results(csv_path), base_seed=0)
+    df = with_solvable(load_results(csv_path), base_seed=0, in_time=True)
     episodes = df.drop_duplicates(["family", "episode"])
     solvable, known = episodes["solvable"], episodes["solvable_known"]
+    in_time = episodes["solvable_in_time"]
     text = (
         f"{int(solvable.sum())} of {len(solvable)} episodes are solvable by the chair's disc; "
-        f"{int((solvable & ~known).sum())} of them only through cells the map marks unknown.\n\n"
+        f"{int((solvable & ~known).sum())} of them only through cells the map marks unknown; "
+        f"{int(in_time.sum())} of them can be driven within their duration (the disc's shortest "
+        "way in the true world at v_max).\n\n"
         "## Headline\n\n" + coordinator_table(df)
     )
+    text += "\n## On episodes solvable within their duration\n\n" + _in_time_table(df)
     text += "\n## By coordinator\n\n" + to_markdown(summarise(df))
     text += "\n## By user model and coordinator\n\n" + to_markdown(
         summarise(df, by=("user", "coordinator"))
@@ -83,6 +88,21 @@ def main(argv: list[str] | None = None) -> list[Path]:
     summary_path.write_text(text)
     written = [summary_path, *study_figures(df, out_dir)]
     return report(written)
+
+
+def _in_time_table(df: pd.DataFrame) -> str:
+    """Success, stalls and at-fault collisions of each coordinator on the solvable-in-time runs."""
+    lines = [
+        "| coordinator | runs | success | at fault | stalled |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, g in df[df["solvable_in_time"] & ~df["failed"]].groupby("coordinator"):
+        lines.append(
+            f"| {name} | {len(g)} | {100 * g['reached'].mean():.1f}% "
+            f"| {100 * (g['collisions_at_fault'] > 0).mean():.1f}% "
+            f"| {100 * g['stalled'].mean():.1f}% |"
+        )
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

@@ -115,3 +115,64 @@ def test_with_solvable_marks_every_run_of_an_episode_alike() -> None:
 def test_the_study_runs_the_old_variants_and_the_map_aware_ones() -> None:
     assert STUDY_COORDINATORS[:4] == ("paper", "qp-paper", "qp-limits", "qp-barrier")
     assert {"qp", "paper+map", "qp-nomap"} <= set(STUDY_COORDINATORS)
+
+
+@pytest.mark.parametrize(("family", "episode"), [("room", 0), ("room", 5), ("corridor", 10)])
+def test_route_length_lies_between_the_straight_line_and_an_8_connected_path(
+    family: str, episode: int
+) -> None:
+    """The disc's shortest way, checked against two bounds computed without fast marching.
+
+    Below: the straight line from start to goal.  Above: Dijkstra over the same free cells with
+    8-connected steps (scipy's csgraph), which can only be longer than the true shortest way,
+    plus a cell at each end for where start and goal sit in their cells.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    from qpshare.apps.study.episodes import _free_fine, episode_route_length
+
+    plan = plan_episode(family, episode)
+    assert episode_solvable(family, episode)
+    start, goal = np.asarray(plan.path[0]), np.asarray(plan.spec["goal"])
+    ways = _free_fine(family, start, goal, _static_circles(plan.spec), ChairParams().radius, True)
+    assert ways is not None
+    fine, free, a, b = ways
+    rows, cols = free.shape
+    index = np.full(free.shape, -1)
+    index[free] = np.arange(int(free.sum()))
+    src, dst, w = [], [], []
+    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+        r0, r1 = max(0, -dr), rows - max(0, dr)
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        here, there = index[r0:r1, c0:c1], index[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+        both = (here >= 0) & (there >= 0)
+        src.append(here[both])
+        dst.append(there[both])
+        w.append(np.full(int(both.sum()), fine.resolution * float(np.hypot(dr, dc))))
+    n = int(free.sum())
+    graph = coo_matrix((np.concatenate(w), (np.concatenate(src), np.concatenate(dst))), (n, n))
+    upper = float(dijkstra(graph, directed=False, indices=index[a])[index[b]])
+    length = episode_route_length(family, episode)
+    assert float(np.hypot(*(goal - start))) - 1e-9 <= length <= upper + 2 * fine.resolution
+
+
+def test_in_time_compares_the_route_with_the_duration_at_full_speed() -> None:
+    df = pd.DataFrame(
+        {
+            "family": ["room", "mit31", "mit31"],
+            "episode": [0, 14, 29],
+            "coordinator": ["qp"] * 3,
+            "reached": [True, False, False],
+        }
+    )
+    from qpshare.apps.study.episodes import episode_route_length
+
+    out = with_solvable(df, in_time=True)
+    v_max = ChairParams().v_max
+    for _, row in out.iterrows():
+        plan = plan_episode(row["family"], row["episode"])
+        need = episode_route_length(row["family"], row["episode"]) / v_max
+        assert row["in_time"] == (need <= plan.spec["duration"])
+        assert row["solvable_in_time"] == (row["in_time"] and row["solvable"])
+    assert not out["in_time"].iloc[1]  # mit31 14: a 57 m way round the circles in 48 s

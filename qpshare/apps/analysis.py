@@ -49,29 +49,45 @@ def load_results(path: str | Path) -> pd.DataFrame:
     return df
 
 
-def with_solvable(df: pd.DataFrame, base_seed: int = 0) -> pd.DataFrame:
+def with_solvable(df: pd.DataFrame, base_seed: int = 0, in_time: bool = False) -> pd.DataFrame:
     """The rows with a ``solvable`` column: can the chair's disc reach the episode's goal at all.
 
     Decided per episode on the true world, the static obstacles included
     (:func:`qpshare.apps.study.episodes.episode_solvable`); every run of an episode shares it.
     Beside it, ``solvable_known``: the same with the map's unknown cells counted as walls, as the
-    planner counts them (the simulated world has them open).
+    planner counts them (the simulated world has them open).  With ``in_time``, also
+    ``in_time``: the disc's shortest way in the true world
+    (:func:`~qpshare.apps.study.episodes.episode_route_length`) can be driven at ``v_max`` within
+    the episode's duration, and ``solvable_in_time``, both.
 
     Args:
         df: Rows from :func:`load_results`.
         base_seed: The study's seed (its sidecar's ``seed``).
+        in_time: Add the ``in_time`` and ``solvable_in_time`` columns.
 
     Returns:
         The same frame, with the column added.
     """
-    from qpshare.apps.study.episodes import episode_solvable
+    from qpshare.apps.study.episodes import episode_route_length, episode_solvable, plan_episode
+    from qpshare.control.chair import ChairParams
 
     pairs = df[["family", "episode"]].drop_duplicates().itertuples(index=False)
     keys = [(str(f), int(e)) for f, e in pairs]
     keyed = list(zip(df["family"].astype(str), df["episode"].astype(int), strict=True))
+    reachable: dict[tuple[str, int], bool] = {}
     for column, unknown_open in (("solvable", True), ("solvable_known", False)):
         known = {k: episode_solvable(*k, base_seed, unknown_open) for k in keys}
         df[column] = [known[k] for k in keyed]
+        reachable = reachable or known
+    if in_time:
+        v_max = ChairParams().v_max
+        fits = {}
+        for f, e in keys:
+            duration = float(plan_episode(f, e, base_seed).spec["duration"])
+            length = episode_route_length(f, e, base_seed) if reachable[(f, e)] else math.inf
+            fits[(f, e)] = length / v_max <= duration
+        df["in_time"] = [fits[k] for k in keyed]
+        df["solvable_in_time"] = df["solvable"] & df["in_time"]
     return df
 
 

@@ -33,6 +33,7 @@ __all__ = [
     "STUDY_COORDINATORS",
     "USERS",
     "EpisodePlan",
+    "episode_route_length",
     "episode_solvable",
     "plan_episode",
     "solvable",
@@ -321,6 +322,26 @@ def solvable(
     Returns:
         True when such a path exists.
     """
+    ways = _free_fine(family, start, goal, circles, radius, unknown_open)
+    if ways is None:
+        return False
+    _, free, (r0, c0), (r1, c1) = ways
+    labels, _ = ndimage.label(free)
+    return bool(labels[r0, c0] == labels[r1, c1])
+
+
+def _free_fine(
+    family: str,
+    start: Sequence[float],
+    goal: Sequence[float],
+    circles: Sequence[tuple[float, float, float]],
+    radius: float,
+    unknown_open: bool,
+) -> tuple[OccupancyGrid, NDArray[np.bool_], tuple[int, int], tuple[int, int]] | None:
+    """The refined true map, where the disc is free on it, and the cells of start and goal.
+
+    None when start or goal lies outside the map or where the disc does not fit.
+    """
     fine, static, centres = _fine_static(family, unknown_open)
     distance = static
     for x, y, r in circles:
@@ -328,12 +349,43 @@ def solvable(
     free = distance > radius + 0.5 * fine.resolution
     ends = fine.world_to_cell(np.array([start, goal], dtype=float))
     if not np.all(fine.contains(ends)):
-        return False
+        return None
     (r0, c0), (r1, c1) = ends
     if not (free[r0, c0] and free[r1, c1]):
-        return False
-    labels, _ = ndimage.label(free)
-    return bool(labels[r0, c0] == labels[r1, c1])
+        return None
+    return fine, free, (int(r0), int(c0)), (int(r1), int(c1))
+
+
+@lru_cache(maxsize=4096)
+def episode_route_length(family: str, episode: int, base_seed: int = 0) -> float:
+    """How far the chair's disc must go from start to goal in the episode's true world [m].
+
+    The fast-marching distance through the free cells of :func:`solvable`'s refined map (static
+    circles included, unknown cells open), read at the start: the shortest way's length to
+    within the march's error (a few per cent on diagonals, upward) and the refinement's.  inf
+    when the goal cannot be reached.
+
+    Args:
+        family: Map family.
+        episode: Index.
+        base_seed: Seed of the study.
+    """
+    if not episode_solvable(family, episode, base_seed):
+        return math.inf
+    plan = plan_episode(family, episode, base_seed)
+    circles = _static_circles(plan.spec)
+    start, goal = plan.path[0], plan.spec["goal"]
+    ways = _free_fine(family, start, goal, circles, ChairParams().radius, True)
+    if ways is None:
+        return math.inf
+    fine, free, _, (r1, c1) = ways
+    grid = OccupancyGrid(~free, resolution=fine.resolution, origin=fine.origin)
+    try:
+        nav = NavigationFunction(grid, fine.cell_to_world(np.array([r1, c1])))
+    except GoalError:
+        return math.inf
+    phi, _ = nav.evaluate_point(float(start[0]), float(start[1]))
+    return float(phi) if math.isfinite(phi) else math.inf
 
 
 def _static_circles(spec: dict[str, Any]) -> list[tuple[float, float, float]]:
