@@ -135,7 +135,8 @@ def test_route_length_lies_between_the_straight_line_and_an_8_connected_path(
     plan = plan_episode(family, episode)
     assert episode_solvable(family, episode)
     start, goal = np.asarray(plan.path[0]), np.asarray(plan.spec["goal"])
-    ways = _free_fine(family, start, goal, _static_circles(plan.spec), ChairParams().radius, True)
+    circles = _static_circles(plan.spec)
+    ways = _free_fine(family, plan.path[0], plan.spec["goal"], circles, ChairParams().radius, True)
     assert ways is not None
     fine, free, a, b = ways
     rows, cols = free.shape
