@@ -8,15 +8,19 @@ is, so the zero means something.
 
 from __future__ import annotations
 
+import math
 import sys
 from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pytest
 from conftest import map_yamls
+from numpy.typing import NDArray
 
+from qpshare.control.tracking import MotionTracker
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim.world import Circle, World
 
@@ -78,3 +82,34 @@ def test_the_first_runs_ghost_would_now_stay_out(loop: ModuleType) -> None:
     down = loop._free_reach(world, np.array([5.0, 2.9]), np.array([0.0, -1.0]), 3.0)
     assert 0.1 <= up <= 0.2  # the circle's edge 0.5 m up, less 0.3 m of clearance
     assert 0.5 <= down <= 0.6  # the wall at y = 2 m, 0.9 m down
+
+
+class _NoStop(MotionTracker):
+    """The tracker as it was before its stop: ``contact_time`` never reaches the tick."""
+
+    def update(self, *args: Any, **kwargs: Any) -> NDArray[np.float64]:
+        out = super().update(*args, **kwargs)
+        self.contact_time = math.inf
+        return out
+
+
+@pytest.mark.parametrize("seed", [20627, 21843])
+def test_a_walker_passing_the_chairs_side_into_its_blind_sector_meets_it_at_rest(
+    loop: ModuleType, seed: int
+) -> None:
+    """The Willow scenario's walker passing the chair's left side at 0.4 m/s, into its blind sector.
+
+    With the tracker as it was before its stop, its coasting tracks and its rule for grazing
+    bodies, the chair turns into the walker as the held points expire: a collision at fault.
+    With them the walker meets a chair at rest, or misses it.
+    """
+    if "willow_corridor" not in _names():
+        pytest.skip("the Willow Garage map is not in ../shared/maps")
+    name, user = loop.assignment(seed, NAMES)
+    assert name == "willow_corridor"
+    qp = loop.episode(name, user, seed, "qp")
+    assert qp["at_fault"] == 0, qp
+    sim, _ = loop.simulator(name, user, seed, "qp")
+    sim.tracker = _NoStop(coast=0.0, contact_margin=0.0)
+    before = sim.run(seed=seed).metrics
+    assert before["collisions_at_fault"] == 1, before
