@@ -72,6 +72,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -217,7 +218,6 @@ class MotionTracker:
         t = real(t, "t")
         radius = real(radius, "radius")
         pts = pts[np.all(np.isfinite(pts), axis=1)]
-        self.contact_time = math.inf
         if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
             self.clear()  # no pose or no clock: nothing to follow
             return np.zeros((0, 2))
@@ -229,13 +229,14 @@ class MotionTracker:
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
         held = self._held[self._held[:, 2] >= t - 1e-9]
-        if scan is not None and len(held):
-            held = held[~self._seen_free(held[:, :2], scan)]
+        seen_free = None if scan is None else self._seen_free(scan)
+        if seen_free is not None and len(held):
+            held = held[~seen_free(held[:, :2])]
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
         else:
             self.velocities = self._smooth(pts, current.tree, self._chain(pts))
-        tracks, coasting = self._coasting(p_q, t, scan)
+        tracks, coasting = self._coasting(p_q, t, seen_free)
         contact = math.inf
         if len(tracks):
             fresh, _, contact = self._predict(coasting, tracks[:, 2:4], p_q, radius, turns=False)
@@ -247,8 +248,7 @@ class MotionTracker:
             fresh = np.concatenate([seen, self._outside(fresh, seen)])
             contact = min(contact, soonest)
             if self.coast > 0.0 and len(coming):
-                v = self.velocities[coming]
-                v = v * np.minimum(1.0, self.max_speed / np.maximum(np.hypot(*v.T), 1e-12))[:, None]
+                v = self._clipped(self.velocities[coming])
                 new = np.column_stack([pts[coming], v, np.full(len(coming), t)])
                 tracks = np.concatenate([new, tracks])
                 coasting = np.concatenate([pts[coming], coasting])
@@ -264,12 +264,16 @@ class MotionTracker:
         return out
 
     def _coasting(
-        self, q: NDArray[np.float64], t: float, scan: Scan | None
+        self,
+        q: NDArray[np.float64],
+        t: float,
+        seen_free: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None,
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The tracks still coasting at time t, and where each would be now [m].
 
         A track coasts for ``coast`` after it was seen, while it stays within ``reach`` of q and
-        no beam of ``scan`` passes ``clear_margin`` beyond where it would be.  A body seen again
+        ``seen_free`` (:meth:`_seen_free` of this tick's scan) does not show where it would be
+        free.  A body seen again
         keeps its track besides the new ones: where the laser's view of it ends (at the edge of
         the field of view, half hidden) its estimate is at its worst, and the last good one
         goes on.
@@ -280,41 +284,53 @@ class MotionTracker:
         tracks = tracks[t - tracks[:, 4] <= self.coast + 1e-9]
         at = tracks[:, :2] + tracks[:, 2:4] * (t - tracks[:, 4])[:, None]
         keep = np.hypot(*(at - q).T) <= self.reach
-        if scan is not None and keep.any():
-            keep[keep] = ~self._seen_free(at[keep], scan)
+        if seen_free is not None and keep.any():
+            keep[keep] = ~seen_free(at[keep])
         return tracks[keep], at[keep]
 
-    def _seen_free(self, pts: NDArray[np.float64], scan: Scan) -> NDArray[np.bool_]:
-        """Whether a beam of ``scan`` passes ``clear_margin`` beyond each point.
+    def _clipped(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Velocities (k, 2) [m/s] no faster than ``max_speed``, each in its own direction."""
+        out: NDArray[np.float64] = (
+            v * np.minimum(1.0, self.max_speed / np.maximum(np.hypot(*v.T), 1e-12))[:, None]
+        )
+        return out
+
+    def _seen_free(self, scan: Scan) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]]:
+        """Whether a beam of ``scan`` passes ``clear_margin`` beyond each of some points.
 
         The beam is the one whose angle lies nearest the point's bearing from the sensor, within
         half a beam's spacing (the angles are evenly spaced, in scan order).  Each beam is read
-        as :func:`~qpshare.control.scan.beam_range` reads it: an invalid beam (NaN, a finite
-        value out of range, 0) clears nothing, −inf is a return at the minimum range, +inf
-        (nothing within range) clears.
+        once, as :func:`~qpshare.control.scan.beam_range` reads it: an invalid beam (NaN, a
+        finite value out of range, 0) clears nothing, −inf is a return at the minimum range,
+        +inf (nothing within range) clears.
+
+        Returns:
+            The test: world points (k, 2) [m] to a boolean array (k,).
         """
-        out = np.zeros(len(pts), dtype=bool)
         angles = scan.angles
-        if len(angles) < 2:
-            return out
-        sx, sy, heading = scan.origin
-        rel = pts - np.array([sx, sy])
-        dist = np.hypot(*rel.T)
-        bearing = np.arctan2(rel[:, 1], rel[:, 0]) - heading
-        bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
-        a0, da = float(angles[0]), float(angles[1] - angles[0])
-        if not (math.isfinite(da) and da != 0.0):
-            return out
-        j = np.floor((bearing - a0) / da + 0.5).astype(np.int64)
-        inside = (j >= 0) & (j < len(angles))
-        j = np.where(inside, j, 0)
-        inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
         reading = beam_ranges(
             np.asarray(scan.ranges, dtype=float), float(scan.range_min), float(scan.range_max)
         )
-        seen = reading[j]
-        with np.errstate(invalid="ignore"):
-            free: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
+        sx, sy, heading = scan.origin
+        a0 = float(angles[0]) if len(angles) else 0.0
+        da = float(angles[1] - angles[0]) if len(angles) >= 2 else math.nan
+
+        def free(pts: NDArray[np.float64]) -> NDArray[np.bool_]:
+            if not (math.isfinite(da) and da != 0.0):
+                return np.zeros(len(pts), dtype=bool)
+            rel = pts - np.array([sx, sy])
+            dist = np.hypot(*rel.T)
+            bearing = np.arctan2(rel[:, 1], rel[:, 0]) - heading
+            bearing = (bearing + math.pi) % (2.0 * math.pi) - math.pi
+            j = np.floor((bearing - a0) / da + 0.5).astype(np.int64)
+            inside = (j >= 0) & (j < len(angles))
+            j = np.where(inside, j, 0)
+            inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
+            seen = reading[j]
+            with np.errstate(invalid="ignore"):
+                out: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
+            return out
+
         return free
 
     def _outside(
@@ -416,10 +432,8 @@ class MotionTracker:
         known = np.flatnonzero(np.all(np.isfinite(vel), axis=1))
         if not len(known):
             return np.zeros((0, 3)), known, math.inf
-        p, v = pts[known], vel[known]
-        speed = np.hypot(*v.T)
-        v = v * np.minimum(1.0, self.max_speed / np.maximum(speed, 1e-12))[:, None]
-        speed = np.minimum(speed, self.max_speed)
+        p, v = pts[known], self._clipped(vel[known])
+        speed = np.minimum(np.hypot(*vel[known].T), self.max_speed)
         to_q = q - p
         gap = np.hypot(*to_q.T)
         e = to_q / np.maximum(gap, 1e-12)[:, None]
