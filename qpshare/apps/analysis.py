@@ -74,18 +74,15 @@ def with_solvable(df: pd.DataFrame, base_seed: int = 0, in_time: bool = False) -
     pairs = df[["family", "episode"]].drop_duplicates().itertuples(index=False)
     keys = [(str(f), int(e)) for f, e in pairs]
     keyed = list(zip(df["family"].astype(str), df["episode"].astype(int), strict=True))
-    reachable: dict[tuple[str, int], bool] = {}
     for column, unknown_open in (("solvable", True), ("solvable_known", False)):
         known = {k: episode_solvable(*k, base_seed, unknown_open) for k in keys}
         df[column] = [known[k] for k in keyed]
-        reachable = reachable or known
     if in_time:
         v_max = ChairParams().v_max
         fits = {}
         for f, e in keys:
             duration = float(plan_episode(f, e, base_seed).spec["duration"])
-            length = episode_route_length(f, e, base_seed) if reachable[(f, e)] else math.inf
-            fits[(f, e)] = length / v_max <= duration
+            fits[(f, e)] = episode_route_length(f, e, base_seed) / v_max <= duration
         df["in_time"] = [fits[k] for k in keyed]
         df["solvable_in_time"] = df["solvable"] & df["in_time"]
     return df

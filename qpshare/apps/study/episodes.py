@@ -376,16 +376,12 @@ def episode_route_length(family: str, episode: int, base_seed: int = 0) -> float
     circles = _static_circles(plan.spec)
     start, goal = plan.path[0], plan.spec["goal"]
     ways = _free_fine(family, start, goal, circles, ChairParams().radius, True)
-    if ways is None:
-        return math.inf
+    assert ways is not None  # solvable: start and goal are free
     fine, free, _, (r1, c1) = ways
     grid = OccupancyGrid(~free, resolution=fine.resolution, origin=fine.origin)
-    try:
-        nav = NavigationFunction(grid, fine.cell_to_world(np.array([r1, c1])))
-    except GoalError:
-        return math.inf
+    nav = NavigationFunction(grid, fine.cell_to_world(np.array([r1, c1])))
     phi, _ = nav.evaluate_point(float(start[0]), float(start[1]))
-    return float(phi) if math.isfinite(phi) else math.inf
+    return float(phi)
 
 
 def _static_circles(spec: dict[str, Any]) -> list[tuple[float, float, float]]:
