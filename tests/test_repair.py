@@ -281,10 +281,12 @@ def test_clearing_equals_a_rebuild_on_random_grids(kw: tuple[float, float], mixe
     assert checked > 15
 
 
-@pytest.mark.parametrize("name", sorted(BUILTIN_MAPS))
-def test_clearing_equals_a_rebuild_on_the_builtin_maps(name: str) -> None:
-    grid = builtin_map(name)
-    rng = np.random.default_rng(40 + len(name))
+def _four_changes(grid: OccupancyGrid, rng: np.random.Generator) -> int:
+    """Four random goals on a map, with and without the clearance cost, cleared then mixed.
+
+    Returns:
+        How many of the four changes were checked against a rebuild.
+    """
     free = np.argwhere(grid.distance_to_boxes() > 0.5)
     checked = 0
     for trial in range(4):
@@ -292,20 +294,16 @@ def test_clearing_equals_a_rebuild_on_the_builtin_maps(name: str) -> None:
         kw = CLEARANCE if trial % 2 == 0 else PLAIN
         nav = _nav(grid, goal, 0.35, kw)
         checked += _check_change(nav, _random_changes(nav, rng, trial >= 2), kw) is not None
-    assert checked >= 2
+    return checked
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_MAPS))
+def test_clearing_equals_a_rebuild_on_the_builtin_maps(name: str) -> None:
+    assert _four_changes(builtin_map(name), np.random.default_rng(40 + len(name))) >= 2
 
 
 def test_clearing_equals_a_rebuild_on_real_maps(real_map: Path) -> None:
-    grid = load_map(real_map)
-    rng = np.random.default_rng(12)
-    free = np.argwhere(grid.distance_to_boxes() > 0.5)
-    checked = 0
-    for trial in range(4):
-        goal = grid.cell_to_world(free[rng.integers(len(free))])
-        kw = CLEARANCE if trial % 2 == 0 else PLAIN
-        nav = _nav(grid, goal, 0.35, kw)
-        checked += _check_change(nav, _random_changes(nav, rng, trial >= 2), kw) is not None
-    assert checked >= 2
+    assert _four_changes(load_map(real_map), np.random.default_rng(12)) >= 2
 
 
 def test_an_obstacle_cleared_again_gives_the_first_plan_back(real_map: Path) -> None:
