@@ -21,6 +21,7 @@ from conftest import map_yamls
 from numpy.typing import NDArray
 
 from qpshare.control.tracking import MotionTracker
+from qpshare.planning.costmap import Costmap
 from qpshare.planning.grid import OccupancyGrid
 from qpshare.sim.world import Circle, World
 
@@ -111,5 +112,27 @@ def test_a_walker_passing_the_chairs_side_into_its_blind_sector_meets_it_at_rest
     assert qp["at_fault"] == 0, qp
     sim, _ = loop.simulator(name, user, seed, "qp")
     sim.tracker = _NoStop(coast=0.0, contact_margin=0.0)
+    before = sim.run(seed=seed).metrics
+    assert before["collisions_at_fault"] == 1, before
+
+
+@pytest.mark.parametrize("seed", [40186, 43170])
+def test_creeping_beside_a_circles_unseen_side_stops_short_of_it(
+    loop: ModuleType, seed: int
+) -> None:
+    """At the doorway the chair creeps past a circle that lies beside it, in its blind sector.
+
+    The layer knew the circle only where the laser had seen it, 10° round the circle from its
+    nearest point; without the presumption of its unseen side (``presume=0``) the chair turns
+    into that side at a few cm/s: a collision at fault.  With it the chair stops short.
+    """
+    name, user = loop.assignment(seed, NAMES)
+    assert name == "corridor_doorway"
+    qp = loop.episode(name, user, seed, "qp")
+    assert qp["at_fault"] == 0 and qp["struck"] == 0, qp
+    sim, _ = loop.simulator(name, user, seed, "qp")
+    assert sim.planner is not None
+    noise = max(sim.laser.noise_std, sim.ir.noise_std)  # as Scenario.simulator builds the layer
+    sim.planner.costmap = Costmap(sim.planner.costmap.grid, noise_std=noise, presume=0.0)
     before = sim.run(seed=seed).metrics
     assert before["collisions_at_fault"] == 1, before

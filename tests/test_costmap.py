@@ -334,3 +334,43 @@ def test_bench_tick_splits_the_ticks_that_replan_from_the_others() -> None:
         for group in ("no replan", "replan"):
             assert 0.0 < figures[f"{name} {group} p50"] <= figures[f"{name} {group} p99"]
     assert "whole tick replan" in tick_report(figures, "paper_room")
+
+
+def test_the_unseen_side_of_a_sensed_body_is_presumed_where_no_beam_showed_it_free() -> None:
+    """Seen from one side, a circle goes on where no beam has shown its cells free.
+
+    Beside the circle, where the laser never looked, the rows' nearest square comes nearer the
+    true surface with the presumption than without it.  The squares are, exactly, the nearest
+    points of (brute force over the window) the cells the layer holds occupied and the cells
+    within two cells (0.1 m) of one whose log-odds are not below 0; without the presumption, of
+    the occupied ones alone.
+    """
+    occ = np.zeros((80, 80), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    grid = OccupancyGrid(occ, resolution=0.05)
+    world = World(grid, [Circle((2.0, 2.0), 0.3)])
+    laser = Laser(noise_std=0.0)
+    scans = [laser.scan(world, (0.8, 2.0, 0.0), 0.05 * k) for k in range(4)]
+    layers = {presume: Costmap(grid, noise_std=0.01, presume=presume) for presume in (0.1, 0.0)}
+    for costmap in layers.values():
+        for k, scan in enumerate(scans):
+            costmap.update([scan], 0.05 * k)
+    held = layers[0.1].occupied()
+    assert held.any()
+    log_odds = layers[0.1].log_odds()
+    near = np.zeros_like(held)
+    for r, c in np.argwhere(held):
+        near[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3] = True
+    presumed = near & (log_odds >= 0.0) & ~occ
+    reach = 0.85
+    for q in ([2.0, 2.4], [2.2, 2.62], [2.0, 2.7]):
+        p = np.array(q)
+        with_, without = (layers[x].squares(p, reach) for x in (0.1, 0.0))
+        near_with, near_without = (float(np.hypot(*(s - p).T).min()) for s in (with_, without))
+        assert near_with < near_without - 0.02, (q, near_with, near_without)
+        for cells, got in ((held | presumed, with_), (held, without)):
+            lo = grid.cell_to_world(np.argwhere(cells)) - 0.025  # the squares' lower corners
+            nearest = np.clip(p, lo, lo + 0.05)
+            inside = np.hypot(*(nearest - p).T) <= reach
+            want = nearest[inside]
+            assert sorted(map(tuple, np.round(got, 9))) == sorted(map(tuple, np.round(want, 9)))

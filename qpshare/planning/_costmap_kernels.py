@@ -277,6 +277,7 @@ def nearest_squares(
     qy: float,
     reach: float,
     frame: NDArray[np.float64],
+    presume: int,
 ) -> NDArray[np.float64]:
     """Nearest points of the static rim squares and the layer's occupied squares near a point.
 
@@ -293,6 +294,9 @@ def nearest_squares(
         qy: World y of the point [m].
         reach: Distance within which squares count [cells].
         frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
+        presume: A cell within this many cells (8-neighbourhood rings) of an occupied layer
+            cell that no beam has shown free (log-odds at or above 0) counts as occupied too
+            [cells]; 0 presumes nothing.
 
     Returns:
         World points (k, 2) [m], one per square within reach: the square's point nearest q.
@@ -304,6 +308,17 @@ def nearest_squares(
     k = int(math.ceil(reach)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
+    # the layer's occupied cells of the window and a margin of ``presume`` cells round it
+    lo_r, hi_r = max(r0 - k - presume, 0), min(r0 + k + presume + 1, rows)
+    lo_c, hi_c = max(c0 - k - presume, 0), min(c0 + k + presume + 1, cols)
+    held = np.zeros((max(hi_r - lo_r, 0), max(hi_c - lo_c, 0)), dtype=np.bool_)
+    any_held = False
+    for r in range(lo_r, hi_r):
+        for c in range(lo_c, hi_c):
+            i = r * cols + c
+            if evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold:
+                held[r - lo_r, c - lo_c] = True
+                any_held = True
     out = np.empty(((2 * k + 1) * (2 * k + 1), 2))
     m = 0
     for r in range(max(r0 - k, 0), min(r0 + k + 1, rows)):
@@ -314,11 +329,18 @@ def nearest_squares(
                 or (c > 0 and not static[r, c - 1])
                 or (c + 1 < cols and not static[r, c + 1])
             )
-            if not rim:
-                i = r * cols + c
-                if evidence[i] < threshold:
+            if not rim and not held[r - lo_r, c - lo_c]:
+                if not any_held or static[r, c] or evidence[r * cols + c] < 0.0:
                     continue
-                if _decayed(evidence, stamp, i, t, rate) < threshold:
+                near = False
+                for rr in range(max(r - presume, lo_r), min(r + presume + 1, hi_r)):
+                    for cc in range(max(c - presume, lo_c), min(c + presume + 1, hi_c)):
+                        if held[rr - lo_r, cc - lo_c]:
+                            near = True
+                            break
+                    if near:
+                        break
+                if not near:
                     continue
             px = min(max(x, float(c)), c + 1.0)
             py = min(max(y, float(r)), r + 1.0)

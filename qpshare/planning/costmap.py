@@ -53,6 +53,11 @@ class Costmap:
         half_life: Time in which positive evidence halves [s]; ``inf`` never forgets.
         l_seen: Log-odds at and below which an unknown cell is seen free (two beams with the
             defaults; never when it exceeds ``-l_min``).
+        presume: For the rows (:meth:`squares`), a cell within this distance of an occupied
+            layer cell that no beam has shown free counts as occupied too [m] (whole cells,
+            rounded up; 0 presumes nothing): the side of a sensed body that the sensors never
+            saw, beside the chair in its blind sector, is presumed to go on where nothing has
+            shown it does not.
 
     Raises:
         ValueError: A parameter is out of range.
@@ -71,6 +76,7 @@ class Costmap:
         l_min: float = -2.0,
         half_life: float = 15.0,
         l_seen: float = 0.6,
+        presume: float = 0.1,
     ) -> None:
         for name, value in (
             ("noise_std", noise_std),
@@ -87,6 +93,9 @@ class Costmap:
             raise ValueError(f"l_seen: expected a finite positive number, got {l_seen!r}")
         if not half_life > 0.0:
             raise ValueError(f"half_life: expected a positive number of seconds, got {half_life!r}")
+        if not (math.isfinite(presume) and presume >= 0.0):
+            raise ValueError(f"presume: expected a finite distance >= 0 [m], got {presume!r}")
+        self._presume = math.ceil(presume / grid.resolution - 1e-9)
         self._grid = grid
         self._static = np.array(grid.blocked(True), dtype=bool, order="C")
         self._unseen = np.array(grid.unknown, dtype=bool, order="C")
@@ -211,6 +220,16 @@ class Costmap:
         flat = _k.occupied_now(self._evidence, self._stamp, self._time, self._rate, self._threshold)
         return flat.reshape(self._grid.shape)
 
+    def log_odds(self) -> NDArray[np.float64]:
+        """The layer's log-odds of every cell now, positive evidence decayed (rows, cols).
+
+        ``-inf`` at static occupied cells; 0 where nothing was ever seen.
+        """
+        e = self._evidence.astype(np.float64)
+        positive = e > 0.0
+        e[positive] *= np.exp(-self._rate * (self._time - self._stamp[positive]))
+        return e.reshape(self._grid.shape)
+
     def take_changes(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Flat indices of the cells that became occupied and that were cleared since last asked.
 
@@ -248,6 +267,7 @@ class Costmap:
             float(p[1]),
             reach / self._grid.resolution,
             self._frame,
+            self._presume,
         )
 
     def obstacle_points(self, q: ArrayLike, reach: float) -> NDArray[np.float64]:
