@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from qpshare.control._tracking import braking_entry, entry
 from qpshare.control.chair import ChairParams
 from qpshare.control.constraints import ObstacleConstraint
 from qpshare.control.scan import Scan
@@ -532,3 +533,67 @@ def test_with_the_tracker_a_walker_head_on_strikes_a_chair_that_has_stopped() ->
     tracked = _head_on(True)
     assert tracked["collisions_at_fault"] == 0
     assert tracked["collisions_struck"] == 1
+
+
+def test_the_way_of_a_body_is_met_against_a_chair_that_brakes_now() -> None:
+    """``braking_entry`` against a brute-force walk of the braking chair, 0.1 ms a step.
+
+    The chair's centre brakes along u at ``decel`` until it stops, the body goes straight on;
+    the first time they are within the radius agrees with the dense walk to the chords'
+    error.  With u = 0 it is :func:`entry` (cut at the horizon).
+    """
+    rng = np.random.default_rng(11)
+    horizon, decel, radius = 0.8, 1.0, 0.4
+    s = np.arange(0.0, horizon + 1e-12, 1e-4)
+    met = 0
+    for _ in range(300):
+        p = rng.uniform(-1.2, 1.2, 2)
+        v = rng.uniform(-1.5, 1.5, 2)
+        u = rng.uniform(-0.8, 0.8, 2)
+        stop = math.hypot(*u) / decel
+        sigma = np.minimum(s, stop)
+        q = (sigma - sigma**2 / (2.0 * stop))[:, None] * u
+        gap = np.hypot(*(p + v * s[:, None] - q).T)
+        inside = np.flatnonzero(gap <= radius)
+        want = s[inside[0]] if len(inside) else math.inf
+        got = float(braking_entry(-p.reshape(1, 2), v.reshape(1, 2), u, decel, radius, horizon)[0])
+        if math.isinf(want):
+            assert math.isinf(got) or got > horizon - 1e-3, (p, v, u, got)
+        else:
+            met += 1
+            assert got == pytest.approx(want, abs=2e-3), (p, v, u, got, want)
+    assert met > 50
+    p, v = rng.uniform(-2.0, 2.0, (50, 2)), rng.uniform(-1.5, 1.5, (50, 2))
+    still = braking_entry(-p, v, np.zeros(2), decel, radius, horizon)
+    ref = entry(-p, v, radius)
+    np.testing.assert_array_equal(still, np.where(ref <= horizon, ref, np.inf))
+
+
+def test_a_body_crossing_ahead_is_closing_on_a_chair_that_drives_toward_its_way() -> None:
+    """A walker crossing 0.65 m ahead at 0.6 m/s misses a standing chair but not a driving one.
+
+    Standing, the walker's way passes 0.65 m from q, outside the disc grown by the margin
+    (0.40 m), and it closes on q at 0.22 m/s, under ``min_speed``: nothing.  Driving at 0.8 m/s
+    toward the way, the chair that brakes now still covers 0.32 m and meets the walker:
+    ``contact_time`` is finite and the walker is predicted.
+    """
+    q = np.zeros(2)
+    v = np.array([0.0, -0.6])
+    start = np.array([0.65, 0.25 + 5 * DT * 0.6])
+
+    def run(velocity: NDArray[np.float64] | None) -> tuple[int, float]:
+        tracker = MotionTracker(support=1, turns=False, hold=False)
+        for k in range(6):
+            out = tracker.update([start + v * k * DT], q, k * DT, RADIUS, velocity=velocity)
+        return len(out), tracker.contact_time
+
+    assert run(None) == (0, math.inf)
+    assert run(np.zeros(2)) == (0, math.inf)
+    n, contact = run(np.array([0.8, 0.0]))
+    p = start + v * 5 * DT
+    want = float(
+        braking_entry(
+            (q - p).reshape(1, 2), v.reshape(1, 2), np.array([0.8, 0.0]), 1.0, RADIUS + 0.05, 0.8
+        )[0]
+    )
+    assert n > 0 and math.isfinite(contact) and contact == pytest.approx(want, abs=1e-12)

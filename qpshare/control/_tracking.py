@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["ScanPoints", "entry", "latest", "squares"]
+__all__ = ["ScanPoints", "braking_entry", "entry", "latest", "squares"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,58 @@ def entry(to_q: NDArray[np.float64], v: NDArray[np.float64], radius: float) -> N
     root = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.maximum(a, 1e-300))
     out: NDArray[np.float64] = np.where(c <= 0.0, 0.0, np.where(meets, root, np.inf))
     return out
+
+
+def braking_entry(
+    to_q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    u: NDArray[np.float64],
+    decel: float,
+    radius: float,
+    horizon: float,
+    pieces: int = 32,
+) -> NDArray[np.float64]:
+    """When each point p moving at v first reaches the disc round a chair that brakes now [s].
+
+    The disc's centre starts at q with velocity u and brakes along it at ``decel`` until it
+    stops: q(s) = q + u (σ − σ²/(2T)), σ = min(s, T), T = |u| / decel.  Over ``horizon`` the
+    relative way p + v s − q(s) is cut into ``pieces`` chords, each solved exactly as
+    :func:`entry` solves a straight way (the chords differ from the curve by at most
+    decel·(horizon/pieces)²/8).  With u = 0 this is :func:`entry`.
+
+    Args:
+        to_q: q − p of each point (k, 2) [m].
+        v: The velocity of each (k, 2) [m/s].
+        u: The velocity of q now (2,) [m/s].
+        decel: The chair's braking deceleration [m/s²].
+        radius: The disc's radius [m].
+        horizon: How far ahead to look [s].
+        pieces: Chords over the horizon.
+
+    Returns:
+        The time of each (k,) [s]: 0 for a point already in the disc, +inf for one that does not
+        reach it within the horizon.
+    """
+    speed = float(np.hypot(u[0], u[1]))
+    if speed == 0.0 or not len(to_q):
+        still = entry(to_q, v, radius)
+        out: NDArray[np.float64] = np.where(still <= horizon, still, np.inf)
+        return out
+    stop = speed / decel
+    s = np.linspace(0.0, horizon, pieces + 1)
+    sigma = np.minimum(s, stop)
+    moved = (sigma - sigma * sigma / (2.0 * stop))[:, None] * u  # (pieces + 1, 2)
+    rel = -to_q[:, None, :] + v[:, None, :] * s[None, :, None] - moved[None, :, :]
+    step = horizon / pieces
+    chord = (rel[:, 1:] - rel[:, :-1]) / step
+    within = entry(-rel[:, :-1].reshape(-1, 2), chord.reshape(-1, 2), radius).reshape(
+        len(to_q), pieces
+    )
+    hit = within <= step
+    first = np.argmax(hit, axis=1)
+    k = np.arange(len(to_q))
+    met: NDArray[np.float64] = np.where(hit[k, first], s[first] + within[k, first], np.inf)
+    return met
 
 
 def squares(pts: NDArray[np.float64], cell: float) -> NDArray[np.void]:

@@ -55,9 +55,12 @@ The estimate, for each current return p (world frame, within ``reach`` of q):
    A person who walks on past the laser's edge into the blind sector beside the chair is still
    predicted where they walk, not only where they were last seen.
 8. The chair yields: :attr:`MotionTracker.contact_time` is how soon any approaching return
-   (seen or coasting) reaches the disc grown by ``contact_margin`` if the chair stays where it
-   is; a finite value, passed to :func:`~qpshare.control.builder.build_tick` as
-   ``contact_time``, stops the chair (``body_closing``).  The horizon is the chair's stopping
+   (seen or coasting) reaches the disc grown by ``contact_margin`` if the chair brakes now
+   (from q's velocity, when :meth:`~MotionTracker.update` is given it, at ``decel``; a chair
+   driving at a person meets them sooner than one that stands, and a way that misses a
+   standing chair can meet a moving one); a finite value, passed to
+   :func:`~qpshare.control.builder.build_tick` as ``contact_time``, stops the chair
+   (``body_closing``).  The horizon is the chair's stopping
    time, so a chair that brakes at once is at rest when a body on a collision course arrives:
    rows alone keep q from closing on the predicted points, but not from sliding across the
    body's way, and a chair moving across a person's way when they meet has run into them.
@@ -79,7 +82,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from qpshare.control._tracking import ScanPoints, entry, latest, squares
+from qpshare.control._tracking import ScanPoints, braking_entry, entry, latest, squares
 from qpshare.control.inputs import points as as_points
 from qpshare.control.inputs import real, vec2
 from qpshare.control.scan import Scan, beam_ranges
@@ -119,6 +122,9 @@ class MotionTracker:
             it was last seen (point 7 above) [s]; 0 keeps no tracks.
         contact_margin: The disc grown by this much is what a body's way must meet to count
             as approaching whatever its closing speed, and to stop the chair [m].
+        decel: The chair's braking deceleration [m/s²] (the default chair's a_max): when the
+            chair's velocity is given to :meth:`update`, a body's way is met against the disc
+            of a chair that brakes now, not of one that stands.
         clear_margin: A beam clears a held point only if it reaches this much beyond it [m].
         cell: Held points are thinned to one per square of this size [m] (the one held
             longest), and none is given in a square that this tick's predictions reach:
@@ -142,6 +148,7 @@ class MotionTracker:
     clear_margin: float = 0.1
     coast: float = 1.5
     contact_margin: float = 0.05
+    decel: float = 1.0
     _scans: deque[ScanPoints] = field(default_factory=deque, init=False, repr=False)
     _held: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 3)), init=False, repr=False
@@ -152,14 +159,14 @@ class MotionTracker:
     )
     """Tracks of approaching returns: rows (x, y [m] when seen, vx, vy [m/s], time seen [s])."""
     contact_time: float = field(default=math.inf, init=False)
-    """How soon an approaching return reaches the grown disc if the chair stays [s]; inf: none."""
+    """How soon an approaching return meets the grown disc of a chair braking now [s]; inf: none."""
     velocities: NDArray[np.float64] = field(
         default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
     )
     """The velocity (k, 2) [m/s] of each return of the last update (NaN: not associated)."""
 
     def __post_init__(self) -> None:
-        for name in ("horizon", "baseline", "max_speed", "reach", "cluster", "cell"):
+        for name in ("horizon", "baseline", "max_speed", "reach", "cluster", "cell", "decel"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise InputError(f"MotionTracker.{name}: expected a positive number, got {value}")
@@ -191,6 +198,7 @@ class MotionTracker:
         t: float,
         radius: float,
         scan: Scan | None = None,
+        velocity: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
         """Take this tick's returns and give back where the approaching ones will be.
 
@@ -201,6 +209,10 @@ class MotionTracker:
             radius: The chair's disc: predicted points stop this far from q [m].
             scan: The current laser scan, whose beams clear the held points they pass
                 ``clear_margin`` beyond; None clears none.
+            velocity: The velocity of q now [m/s]: a body counts as approaching, and
+                :attr:`contact_time` is taken, against a chair that brakes from it at
+                ``decel`` (a chair driving toward a person meets them sooner than one that
+                stands).  None, or a non-finite value: a chair at rest.
 
         Returns:
             Predicted world points (m, 2) of the approaching returns [m], this tick's (of the
@@ -217,6 +229,9 @@ class MotionTracker:
         assert p_q is not None
         t = real(t, "t")
         radius = real(radius, "radius")
+        u = None if velocity is None else vec2(velocity, "velocity")
+        if u is not None and not (np.all(np.isfinite(u)) and (u[0] != 0.0 or u[1] != 0.0)):
+            u = None
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
             self.clear()  # no pose or no clock: nothing to follow
@@ -239,11 +254,15 @@ class MotionTracker:
         tracks, coasting = self._coasting(p_q, t, seen_free)
         contact = math.inf
         if len(tracks):
-            fresh, _, contact = self._predict(coasting, tracks[:, 2:4], p_q, radius, turns=False)
+            fresh, _, contact = self._predict(
+                coasting, tracks[:, 2:4], p_q, radius, turns=False, u=u
+            )
         else:
             fresh = np.zeros((0, 3))
         if np.isfinite(self.velocities[:, 0]).any():
-            seen, coming, soonest = self._predict(pts, self.velocities, p_q, radius, self.turns)
+            seen, coming, soonest = self._predict(
+                pts, self.velocities, p_q, radius, self.turns, u=u
+            )
             # a track of a body still in view predicts what its own returns do, mostly
             fresh = np.concatenate([seen, self._outside(fresh, seen)])
             contact = min(contact, soonest)
@@ -417,12 +436,14 @@ class MotionTracker:
         q: NDArray[np.float64],
         radius: float,
         turns: bool,
+        u: NDArray[np.float64] | None = None,
     ) -> tuple[NDArray[np.float64], NDArray[np.int64], float]:
         """Points on the way of the moving returns that approach q, or could by turning.
 
         An approaching return's way runs along its velocity to the horizon or to the disc,
         whichever comes first; a turning one's (with ``turns``) straight to q, to the disc's
-        edge.
+        edge.  Whether a way meets the grown disc, and when, is taken against a chair that
+        brakes from q's velocity ``u`` (None: a chair at rest).
 
         Returns:
             Rows (x [m], y [m], how far ahead [s]) of the predicted points; the indices into
@@ -441,7 +462,12 @@ class MotionTracker:
         steps = np.arange(1, self.samples + 1) / self.samples
         out = []
         closing = np.sum(v * e, axis=1)
-        touch = entry(to_q, v, radius + self.contact_margin)
+        if u is None:
+            touch = entry(to_q, v, radius + self.contact_margin)
+        else:
+            touch = braking_entry(
+                to_q, v, u, self.decel, radius + self.contact_margin, self.horizon
+            )
         meets = touch <= self.horizon
         coming = (closing > self.min_speed) | ((speed > self.min_speed) & meets)
         soonest = float(touch[coming & meets].min()) if np.any(coming & meets) else math.inf

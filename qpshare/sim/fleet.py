@@ -86,7 +86,7 @@ class ChairSpec:
     def motion_tracker(self) -> MotionTracker | None:
         """The tracker this chair's simulator gets (see ``tracker``)."""
         if self.tracker == "auto":
-            return None if self.planner is None else MotionTracker()
+            return None if self.planner is None else MotionTracker(decel=self.chair.a_max)
         return self.tracker
 
 

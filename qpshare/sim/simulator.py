@@ -223,7 +223,9 @@ class Simulator:
         ahead = (
             None
             if self.tracker is None
-            else self.tracker.update(returns, q, self.time, self.chair.radius, scan=laser)
+            else self.tracker.update(
+                returns, q, self.time, self.chair.radius, scan=laser, velocity=self.velocity
+            )
         )
         if self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)

@@ -248,7 +248,7 @@ class Scenario:
             stall_time=self.stall_time,
             people=crowd,
             planner=planner,
-            tracker=None if planner is None else MotionTracker(),
+            tracker=None if planner is None else MotionTracker(decel=self.chair.a_max),
         )
 
 
