@@ -90,6 +90,9 @@ from qpshare.errors import InputError
 
 __all__ = ["MotionTracker"]
 
+_AT_REST = np.zeros(2)
+_AT_REST.setflags(write=False)
+
 
 @dataclass
 class MotionTracker:
@@ -229,9 +232,10 @@ class MotionTracker:
         assert p_q is not None
         t = real(t, "t")
         radius = real(radius, "radius")
-        u = None if velocity is None else vec2(velocity, "velocity")
-        if u is not None and not (np.all(np.isfinite(u)) and (u[0] != 0.0 or u[1] != 0.0)):
-            u = None
+        u = _AT_REST if velocity is None else vec2(velocity, "velocity")
+        assert u is not None
+        if not np.all(np.isfinite(u)):
+            u = _AT_REST
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
             self.clear()  # no pose or no clock: nothing to follow
@@ -436,14 +440,14 @@ class MotionTracker:
         q: NDArray[np.float64],
         radius: float,
         turns: bool,
-        u: NDArray[np.float64] | None = None,
+        u: NDArray[np.float64] = _AT_REST,
     ) -> tuple[NDArray[np.float64], NDArray[np.int64], float]:
         """Points on the way of the moving returns that approach q, or could by turning.
 
         An approaching return's way runs along its velocity to the horizon or to the disc,
         whichever comes first; a turning one's (with ``turns``) straight to q, to the disc's
         edge.  Whether a way meets the grown disc, and when, is taken against a chair that
-        brakes from q's velocity ``u`` (None: a chair at rest).
+        brakes from q's velocity ``u`` (zero: a chair at rest).
 
         Returns:
             Rows (x [m], y [m], how far ahead [s]) of the predicted points; the indices into
@@ -462,12 +466,7 @@ class MotionTracker:
         steps = np.arange(1, self.samples + 1) / self.samples
         out = []
         closing = np.sum(v * e, axis=1)
-        if u is None:
-            touch = entry(to_q, v, radius + self.contact_margin)
-        else:
-            touch = braking_entry(
-                to_q, v, u, self.decel, radius + self.contact_margin, self.horizon
-            )
+        touch = braking_entry(to_q, v, u, self.decel, radius + self.contact_margin, self.horizon)
         meets = touch <= self.horizon
         coming = (closing > self.min_speed) | ((speed > self.min_speed) & meets)
         soonest = float(touch[coming & meets].min()) if np.any(coming & meets) else math.inf

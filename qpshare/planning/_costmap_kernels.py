@@ -308,40 +308,37 @@ def nearest_squares(
     k = int(math.ceil(reach)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
-    # the layer's occupied cells of the window and a margin of ``presume`` cells round it
-    lo_r, hi_r = max(r0 - k - presume, 0), min(r0 + k + presume + 1, rows)
-    lo_c, hi_c = max(c0 - k - presume, 0), min(c0 + k + presume + 1, cols)
+    # the window's cells: held occupied by the layer, and within ``presume`` of one that is
+    # (read in a margin of ``presume`` cells round the window)
+    lo_r, hi_r = max(r0 - k, 0), min(r0 + k + 1, rows)
+    lo_c, hi_c = max(c0 - k, 0), min(c0 + k + 1, cols)
     held = np.zeros((max(hi_r - lo_r, 0), max(hi_c - lo_c, 0)), dtype=np.bool_)
-    any_held = False
-    for r in range(lo_r, hi_r):
-        for c in range(lo_c, hi_c):
+    grown = np.zeros_like(held)
+    for r in range(max(lo_r - presume, 0), min(hi_r + presume, rows)):
+        for c in range(max(lo_c - presume, 0), min(hi_c + presume, cols)):
             i = r * cols + c
-            if evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold:
+            if evidence[i] < threshold or _decayed(evidence, stamp, i, t, rate) < threshold:
+                continue
+            if lo_r <= r < hi_r and lo_c <= c < hi_c:
                 held[r - lo_r, c - lo_c] = True
-                any_held = True
+            grown[
+                max(r - presume - lo_r, 0) : max(r + presume + 1 - lo_r, 0),
+                max(c - presume - lo_c, 0) : max(c + presume + 1 - lo_c, 0),
+            ] = True
     out = np.empty(((2 * k + 1) * (2 * k + 1), 2))
     m = 0
-    for r in range(max(r0 - k, 0), min(r0 + k + 1, rows)):
-        for c in range(max(c0 - k, 0), min(c0 + k + 1, cols)):
+    for r in range(lo_r, hi_r):
+        for c in range(lo_c, hi_c):
             rim = static[r, c] and (
                 (r > 0 and not static[r - 1, c])
                 or (r + 1 < rows and not static[r + 1, c])
                 or (c > 0 and not static[r, c - 1])
                 or (c + 1 < cols and not static[r, c + 1])
             )
-            if not rim and not held[r - lo_r, c - lo_c]:
-                if not any_held or static[r, c] or evidence[r * cols + c] < 0.0:
-                    continue
-                near = False
-                for rr in range(max(r - presume, lo_r), min(r + presume + 1, hi_r)):
-                    for cc in range(max(c - presume, lo_c), min(c + presume + 1, hi_c)):
-                        if held[rr - lo_r, cc - lo_c]:
-                            near = True
-                            break
-                    if near:
-                        break
-                if not near:
-                    continue
+            if not (rim or held[r - lo_r, c - lo_c]) and not (
+                grown[r - lo_r, c - lo_c] and not static[r, c] and evidence[r * cols + c] >= 0.0
+            ):
+                continue
             px = min(max(x, float(c)), c + 1.0)
             py = min(max(y, float(r)), r + 1.0)
             if math.hypot(px - x, py - y) <= reach:
