@@ -183,6 +183,18 @@ def test_the_band_holds_in_closed_loop_where_it_is_feasible(map_name: str, seed:
     assert metrics["reached"] and metrics["collisions"] == 0
 
 
+def test_a_follower_behind_the_carer_plans_through_her_not_around_through_unseen_space() -> None:
+    """Willow without the band, seed 0: 3-5 s in, the carer walking ahead and the cells she has
+    just left close the corridor to the planner; planned through unseen space instead, the chair
+    took a 6 m detour and timed out at 90 s. She is seen moving, so the way runs through her."""
+    if not map_yamls():
+        pytest.skip("the shared maps are not beside the checkout")
+    metrics = follow_companion("willow", band=False).run(0).episodes["chair"].metrics
+    assert metrics["reason"] == "goal", metrics
+    assert metrics["collisions"] == 0
+    assert metrics["time"] < 60.0
+
+
 def test_without_the_band_the_chair_leaves_it() -> None:
     """The same run with the band switched off: the user, slower than the carer, falls behind."""
     static = [c for c in COMPANION_MAPS["paper_room"].obstacles if isinstance(c.motion, Static)]

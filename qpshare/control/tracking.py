@@ -167,6 +167,10 @@ class MotionTracker:
         default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
     )
     """The velocity (k, 2) [m/s] of each return of the last update (NaN: not associated)."""
+    points: NDArray[np.float64] = field(
+        default_factory=lambda: np.zeros((0, 2)), init=False, repr=False
+    )
+    """The returns (k, 2) of the last update that :attr:`velocities` belong to [m]."""
 
     def __post_init__(self) -> None:
         for name in ("horizon", "baseline", "max_speed", "reach", "cluster", "cell", "decel"):
@@ -192,6 +196,7 @@ class MotionTracker:
         self._held = np.zeros((0, 3))
         self._tracks = np.zeros((0, 5))
         self.velocities = np.zeros((0, 2))
+        self.points = np.zeros((0, 2))
         self.contact_time = math.inf
 
     def update(
@@ -244,6 +249,7 @@ class MotionTracker:
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self.clear()
         current = ScanPoints.of(t, pts, self.cluster)
+        self.points = pts
         self._scans.append(current)
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()

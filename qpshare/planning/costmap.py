@@ -117,6 +117,7 @@ class Costmap:
         self._stamp = np.zeros(grid.shape[0] * grid.shape[1])
         self._time = 0.0
         self._returns = np.zeros((0, 2))
+        self._moved = np.full(grid.shape[0] * grid.shape[1], -math.inf)
         self._became: list[NDArray[np.int64]] = []
         self._left: list[NDArray[np.int64]] = []
 
@@ -158,6 +159,7 @@ class Costmap:
         self._stamp[:] = 0.0
         self._time = 0.0
         self._returns = np.zeros((0, 2))
+        self._moved[:] = -math.inf
         self._became.clear()
         self._left.clear()
 
@@ -229,6 +231,38 @@ class Costmap:
         positive = e > 0.0
         e[positive] *= np.exp(-self._rate * (self._time - self._stamp[positive]))
         return e.reshape(self._grid.shape)
+
+    def mark_moving(self, points: ArrayLike, time: float) -> None:
+        """Note that returns in these cells came from bodies seen moving (people) at ``time``.
+
+        The layer's evidence is unchanged: :meth:`moving` tells the planner which of its
+        occupied cells a moving body marked, so that a person walking ahead is not taken for a
+        wall that closes the way (:class:`~qpshare.planning.replan.Replanner`).
+
+        Args:
+            points: World points (k, 2) of returns whose bodies moved [m]; points off the map
+                are ignored.
+            time: Time they were seen [s].
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if not len(pts):
+            return
+        rows, cols = self._grid.shape
+        rc = self._grid.world_to_cell(pts)
+        inside = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
+        self._moved[rc[inside, 0] * cols + rc[inside, 1]] = float(time)
+
+    def moving(self, since: float) -> NDArray[np.bool_]:
+        """Cells the layer holds occupied now that a moving body marked at or after ``since``.
+
+        Args:
+            since: Earliest time of a mark that counts [s].
+
+        Returns:
+            Booleans (rows, cols).
+        """
+        return self.occupied() & (self._moved >= since).reshape(self._grid.shape)
 
     def take_changes(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Flat indices of the cells that became occupied and that were cleared since last asked.

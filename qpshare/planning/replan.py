@@ -11,11 +11,15 @@ beams have shown free as free (:class:`~qpshare.planning.costmap.Costmap`), when
 * the chair has made no progress on φ (less than ``progress``) for ``stall_time``; or
 * there was no path and ``retry`` has passed (things may have moved away),
 
-at most once per ``min_interval``.  When no known way reaches the goal, φ is planned with the
-unknown cells no beam has seen yet taken as free, so that the chair goes to look (its obstacle
-rows keep those cells as obstacles until they are seen).  When the goal cannot be reached from
-the chair even so, :attr:`Replanner.no_path` is set and :meth:`Replanner.evaluate` gives no
-gradient, so the chair stops pulling toward the goal and the user can still drive.
+at most once per ``min_interval``.  When no known way reaches the goal but one would without the
+layer cells that bodies seen moving marked in the last ``moving_hold`` (people, told by
+:meth:`Replanner.note_moving`), φ is planned through those bodies: they walk on, and the obstacle
+rows and the tracker keep the chair behind them.  When no known way reaches the goal even so, φ
+is planned with the unknown cells no beam has seen yet taken as free, so that the chair goes to
+look (its obstacle rows keep those cells as obstacles until they are seen).  When the goal cannot
+be reached from the chair even so, :attr:`Replanner.no_path` is set and
+:meth:`Replanner.evaluate` gives no gradient, so the chair stops pulling toward the goal and the
+user can still drive.
 """
 
 from __future__ import annotations
@@ -57,6 +61,9 @@ class Replanner:
         progress: Decrease of φ that counts as progress [m].
         min_interval: Least time between two replans [s].
         retry: Time between attempts while there is no path [s].
+        moving_hold: A layer cell that a body seen moving marked (:meth:`note_moving`) counts as
+            that body's for this long [s]: when only such cells close the known way, φ is
+            planned through them.
         clearance_weight: As for :class:`~qpshare.planning.navigation.NavigationFunction`.
         clearance_distance: As for :class:`~qpshare.planning.navigation.NavigationFunction`.
 
@@ -79,6 +86,7 @@ class Replanner:
         progress: float = 0.1,
         min_interval: float = 1.0,
         retry: float = 3.0,
+        moving_hold: float = 3.0,
         clearance_weight: float = 0.0,
         clearance_distance: float = 1.0,
     ) -> None:
@@ -98,6 +106,9 @@ class Replanner:
         self.progress = float(progress)
         self.min_interval = float(min_interval)
         self.retry = float(retry)
+        if not (math.isfinite(moving_hold) and moving_hold >= 0.0):
+            raise ValueError(f"moving_hold: expected a finite time >= 0 [s], got {moving_hold!r}")
+        self.moving_hold = float(moving_hold)
         grow = self._kw["robot_radius"] + self._kw["margin"]
         self._grow_cells = int(math.ceil(grow / grid.resolution))
         self.reset()
@@ -212,6 +223,8 @@ class Replanner:
             nav = None
         if nav is not None and not self._reaches(nav, p):
             nav = None
+        if nav is None:
+            nav = self._past_moving(base, layer, p, time)
         if nav is None and self.costmap.unseen.any():
             nav = self._through_unseen(base, layer, p)
         self._nav = nav
@@ -219,6 +232,38 @@ class Replanner:
         if nav is not None:
             self._best = (self._evaluate_at(nav, float(p[0]), float(p[1]))[0], time)
         self.replan_times.append(_time.perf_counter() - t0)
+
+    def _past_moving(
+        self,
+        base: NavigationFunction,
+        layer: NDArray[np.bool_],
+        q: NDArray[np.float64],
+        time: float,
+    ) -> NavigationFunction | None:
+        """φ with the layer cells of bodies seen moving left out, when nothing known reaches.
+
+        A person walking ahead in a corridor, and the cells they have just left, close it to
+        the planner while they are there; they walk on, and the rows and the tracker keep the
+        chair behind them, so the way through them is the way to take (not a detour through
+        unseen space, nor a stop).
+        """
+        moved = self.costmap.moving(time - self.moving_hold)
+        if not moved.any():
+            return None
+        try:
+            nav = base.with_occupied(self.costmap.static | (layer & ~moved))
+        except GoalError:
+            return None
+        return nav if self._reaches(nav, q) else None
+
+    def note_moving(self, points: ArrayLike, time: float) -> None:
+        """Tell the layer which returns came from bodies seen moving (:meth:`Costmap.mark_moving`).
+
+        Args:
+            points: World points (k, 2) of the returns of moving bodies [m].
+            time: Time they were seen [s].
+        """
+        self.costmap.mark_moving(points, time)
 
     def _through_unseen(
         self, base: NavigationFunction, layer: NDArray[np.bool_], q: NDArray[np.float64]

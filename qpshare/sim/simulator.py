@@ -227,6 +227,11 @@ class Simulator:
                 returns, q, self.time, self.chair.radius, scan=laser, velocity=self.velocity
             )
         )
+        if self.planner is not None and self.tracker is not None:  # people are not walls
+            speed = np.hypot(*self.tracker.velocities.T)
+            self.planner.note_moving(
+                self.tracker.points[speed >= self.tracker.min_speed], self.time
+            )
         if self.memory is not None:
             returns = self.memory.update(returns, q, self.time, laser)
         if self.planner is not None:
