@@ -4,7 +4,10 @@ The paper's room with six unmodelled circles, the default ``qp`` coordinator (qp
 mapping layer, replanning and the tracker of moving returns) and a user who pushes the stick in a
 new random direction every 0.3–2 s, for ``--ticks`` ticks of one episode without a restart: no
 goal is ever counted as reached and a collision does not end it.  Every ``--every`` ticks the
-script samples the resident set size of the process (``VmRSS`` of ``/proc/self/status``) and
+script samples the resident set size of the process (``VmRSS`` of ``/proc/self/status``), then
+the RSS after glibc's ``malloc_trim(0)`` has given the allocator's free pages back (what the
+process still holds: a leak shows there, fragmentation does not) and Python's allocated blocks,
+and
 empties the simulator's episode log, which by design keeps every tick (a record, not part of the
 layer: kept, 10⁶ ticks of it would be about a gigabyte).  Each tick's wall time is kept in a
 float32 array allocated and written in full up front (so that it is in the first sample).
@@ -15,8 +18,11 @@ Results go to ``experiments/results/safety_soak.{json,md}``.
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import json
 import math
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -35,6 +41,37 @@ from qpshare.sim.scenarios import load_scenario
 from qpshare.sim.simulator import Simulator
 from qpshare.sim.users import Wandering
 from qpshare.sim.world import Circle
+
+
+def _libc_trim() -> Callable[[], None] | None:
+    """The C library's ``malloc_trim(0)`` (glibc), giving free pages back; None elsewhere."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        trim = libc.malloc_trim
+    except (OSError, AttributeError):
+        return None
+    trim.argtypes = [ctypes.c_size_t]
+
+    def give_back() -> None:
+        trim(0)
+
+    return give_back
+
+
+_TRIM = _libc_trim()
+
+
+def held_mb() -> float:
+    """RSS after the allocator gave its free pages back [MB] (NaN without glibc).
+
+    Freed memory that the allocator keeps for reuse counts in the RSS; what it still holds
+    after ``malloc_trim`` is what the process uses, so a leak shows here and fragmentation
+    does not.
+    """
+    if _TRIM is None:
+        return math.nan
+    _TRIM()
+    return rss_mb()
 
 
 def rss_mb() -> float:
@@ -87,6 +124,7 @@ def soak(
     # 4 MB per 10⁶ ticks of growth that would be the soak's own record, not the layer's
     times = np.full(ticks, np.nan, dtype=np.float32)
     samples: list[tuple[int, float]] = [(0, rss_mb())]
+    held: list[tuple[int, float, int]] = [(0, held_mb(), sys.getallocatedblocks())]
     collisions = 0
     t_start = time.perf_counter()
     done = 0
@@ -99,16 +137,18 @@ def soak(
             collisions = sim.episode().metrics["collisions"]
             sim._rows.clear()  # the episode's record, not the layer's state (see above)
             samples.append((done, rss_mb()))
+            held.append((done, held_mb(), sys.getallocatedblocks()))
             if checkpoint is not None and len(samples) % 5 == 0:
-                checkpoint(_results(times[:done], samples, sim.time, t_start, collisions))
+                checkpoint(_results(times[:done], samples, held, sim.time, t_start, collisions))
             if time.perf_counter() - t_start > budget:
                 break
-    return _results(times[:done], samples, sim.time, t_start, collisions)
+    return _results(times[:done], samples, held, sim.time, t_start, collisions)
 
 
 def _results(
     times: NDArray[np.float32],
     samples: list[tuple[int, float]],
+    held: list[tuple[int, float, int]],
     sim_time: float,
     t_start: float,
     collisions: int,
@@ -133,6 +173,8 @@ def _results(
         "rss_end_mb": float(rss[-1]),
         "rss_max_mb": float(rss.max()),
         "rss_slope_second_half_mb_per_million_ticks": slope,
+        "held_mb": [[int(n), float(h)] for n, h, _ in held],
+        "python_blocks": [[int(n), int(b)] for n, _, b in held],
         "tick_ms_p50": float(np.percentile(ms, 50)),
         "tick_ms_p99": float(np.percentile(ms, 99)),
         "tick_ms_max": float(ms.max()),
@@ -155,6 +197,9 @@ def markdown(res: dict[str, Any]) -> str:
         f"{res['rss_end_mb']:.1f} MB at the end, {res['rss_max_mb']:.1f} MB at most; "
         f"slope over the second half "
         f"{res['rss_slope_second_half_mb_per_million_ticks']:+.2f} MB per 10⁶ ticks.",
+        f"- Held after `malloc_trim(0)` (a leak shows here, the allocator's free pages do "
+        f"not): {_span(res['held_mb'], '.1f')} MB; Python's allocated blocks "
+        f"(`sys.getallocatedblocks`): {_span(res['python_blocks'], ',')}.",
         f"- Tick (sense, decide, move, check): p50 {res['tick_ms_p50']:.2f} ms, "
         f"p99 {res['tick_ms_p99']:.2f} ms, max {res['tick_ms_max']:.1f} ms.",
         f"- Collisions in the whole episode: {res['collisions']}.",
@@ -166,16 +211,35 @@ def markdown(res: dict[str, Any]) -> str:
         zip(res["tick_ms_p50_by_tenth"], res["tick_ms_p99_by_tenth"], strict=True)
     ):
         lines.append(f"| {i + 1} | {a:.2f} | {b:.2f} |")
-    lines += ["", "RSS samples (tick, MB):", ""]
     step = max(1, len(res["rss_mb"]) // 20)
-    lines.append(", ".join(f"{n}: {r:.1f}" for n, r in res["rss_mb"][::step]))
+    lines += ["", "Samples (tick: RSS MB, held MB, Python blocks), every tenth or so:", ""]
+    lines.append(
+        ", ".join(
+            f"{n}: {r:.1f}, {h:.1f}, {b:,}"
+            for (n, r), (_, h), (_, b) in list(
+                zip(res["rss_mb"], res["held_mb"], res["python_blocks"], strict=True)
+            )[::step]
+        )
+    )
     return "\n".join(lines) + "\n"
+
+
+def _span(pairs: list[list[Any]], fmt: str) -> str:
+    """'first sample after the start -> last, at most M' of (tick, value) pairs."""
+    values = [v for _, v in pairs[1:]] or [pairs[0][1]]
+    return (
+        f"{format(values[0], fmt)} at the first sample, {format(values[-1], fmt)} at the end, "
+        f"{format(max(values), fmt)} at most"
+    )
 
 
 def _figure(res: dict[str, Any], path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 3.2), dpi=120)
     n, r = zip(*res["rss_mb"], strict=True)
-    ax.plot(np.asarray(n) / 1e6, r, color="tab:blue")
+    ax.plot(np.asarray(n) / 1e6, r, color="tab:blue", label="RSS")
+    hn, h = zip(*res["held_mb"], strict=True)
+    ax.plot(np.asarray(hn) / 1e6, h, color="tab:orange", label="held after malloc_trim")
+    ax.legend(loc="lower right")
     ax.set_xlabel("ticks [10⁶]")
     ax.set_ylabel("RSS [MB]")
     ax.set_ylim(0, max(r) * 1.2)
