@@ -215,11 +215,12 @@ class Simulator:
         pose = self.state.pose
         laser = self.laser.scan(self.world, pose, self.time, self._rng_sensors)
         ir = self.ir.scan(self.world, pose, self.time, self._rng_sensors)
-        returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
         q = self.q
         if self.planner is not None:  # the memory keeps only what the static map does not explain
             self.planner.update((laser, ir), q, self.time)
             returns = self.planner.costmap.returns
+        else:
+            returns = np.vstack([laser.obstacle_points(), ir.obstacle_points()])
         ahead = (
             None
             if self.tracker is None
