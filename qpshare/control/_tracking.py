@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 __all__ = ["ScanPoints", "braking_entry", "entry", "latest", "squares"]
+
+_NO_POINTS = cKDTree(np.zeros((0, 2)))
+"""The tree of a scan without returns (never queried), built once instead of each such tick."""
 
 
 @dataclass(frozen=True)
@@ -27,7 +32,7 @@ class ScanPoints:
         The tangent runs through the return's two nearest neighbours within ``cluster`` [m];
         it is zero for a return with fewer (that return keeps its whole displacement).
         """
-        tree = cKDTree(pts)
+        tree = cKDTree(pts) if len(pts) else _NO_POINTS
         tangents = np.zeros_like(pts)
         if len(pts) >= 3:
             nd, nj = tree.query(pts, k=3, distance_upper_bound=cluster)
@@ -39,6 +44,58 @@ class ScanPoints:
             surface &= length > 0.0
             tangents[surface] = tangent[surface] / length[surface, None]
         return cls(t, pts, tree, tangents)
+
+
+@njit(cache=True)
+def _enter(rx: float, ry: float, vx: float, vy: float, radius: float) -> float:
+    """The smaller root s of |r + v·s| = radius for r = p − q (see :func:`entry`) [s]."""
+    a = vx * vx + vy * vy
+    b = 2.0 * (rx * vx + ry * vy)
+    c = (rx * rx + ry * ry) - radius * radius
+    if c <= 0.0:
+        return 0.0
+    disc = b * b - 4.0 * a * c
+    if disc >= 0.0 and b < 0.0 and a > 0.0:
+        return (-b - math.sqrt(max(disc, 0.0))) / (2.0 * max(a, 1e-300))
+    return math.inf
+
+
+@njit(cache=True)
+def _entries(
+    to_q: NDArray[np.float64], v: NDArray[np.float64], radius: float
+) -> NDArray[np.float64]:
+    out = np.empty(to_q.shape[0])
+    for i in range(to_q.shape[0]):
+        out[i] = _enter(-to_q[i, 0], -to_q[i, 1], v[i, 0], v[i, 1], radius)
+    return out
+
+
+@njit(cache=True)
+def _braking_entries(
+    to_q: NDArray[np.float64],
+    v: NDArray[np.float64],
+    s: NDArray[np.float64],
+    moved: NDArray[np.float64],
+    step: float,
+    radius: float,
+) -> NDArray[np.float64]:
+    """The first chord of each relative way that enters the disc, and when [s]."""
+    out = np.full(to_q.shape[0], np.inf)
+    for i in range(to_q.shape[0]):
+        px = -to_q[i, 0]
+        py = -to_q[i, 1]
+        x0 = px + v[i, 0] * s[0] - moved[0, 0]
+        y0 = py + v[i, 1] * s[0] - moved[0, 1]
+        for j in range(s.shape[0] - 1):
+            x1 = px + v[i, 0] * s[j + 1] - moved[j + 1, 0]
+            y1 = py + v[i, 1] * s[j + 1] - moved[j + 1, 1]
+            within = _enter(x0, y0, (x1 - x0) / step, (y1 - y0) / step, radius)
+            if within <= step:
+                out[i] = s[j] + within
+                break
+            x0 = x1
+            y0 = y1
+    return out
 
 
 def entry(to_q: NDArray[np.float64], v: NDArray[np.float64], radius: float) -> NDArray[np.float64]:
@@ -53,14 +110,7 @@ def entry(to_q: NDArray[np.float64], v: NDArray[np.float64], radius: float) -> N
         v: The velocity of each (k, 2) [m/s].
         radius: The disc's radius [m].
     """
-    rel = -to_q
-    a = np.sum(v * v, axis=1)
-    b = 2.0 * np.sum(rel * v, axis=1)
-    c = np.sum(rel * rel, axis=1) - radius * radius
-    disc = b * b - 4.0 * a * c
-    meets = (disc >= 0.0) & (b < 0.0) & (a > 0.0)
-    root = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * np.maximum(a, 1e-300))
-    out: NDArray[np.float64] = np.where(c <= 0.0, 0.0, np.where(meets, root, np.inf))
+    out: NDArray[np.float64] = _entries(to_q, v, float(radius))
     return out
 
 
@@ -103,16 +153,9 @@ def braking_entry(
     s = np.linspace(0.0, horizon, pieces + 1)
     sigma = np.minimum(s, stop)
     moved = (sigma - sigma * sigma / (2.0 * stop))[:, None] * u  # (pieces + 1, 2)
-    rel = -to_q[:, None, :] + v[:, None, :] * s[None, :, None] - moved[None, :, :]
-    step = horizon / pieces
-    chord = (rel[:, 1:] - rel[:, :-1]) / step
-    within = entry(-rel[:, :-1].reshape(-1, 2), chord.reshape(-1, 2), radius).reshape(
-        len(to_q), pieces
+    met: NDArray[np.float64] = _braking_entries(
+        to_q, v, s, moved, horizon / pieces, float(radius)
     )
-    hit = within <= step
-    first = np.argmax(hit, axis=1)
-    k = np.arange(len(to_q))
-    met: NDArray[np.float64] = np.where(hit[k, first], s[first] + within[k, first], np.inf)
     return met
 
 

@@ -234,10 +234,10 @@ class MotionTracker:
         radius = real(radius, "radius")
         u = _AT_REST if velocity is None else vec2(velocity, "velocity")
         assert u is not None
-        if not np.all(np.isfinite(u)):
+        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             u = _AT_REST
         pts = pts[np.all(np.isfinite(pts), axis=1)]
-        if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
+        if not (math.isfinite(p_q[0]) and math.isfinite(p_q[1]) and math.isfinite(t)):
             self.clear()  # no pose or no clock: nothing to follow
             return np.zeros((0, 2))
         pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
