@@ -74,8 +74,7 @@ def integrate_scans(
     sensors: NDArray[np.float64],
     starts: NDArray[np.int64],
     ranges: NDArray[np.float64],
-    cos_a: NDArray[np.float64],
-    sin_a: NDArray[np.float64],
+    angles: NDArray[np.float64],
     frame: NDArray[np.float64],
     t: float,
     rate: float,
@@ -110,11 +109,11 @@ def integrate_scans(
         evidence: Log-odds of the layer, flat (rows * cols,), :data:`STATIC` at static cells,
             updated in place.
         stamp: Time of each cell's last update, flat [s], updated in place.
-        sensors: Each scan's sensor x [m], y [m], range_min [m] and range_max [m] (m, 4).
+        sensors: Each scan's sensor x [m], y [m], range_min [m], range_max [m] and heading [rad]
+            (m, 5).
         starts: First beam of each scan and the number of beams (m + 1,).
         ranges: Range of each beam (n,) [m]; ``nan`` ones are skipped.
-        cos_a: Cosine of each beam's world angle (n,).
-        sin_a: Sine of each beam's world angle (n,).
+        angles: Each beam's angle in its sensor's frame (n,) [rad].
         frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
         t: Time now [s].
         rate: Decay rate of positive evidence [1/s].
@@ -152,6 +151,7 @@ def integrate_scans(
     for s in range(m):
         sx = sensors[s, 0]
         sy = sensors[s, 1]
+        heading = sensors[s, 4]
         ox = (rc * (sx - gx0) + rs * (sy - gy0)) / res
         oy = ((-rs) * (sx - gx0) + rc * (sy - gy0)) / res
         cap = 64
@@ -168,8 +168,9 @@ def integrate_scans(
             hit_b = length != np.inf
             if not math.isfinite(length):
                 length = sensors[s, 2] if length < 0 else sensors[s, 3]
-            wx = sx + length * cos_a[b]
-            wy = sy + length * sin_a[b]
+            a = angles[b] + heading
+            wx = sx + length * math.cos(a)
+            wy = sy + length * math.sin(a)
             ex = (rc * (wx - gx0) + rs * (wy - gy0)) / res
             ey = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
             end_c = int(math.floor(ex))

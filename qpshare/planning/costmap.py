@@ -178,15 +178,12 @@ class Costmap:
             raise ValueError(f"time: expected >= {self._time} s, got {time!r}")
         self._time = float(time)
         m = len(scans)
-        sensors = np.empty((m, 4))
-        starts = [0]
-        angles: list[NDArray[np.float64]] = []
+        sensors = np.empty((m, 5))
+        starts = np.zeros(m + 1, dtype=np.int64)
         for s, scan in enumerate(scans):
             x, y, heading = scan.origin
-            angles.append(scan.angles + heading)
-            sensors[s] = (x, y, scan.range_min, scan.range_max)
-            starts.append(starts[-1] + len(scan.ranges))
-        a = np.concatenate(angles) if m else np.zeros(0)
+            sensors[s] = (x, y, scan.range_min, scan.range_max, heading)
+            starts[s + 1] = starts[s] + len(scan.ranges)
         l_hit, l_miss, l_min, l_max = self._params
         became, left, self._returns, _ = _k.integrate_scans(
             self._static,
@@ -195,10 +192,9 @@ class Costmap:
             self._evidence,
             self._stamp,
             sensors,
-            np.array(starts, dtype=np.int64),
+            starts,
             np.concatenate([scan.ranges for scan in scans]) if m else np.zeros(0),
-            np.cos(a),
-            np.sin(a),
+            np.concatenate([scan.angles for scan in scans]) if m else np.zeros(0),
             self._frame,
             self._time,
             self._rate,
