@@ -10,7 +10,7 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["ScanPoints", "braking_entry", "entry", "latest", "squares"]
+__all__ = ["ScanPoints", "braking_entry", "entry", "hop_back", "latest", "median_of", "squares"]
 
 _NO_POINTS = cKDTree(np.zeros((0, 2)))
 """The tree of a scan without returns (never queried), built once instead of each such tick."""
@@ -153,9 +153,7 @@ def braking_entry(
     s = np.linspace(0.0, horizon, pieces + 1)
     sigma = np.minimum(s, stop)
     moved = (sigma - sigma * sigma / (2.0 * stop))[:, None] * u  # (pieces + 1, 2)
-    met: NDArray[np.float64] = _braking_entries(
-        to_q, v, s, moved, horizon / pieces, float(radius)
-    )
+    met: NDArray[np.float64] = _braking_entries(to_q, v, s, moved, horizon / pieces, float(radius))
     return met
 
 
@@ -186,3 +184,107 @@ def latest(
     first[1:] = square[1:] != square[:-1]
     kept: NDArray[np.float64] = rows[order[first]]
     return kept
+
+
+@njit(cache=True)
+def hop_back(
+    dist: NDArray[np.float64],
+    j: NDArray[np.int64],
+    alive: NDArray[np.bool_],
+    at: NDArray[np.float64],
+    at_tangent: NDArray[np.float64],
+    moved: NDArray[np.float64],
+    since: NDArray[np.float64],
+    points: NDArray[np.float64],
+    tangents: NDArray[np.float64],
+    time: float,
+) -> None:
+    """One hop of the chains to an older scan, in place (its nearest returns already found).
+
+    A chain stays alive while its return has a nearest return ``j`` in the older scan (a finite
+    ``dist``); it then moves there and adds the hop's part across the older surface (the
+    tangent at the older return, else the newer one's) to ``moved``, and ``since`` becomes the
+    older scan's time.
+
+    Args:
+        dist: Distance to the nearest older return (k,) [m]; inf: none within the gate.
+        j: Index of that return in ``points`` (k,).
+        alive: Whether each chain goes on (k,), updated.
+        at: Where each chain is (k, 2) [m], updated.
+        at_tangent: The surface's unit tangent there (k, 2), updated.
+        moved: Displacement across the surfaces so far (k, 2) [m], updated.
+        since: Time of the oldest scan each chain reached (k,) [s], updated.
+        points: The older scan's returns (m, 2) [m], m > 0.
+        tangents: Their unit tangents (m, 2), zero where a return has no surface.
+        time: The older scan's time [s].
+    """
+    for i in range(dist.shape[0]):
+        ok = alive[i] and math.isfinite(dist[i])
+        alive[i] = ok
+        jj = j[i] if ok else 0
+        hx = at[i, 0] - points[jj, 0]
+        hy = at[i, 1] - points[jj, 1]
+        ux = tangents[jj, 0]
+        uy = tangents[jj, 1]
+        if not (ux != 0.0 or uy != 0.0):
+            ux = at_tangent[i, 0]
+            uy = at_tangent[i, 1]
+        along = (0.0 + hx * ux) + hy * uy  # as numpy's sum over a row: from +0
+        hx = hx - along * ux
+        hy = hy - along * uy
+        if ok:
+            moved[i, 0] += hx
+            moved[i, 1] += hy
+            at[i, 0] = points[jj, 0]
+            at[i, 1] = points[jj, 1]
+            at_tangent[i, 0] = tangents[jj, 0]
+            at_tangent[i, 1] = tangents[jj, 1]
+            since[i] = time
+        else:
+            moved[i, 0] += 0.0
+            moved[i, 1] += 0.0
+
+
+@njit(cache=True)
+def median_of(
+    near_d: NDArray[np.float64], near_j: NDArray[np.int64], raw: NDArray[np.float64], support: int
+) -> NDArray[np.float64]:
+    """The component-wise median of the known velocities among each return's neighbours.
+
+    Args:
+        near_d: Distance to each of a return's neighbours (k, n) [m]; inf: no neighbour.
+        near_j: Their indices into ``raw`` (k, n).
+        raw: Velocity of every return (m, 2) [m/s]; NaN rows have none.
+        support: At least this many neighbours must have a velocity, else NaN.
+
+    Returns:
+        Velocities (k, 2) [m/s]: of the c known ones sorted, the mean of the ((c − 1) // 2)-th
+        and the (c // 2)-th.
+    """
+    k, n = near_d.shape
+    out = np.full((k, 2), np.nan)
+    xs = np.empty(n)
+    ys = np.empty(n)
+    for i in range(k):
+        c = 0
+        for a in range(n):
+            if math.isfinite(near_d[i, a]) and math.isfinite(raw[near_j[i, a], 0]):
+                x = raw[near_j[i, a], 0]
+                y = raw[near_j[i, a], 1]
+                b = c
+                while b > 0 and xs[b - 1] > x:  # insertion: at most n values
+                    xs[b] = xs[b - 1]
+                    b -= 1
+                xs[b] = x
+                b = c
+                while b > 0 and ys[b - 1] > y:
+                    ys[b] = ys[b - 1]
+                    b -= 1
+                ys[b] = y
+                c += 1
+        if c >= support:
+            lo = (c - 1) // 2
+            hi = c // 2
+            out[i, 0] = 0.5 * (xs[lo] + xs[hi])
+            out[i, 1] = 0.5 * (ys[lo] + ys[hi])
+    return out

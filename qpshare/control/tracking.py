@@ -82,7 +82,15 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from qpshare.control._tracking import ScanPoints, braking_entry, entry, latest, squares
+from qpshare.control._tracking import (
+    ScanPoints,
+    braking_entry,
+    entry,
+    hop_back,
+    latest,
+    median_of,
+    squares,
+)
 from qpshare.control.inputs import points as as_points
 from qpshare.control.inputs import real, vec2
 from qpshare.control.scan import Scan, beam_ranges
@@ -377,7 +385,7 @@ class MotionTracker:
         that has just come out from behind a door has one after three ticks).
         """
         at = pts.copy()
-        at_tangent = self._scans[-1].tangents
+        at_tangent = self._scans[-1].tangents.copy()
         moved = np.zeros_like(pts)
         alive = np.ones(len(pts), dtype=bool)
         since = np.full(len(pts), self._scans[-1].time)
@@ -387,19 +395,9 @@ class MotionTracker:
                 break
             gate = self.max_speed * (later - scan.time) + self.noise
             dist, j = scan.tree.query(at, k=1, distance_upper_bound=gate)
-            alive &= np.isfinite(dist)
-            j = np.where(alive, j, 0)
-            o = scan.points[j]
-            hop = at - o
-            # the older surface's tangent, else the newer one's: a wall sampled sparsely at a
-            # grazing angle has its samples slide along it, which is not motion
-            unit = scan.tangents[j]
-            unit = np.where(np.any(unit != 0.0, axis=1)[:, None], unit, at_tangent)
-            hop -= np.sum(hop * unit, axis=1)[:, None] * unit
-            moved += np.where(alive[:, None], hop, 0.0)
-            at = np.where(alive[:, None], o, at)
-            at_tangent = np.where(alive[:, None], scan.tangents[j], at_tangent)
-            since = np.where(alive, scan.time, since)
+            hop_back(
+                dist, j, alive, at, at_tangent, moved, since, scan.points, scan.tangents, scan.time
+            )
             later = scan.time
         age = self._scans[-1].time - since
         out = np.full_like(pts, np.nan)
@@ -417,20 +415,7 @@ class MotionTracker:
         near_d, near_j = tree.query(pts, k=k, distance_upper_bound=self.cluster)
         near_d = np.reshape(near_d, (len(pts), k))
         near_j = np.reshape(near_j, (len(pts), k))
-        ok = np.isfinite(near_d)
-        stack = np.where(ok[..., None], raw[np.where(ok, near_j, 0)], np.nan)
-        count = np.sum(np.isfinite(stack[..., 0]), axis=1)
-        enough = count >= self.support
-        out = np.full((len(pts), 2), np.nan)
-        if enough.any():
-            # the median of the first `count` of each sorted row (NaN sorts last): what
-            # np.nanmedian gives, without its per-row Python loop
-            ordered = np.sort(stack[enough], axis=1)
-            c = count[enough]
-            lo = ((c - 1) // 2)[:, None, None]
-            hi = (c // 2)[:, None, None]
-            pick = np.take_along_axis
-            out[enough] = (0.5 * (pick(ordered, lo, axis=1) + pick(ordered, hi, axis=1)))[:, 0]
+        out: NDArray[np.float64] = median_of(near_d, near_j, raw, self.support)
         return out
 
     def _predict(
