@@ -285,6 +285,26 @@ class IRSensors:
     noise_std: float = 0.01
     dropout: float = 0.0
     offset: float = 0.0
+    # per instance, set in __post_init__ (declared here for the type checker, not as fields)
+    _rays: ClassVar[NDArray[np.float64]]
+    _axes: ClassVar[NDArray[np.float64]]
+    _valid: ClassVar[bool]
+
+    def __post_init__(self) -> None:
+        # what every scan reads, made once: the rays, the beams' axes, and whether the scan's
+        # own checks (finite axes, float limits with 0 <= range_min < range_max) would pass
+        bearings = tuple(self.bearings)
+        axes = _axes(bearings)
+        lo, hi = self.range_min, self.range_max
+        valid = (
+            bool(np.all(np.isfinite(axes)))
+            and type(lo) is float
+            and type(hi) is float
+            and 0.0 <= lo < hi < math.inf
+        )
+        object.__setattr__(self, "_rays", _cone_rays(bearings, self.cone, self.rays_per_cone))
+        object.__setattr__(self, "_axes", axes)
+        object.__setattr__(self, "_valid", valid)
 
     def _exact(
         self, world: World, x: float, y: float, heading: float, t: float
@@ -292,9 +312,7 @@ class IRSensors:
         grid = world.grid
         gx, gy = grid.point_to_grid(x, y)
         circles, segments = world.grid_shapes(t)
-        angles = _cone_rays(tuple(self.bearings), self.cone, self.rays_per_cone) + (
-            heading - grid.origin[2]
-        )
+        angles = self._rays + (heading - grid.origin[2])
         r = _raycast.cast_rays(
             world.free_space,
             gx,
@@ -328,8 +346,12 @@ class IRSensors:
         sx, sy, th = _mount(pose, self.offset)
         exact = self._exact(world, sx, sy, th, t)
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
+        if self._valid and type(t) is float:
+            return Scan._trusted(
+                self._axes, ranges, (sx, sy, th), self.range_min, self.range_max, t
+            )
         return Scan(
-            _axes(tuple(self.bearings)),
+            self._axes,
             ranges,
             (sx, sy, th),
             self.range_min,
