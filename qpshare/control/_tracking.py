@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -10,19 +11,17 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["ScanPoints", "braking_entry", "entry", "hop_back", "latest", "median_of", "squares"]
+from qpshare.control._neighbours import nearest
 
-_NO_POINTS = cKDTree(np.zeros((0, 2)))
-"""The tree of a scan without returns (never queried), built once instead of each such tick."""
+__all__ = ["ScanPoints", "braking_entry", "entry", "hop_back", "latest", "median_of", "squares"]
 
 
 @dataclass(frozen=True)
 class ScanPoints:
-    """One tick's returns, their k-d tree and the unit tangent of the surface at each."""
+    """One tick's returns and the unit tangent of the surface at each."""
 
     time: float
     points: NDArray[np.float64]
-    tree: cKDTree
     tangents: NDArray[np.float64]
 
     @classmethod
@@ -32,18 +31,33 @@ class ScanPoints:
         The tangent runs through the return's two nearest neighbours within ``cluster`` [m];
         it is zero for a return with fewer (that return keeps its whole displacement).
         """
-        tree = cKDTree(pts) if len(pts) else _NO_POINTS
-        tangents = np.zeros_like(pts)
+        scan = cls(t, pts, np.zeros_like(pts))
         if len(pts) >= 3:
-            nd, nj = tree.query(pts, k=3, distance_upper_bound=cluster)
+            nd, nj = scan.neighbours(pts, 3, cluster)
             surface = np.isfinite(nd[:, 2])
             a = pts[np.where(surface, nj[:, 1], 0)]
             b = pts[np.where(surface, nj[:, 2], 0)]
             tangent = a - b
             length = np.hypot(*tangent.T)
             surface &= length > 0.0
-            tangents[surface] = tangent[surface] / length[surface, None]
-        return cls(t, pts, tree, tangents)
+            scan.tangents[surface] = tangent[surface] / length[surface, None]
+        return scan
+
+    @functools.cached_property
+    def tree(self) -> cKDTree:
+        """The k-d tree of the returns (built for the few queries it decides)."""
+        return cKDTree(self.points)
+
+    def neighbours(
+        self, queries: NDArray[np.float64], k: int, bound: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """The k nearest returns within ``bound`` [m] of each query, as the k-d tree finds them.
+
+        Returns:
+            Distances (n, k) [m] (inf: fewer within the bound) and indices (n, k) into
+            :attr:`points` (its length: none).
+        """
+        return nearest(self.points, queries, k, bound, lambda: self.tree)
 
 
 @njit(cache=True)

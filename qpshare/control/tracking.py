@@ -80,7 +80,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from qpshare.control._tracking import (
     ScanPoints,
@@ -262,7 +261,7 @@ class MotionTracker:
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
         else:
-            self.velocities = self._smooth(pts, current.tree, self._chain(pts))
+            self.velocities = self._smooth(pts, current, self._chain(pts))
         tracks, coasting = self._coasting(p_q, t, seen_free)
         contact = math.inf
         if len(tracks):
@@ -394,9 +393,18 @@ class MotionTracker:
             if not len(scan.points) or not alive.any():
                 break
             gate = self.max_speed * (later - scan.time) + self.noise
-            dist, j = scan.tree.query(at, k=1, distance_upper_bound=gate)
+            dist, j = scan.neighbours(at, 1, gate)
             hop_back(
-                dist, j, alive, at, at_tangent, moved, since, scan.points, scan.tangents, scan.time
+                dist[:, 0],
+                j[:, 0],
+                alive,
+                at,
+                at_tangent,
+                moved,
+                since,
+                scan.points,
+                scan.tangents,
+                scan.time,
             )
             later = scan.time
         age = self._scans[-1].time - since
@@ -406,15 +414,13 @@ class MotionTracker:
         return out
 
     def _smooth(
-        self, pts: NDArray[np.float64], tree: cKDTree, raw: NDArray[np.float64]
+        self, pts: NDArray[np.float64], scan: ScanPoints, raw: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """The component-wise median of the velocities of each return's neighbours."""
         k = min(max(self.neighbours, self.support), len(pts))
         if k < self.support:
             return np.full((len(pts), 2), np.nan)
-        near_d, near_j = tree.query(pts, k=k, distance_upper_bound=self.cluster)
-        near_d = np.reshape(near_d, (len(pts), k))
-        near_j = np.reshape(near_j, (len(pts), k))
+        near_d, near_j = scan.neighbours(pts, k, self.cluster)
         out: NDArray[np.float64] = median_of(near_d, near_j, raw, self.support)
         return out
 
