@@ -93,11 +93,21 @@ def _braking_entries(
     step: float,
     radius: float,
 ) -> NDArray[np.float64]:
-    """The first chord of each relative way that enters the disc, and when [s]."""
+    """The first chord of each relative way that enters the disc, and when [s].
+
+    A point farther from q than it and the braking disc can close over the horizon (with a
+    margin far above rounding) meets no chord: its chords are not solved.
+    """
     out = np.full(to_q.shape[0], np.inf)
+    last = s.shape[0] - 1
+    braked = math.sqrt(moved[last, 0] * moved[last, 0] + moved[last, 1] * moved[last, 1])
     for i in range(to_q.shape[0]):
         px = -to_q[i, 0]
         py = -to_q[i, 1]
+        gap = math.sqrt(px * px + py * py)
+        run = math.sqrt(v[i, 0] * v[i, 0] + v[i, 1] * v[i, 1]) * s[last]
+        if gap - run - braked > radius + 1e-6:
+            continue
         x0 = px + v[i, 0] * s[0] - moved[0, 0]
         y0 = py + v[i, 1] * s[0] - moved[0, 1]
         for j in range(s.shape[0] - 1):
