@@ -243,11 +243,13 @@ class MotionTracker:
         assert u is not None
         if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             u = _AT_REST
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts):
+            pts = pts[np.all(np.isfinite(pts), axis=1)]
         if not (math.isfinite(p_q[0]) and math.isfinite(p_q[1]) and math.isfinite(t)):
             self.clear()  # no pose or no clock: nothing to follow
             return np.zeros((0, 2))
-        pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
+        if len(pts):
+            pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self.clear()
         current = ScanPoints.of(t, pts, self.cluster)
@@ -255,6 +257,11 @@ class MotionTracker:
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
         held = self._held[self._held[:, 2] >= t - 1e-9]
+        if not (len(pts) or len(held) or len(self._tracks)):  # nothing seen, held or coasting
+            self.velocities = np.full((0, 2), np.nan)
+            self._held = held
+            self.contact_time = math.inf
+            return np.zeros((0, 2))
         seen_free = None if scan is None else self._seen_free(scan)
         if seen_free is not None and len(held):
             held = held[~seen_free(held[:, :2])]
@@ -338,9 +345,7 @@ class MotionTracker:
             The test: world points (k, 2) [m] to a boolean array (k,).
         """
         angles = scan.angles
-        reading = beam_ranges(
-            np.asarray(scan.ranges, dtype=float), float(scan.range_min), float(scan.range_max)
-        )
+        readings: list[NDArray[np.float64]] = []  # read on the first test only
         sx, sy, heading = scan.origin
         a0 = float(angles[0]) if len(angles) else 0.0
         da = float(angles[1] - angles[0]) if len(angles) >= 2 else math.nan
@@ -356,7 +361,10 @@ class MotionTracker:
             inside = (j >= 0) & (j < len(angles))
             j = np.where(inside, j, 0)
             inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
-            seen = reading[j]
+            if not readings:
+                lo, hi = float(scan.range_min), float(scan.range_max)
+                readings.append(beam_ranges(np.asarray(scan.ranges, dtype=float), lo, hi))
+            seen = readings[0][j]
             with np.errstate(invalid="ignore"):
                 out: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
             return out
