@@ -199,7 +199,7 @@ def integrate_scans(
                 last = c == end_c and r == end_r
                 if inside or (0 <= r < rows and 0 <= c < cols):
                     i = r * cols + c
-                    stored = evidence[i]
+                    stored = evidence[np.uint64(i)]  # i >= 0: no wraparound test per cell
                     if (stored != floor_ or last) and stored != STATIC:
                         before = float(stored)
                         if before > 0.0 and rate > 0.0:
