@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from qpshare.control._tracking import braking_entry, entry
+from qpshare.control._tracking import braking_entry, entry, in_reach
 from qpshare.control.chair import ChairParams
 from qpshare.control.constraints import ObstacleConstraint
 from qpshare.control.scan import Scan
@@ -597,3 +597,19 @@ def test_a_body_crossing_ahead_is_closing_on_a_chair_that_drives_toward_its_way(
         )[0]
     )
     assert n > 0 and math.isfinite(contact) and contact == pytest.approx(want, abs=1e-12)
+
+
+def test_the_returns_in_reach_are_the_finite_ones_within_reach_in_order() -> None:
+    """``in_reach`` against numpy's filter: finite rows, then np.hypot to q within reach."""
+    rng = np.random.default_rng(23)
+    for _ in range(50):
+        pts = rng.uniform(-5.0, 5.0, (int(rng.integers(0, 60)), 2))
+        if len(pts):
+            pts[rng.integers(0, len(pts), 3)] = [np.nan, 1.0]
+            pts[rng.integers(0, len(pts), 2)] = [0.5, np.inf]
+        q = rng.uniform(-1.0, 1.0, 2)
+        finite = pts[np.all(np.isfinite(pts), axis=1)]
+        want = finite[np.hypot(*(finite - q).T) <= 3.0]
+        got = in_reach(pts, float(q[0]), float(q[1]), 3.0)
+        assert got.shape == want.shape
+        np.testing.assert_array_equal(got, want)

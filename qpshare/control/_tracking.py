@@ -13,7 +13,16 @@ from scipy.spatial import cKDTree
 
 from qpshare.control._neighbours import nearest
 
-__all__ = ["ScanPoints", "braking_entry", "entry", "hop_back", "latest", "median_of", "squares"]
+__all__ = [
+    "ScanPoints",
+    "braking_entry",
+    "entry",
+    "hop_back",
+    "in_reach",
+    "latest",
+    "median_of",
+    "squares",
+]
 
 
 @dataclass(frozen=True)
@@ -312,3 +321,15 @@ def median_of(
             out[i, 0] = 0.5 * (xs[lo] + xs[hi])
             out[i, 1] = 0.5 * (ys[lo] + ys[hi])
     return out
+
+
+@njit(cache=True)
+def in_reach(pts: NDArray[np.float64], qx: float, qy: float, reach: float) -> NDArray[np.float64]:
+    """The finite points (k, 2) [m] within ``reach`` [m] of q, in order (hypot as numpy's)."""
+    keep = np.zeros(pts.shape[0], dtype=np.bool_)
+    for i in range(pts.shape[0]):
+        x = pts[i, 0]
+        y = pts[i, 1]
+        if math.isfinite(x) and math.isfinite(y):
+            keep[i] = math.hypot(x - qx, y - qy) <= reach
+    return pts[keep]

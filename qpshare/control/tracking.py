@@ -86,6 +86,7 @@ from qpshare.control._tracking import (
     braking_entry,
     entry,
     hop_back,
+    in_reach,
     latest,
     median_of,
     squares,
@@ -243,13 +244,11 @@ class MotionTracker:
         assert u is not None
         if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             u = _AT_REST
-        if len(pts):
-            pts = pts[np.all(np.isfinite(pts), axis=1)]
         if not (math.isfinite(p_q[0]) and math.isfinite(p_q[1]) and math.isfinite(t)):
             self.clear()  # no pose or no clock: nothing to follow
             return np.zeros((0, 2))
         if len(pts):
-            pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
+            pts = in_reach(pts, float(p_q[0]), float(p_q[1]), self.reach)
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self.clear()
         current = ScanPoints.of(t, pts, self.cluster)
