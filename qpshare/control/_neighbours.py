@@ -30,15 +30,15 @@ itself decides (its rounding is some 1e-16)."""
 @njit(cache=True)
 def _nearest(
     points: NDArray[np.float64], queries: NDArray[np.float64], k: int, bound: float, tol: float
-) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_]]:
-    """Distances (n, k) [m] (inf: none), indices (n, k) (m: none) and the undecided queries."""
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], int]:
+    """Distances (n, k) [m] (inf: none), indices (n, k) (m: none), undecided queries, count."""
     m = points.shape[0]
     n = queries.shape[0]
     dist = np.full((n, k), np.inf)
     index = np.full((n, k), m, dtype=np.int64)
     undecided = np.zeros(n, dtype=np.bool_)
     if m == 0 or n == 0:
-        return dist, index, undecided
+        return dist, index, undecided, 0
     x0 = points[0, 0]
     y0 = points[0, 1]
     x1 = x0
@@ -70,6 +70,7 @@ def _nearest(
     k1 = k + 1  # one more than asked: a tie at the k-th place shows
     best_d = np.empty(k1)
     best_j = np.empty(k1, dtype=np.int64)
+    n_undecided = 0
     for q in range(n):
         qx = queries[q, 0]
         qy = queries[q, 1]
@@ -114,7 +115,8 @@ def _nearest(
         for b in range(found - 1):
             if best_d[b + 1] <= best_d[b] * (1.0 + tol):
                 undecided[q] = True
-    return dist, index, undecided
+        n_undecided += undecided[q]
+    return dist, index, undecided, n_undecided
 
 
 def nearest(
@@ -138,8 +140,8 @@ def nearest(
         indices into ``points`` (n, k), m where there is none: what
         ``cKDTree(points).query(queries, k=[1, ..., k], distance_upper_bound=bound)`` gives.
     """
-    dist, index, undecided = _nearest(points, queries, int(k), float(bound), _TOL)
-    if undecided.any():
+    dist, index, undecided, n_undecided = _nearest(points, queries, int(k), float(bound), _TOL)
+    if n_undecided:
         d, j = tree().query(queries[undecided], k=list(range(1, k + 1)), distance_upper_bound=bound)
         dist[undecided] = d
         index[undecided] = j

@@ -16,6 +16,7 @@ from qpshare.control._neighbours import nearest
 __all__ = [
     "ScanPoints",
     "braking_entry",
+    "chain_velocity",
     "entry",
     "hop_back",
     "in_reach",
@@ -43,13 +44,7 @@ class ScanPoints:
         scan = cls(t, pts, np.zeros_like(pts))
         if len(pts) >= 3:
             nd, nj = scan.neighbours(pts, 3, cluster)
-            surface = np.isfinite(nd[:, 2])
-            a = pts[np.where(surface, nj[:, 1], 0)]
-            b = pts[np.where(surface, nj[:, 2], 0)]
-            tangent = a - b
-            length = np.hypot(*tangent.T)
-            surface &= length > 0.0
-            scan.tangents[surface] = tangent[surface] / length[surface, None]
+            _unit_tangents(pts, nd, nj, scan.tangents)
         return scan
 
     @functools.cached_property
@@ -67,6 +62,44 @@ class ScanPoints:
             :attr:`points` (its length: none).
         """
         return nearest(self.points, queries, k, bound, lambda: self.tree)
+
+
+@njit(cache=True)
+def _unit_tangents(
+    pts: NDArray[np.float64],
+    near_d: NDArray[np.float64],
+    near_j: NDArray[np.int64],
+    out: NDArray[np.float64],
+) -> None:
+    """Into ``out``: each return's unit tangent, from its third nearest to its second nearest.
+
+    Only where both are within the bound (a finite ``near_d[:, 2]``) and differ; else zero.
+    """
+    for i in range(pts.shape[0]):
+        if math.isfinite(near_d[i, 2]):
+            tx = pts[near_j[i, 1], 0] - pts[near_j[i, 2], 0]
+            ty = pts[near_j[i, 1], 1] - pts[near_j[i, 2], 1]
+            length = math.hypot(tx, ty)
+            if length > 0.0:
+                out[i, 0] = tx / length
+                out[i, 1] = ty / length
+
+
+@njit(cache=True)
+def chain_velocity(
+    moved: NDArray[np.float64], since: NDArray[np.float64], now: float, min_age: float
+) -> NDArray[np.float64]:
+    """Each chain's displacement over its age [m/s]; NaN where it is younger than ``min_age``.
+
+    A chain followed back from ``now`` [s] to ``since`` [s] moved ``moved`` [m].
+    """
+    out = np.full(moved.shape, np.nan)
+    for i in range(moved.shape[0]):
+        age = now - since[i]
+        if age >= min_age:
+            out[i, 0] = moved[i, 0] / age
+            out[i, 1] = moved[i, 1] / age
+    return out
 
 
 @njit(cache=True)
@@ -231,7 +264,7 @@ def hop_back(
     points: NDArray[np.float64],
     tangents: NDArray[np.float64],
     time: float,
-) -> None:
+) -> int:
     """One hop of the chains to an older scan, in place (its nearest returns already found).
 
     A chain stays alive while its return has a nearest return ``j`` in the older scan (a finite
@@ -250,7 +283,11 @@ def hop_back(
         points: The older scan's returns (m, 2) [m], m > 0.
         tangents: Their unit tangents (m, 2), zero where a return has no surface.
         time: The older scan's time [s].
+
+    Returns:
+        How many chains are still alive.
     """
+    n_alive = 0
     for i in range(dist.shape[0]):
         ok = alive[i] and math.isfinite(dist[i])
         alive[i] = ok
@@ -273,9 +310,11 @@ def hop_back(
             at_tangent[i, 0] = tangents[jj, 0]
             at_tangent[i, 1] = tangents[jj, 1]
             since[i] = time
+            n_alive += 1
         else:
             moved[i, 0] += 0.0
             moved[i, 1] += 0.0
+    return n_alive
 
 
 @njit(cache=True)

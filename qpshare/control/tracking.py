@@ -84,6 +84,7 @@ from numpy.typing import ArrayLike, NDArray
 from qpshare.control._tracking import (
     ScanPoints,
     braking_entry,
+    chain_velocity,
     entry,
     hop_back,
     in_reach,
@@ -396,12 +397,13 @@ class MotionTracker:
         alive = np.ones(len(pts), dtype=bool)
         since = np.full(len(pts), self._scans[-1].time)
         later = self._scans[-1].time
+        n_alive = len(pts)
         for scan in reversed(list(self._scans)[:-1]):
-            if not len(scan.points) or not alive.any():
+            if not len(scan.points) or not n_alive:
                 break
             gate = self.max_speed * (later - scan.time) + self.noise
             dist, j = scan.neighbours(at, 1, gate)
-            hop_back(
+            n_alive = hop_back(
                 dist[:, 0],
                 j[:, 0],
                 alive,
@@ -414,10 +416,9 @@ class MotionTracker:
                 scan.time,
             )
             later = scan.time
-        age = self._scans[-1].time - since
-        out = np.full_like(pts, np.nan)
-        long = age >= 0.5 * self.baseline - 1e-9
-        out[long] = moved[long] / age[long, None]
+        out: NDArray[np.float64] = chain_velocity(
+            moved, since, self._scans[-1].time, 0.5 * self.baseline - 1e-9
+        )
         return out
 
     def _smooth(
