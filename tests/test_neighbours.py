@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from qpshare.control._neighbours import nearest
+from qpshare.control._tracking import hop_back, hop_chains
 
 
 def _cases(rng: np.random.Generator) -> list[tuple[str, NDArray[np.float64], NDArray[np.float64]]]:
@@ -64,3 +65,42 @@ def test_ties_go_to_the_tree() -> None:
     assert asked
     np.testing.assert_array_equal(got_j, want_j)
     np.testing.assert_array_equal(got_d, want_d)
+
+
+def test_a_hop_of_the_chains_is_the_hop_with_the_trees_neighbours() -> None:
+    """``hop_chains`` moves the chains as ``hop_back`` does with cKDTree's nearest returns, and
+    leaves them untouched when the tree must decide one (a tie)."""
+    rng = np.random.default_rng(5)
+    grid = np.arange(-1.0, 1.01, 0.05)
+    lattice = np.stack([grid, np.zeros_like(grid)], axis=1)
+    ties = 0
+    for trial in range(60):
+        if trial % 3 == 0:
+            older, newer = lattice, lattice + np.array([0.025, 0.0])  # midway: ties
+        else:
+            older = rng.uniform(-1.0, 1.0, (int(rng.integers(1, 80)), 2))
+            newer = older[: int(rng.integers(1, len(older) + 1))] + rng.normal(0, 0.03, (1, 2))
+        tangents = rng.normal(0.0, 1.0, older.shape)
+        tangents[rng.random(len(older)) < 0.3] = 0.0
+        alive = rng.random(len(newer)) < 0.8
+        turn = rng.normal(0.0, 1.0, newer.shape)
+        moved = rng.normal(0.0, 0.01, newer.shape)
+        since = np.full(len(newer), 1.0)
+        got = [alive.copy(), newer.copy(), turn.copy(), moved.copy(), since.copy()]
+        n_alive, undecided = hop_chains(
+            older, tangents, 0.95, 0.15, got[0], got[1], got[2], got[3], got[4]
+        )
+        want = [alive.copy(), newer.copy(), turn.copy(), moved.copy(), since.copy()]
+        dist, j = cKDTree(older).query(want[1], k=1, distance_upper_bound=0.15)
+        want_alive = hop_back(
+            dist, j, want[0], want[1], want[2], want[3], want[4], older, tangents, 0.95
+        )
+        if undecided:
+            ties += 1
+            for a, b in zip(got, [alive, newer, turn, moved, since], strict=True):
+                np.testing.assert_array_equal(a, b)
+        else:
+            assert n_alive == want_alive
+            for a, b in zip(got, want, strict=True):
+                np.testing.assert_array_equal(a, b)
+    assert ties >= 10

@@ -20,25 +20,24 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-__all__ = ["nearest"]
+__all__ = ["TOL", "buckets", "nearest", "search"]
 
-_TOL = 1e-9
+TOL = 1e-9
 """Relative closeness of two squared distances, or of one to the bound's square, that the tree
 itself decides (its rounding is some 1e-16)."""
 
 
 @njit(cache=True)
-def _nearest(
-    points: NDArray[np.float64], queries: NDArray[np.float64], k: int, bound: float, tol: float
-) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], int]:
-    """Distances (n, k) [m] (inf: none), indices (n, k) (m: none), undecided queries, count."""
+def buckets(
+    points: NDArray[np.float64], bound: float, tol: float
+) -> tuple[float, float, float, int, int, NDArray[np.int64], NDArray[np.int64]]:
+    """The points (m > 0) in squares of at least the bound: origin, side, counts, CSR layout.
+
+    Returns:
+        (x0 [m], y0 [m], side h [m], nx, ny, start (nx ny + 1,), order (m,)): the points of
+        square s = cy nx + cx are ``order[start[s]:start[s + 1]]``.
+    """
     m = points.shape[0]
-    n = queries.shape[0]
-    dist = np.full((n, k), np.inf)
-    index = np.full((n, k), m, dtype=np.int64)
-    undecided = np.zeros(n, dtype=np.bool_)
-    if m == 0 or n == 0:
-        return dist, index, undecided, 0
     x0 = points[0, 0]
     y0 = points[0, 1]
     x1 = x0
@@ -66,56 +65,111 @@ def _nearest(
     for i in range(m):
         order[fill[square[i]]] = i
         fill[square[i]] += 1
+    return x0, y0, h, nx, ny, start, order
+
+
+@njit(cache=True, inline="always")
+def search(
+    points: NDArray[np.float64],
+    x0: float,
+    y0: float,
+    h: float,
+    nx: int,
+    ny: int,
+    start: NDArray[np.int64],
+    order: NDArray[np.int64],
+    qx: float,
+    qy: float,
+    k: int,
+    ub: float,
+    tol: float,
+    best_d: NDArray[np.float64],
+    best_j: NDArray[np.int64],
+) -> tuple[int, bool]:
+    """The k + 1 nearest points with d² < ub of (qx, qy), into ``best_d`` (d²) and ``best_j``.
+
+    Returns:
+        How many were found (at most k + 1), and whether the tree must decide (two of them,
+        or the k-th and the bound, within ``tol`` of each other).
+    """
+    fx = math.floor((qx - x0) / h)
+    fy = math.floor((qy - y0) / h)
+    if not (-1.0 <= fx <= nx and -1.0 <= fy <= ny):  # no square within the bound (or NaN)
+        return 0, False
+    cx = int(fx)
+    cy = int(fy)
+    found = 0
+    for sy in range(max(cy - 1, 0), min(cy + 2, ny)):
+        for sx in range(max(cx - 1, 0), min(cx + 2, nx)):
+            s = sy * nx + sx
+            for a in range(start[s], start[s + 1]):
+                i = order[a]
+                dx = points[i, 0] - qx
+                dy = points[i, 1] - qy
+                d = dx * dx + dy * dy
+                if not d < ub:
+                    continue
+                if found <= k:
+                    b = found
+                    found += 1
+                elif d < best_d[k] or (d == best_d[k] and i < best_j[k]):
+                    b = k
+                else:
+                    continue
+                while b > 0 and (best_d[b - 1] > d or (best_d[b - 1] == d and best_j[b - 1] > i)):
+                    best_d[b] = best_d[b - 1]
+                    best_j[b] = best_j[b - 1]
+                    b -= 1
+                best_d[b] = d
+                best_j[b] = i
+    kept = min(found, k)
+    undecided = kept > 0 and best_d[kept - 1] >= ub * (1.0 - tol)
+    for b in range(found - 1):
+        if best_d[b + 1] <= best_d[b] * (1.0 + tol):
+            undecided = True
+    return found, undecided
+
+
+@njit(cache=True)
+def _nearest(
+    points: NDArray[np.float64], queries: NDArray[np.float64], k: int, bound: float, tol: float
+) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.bool_], int]:
+    """Distances (n, k) [m] (inf: none), indices (n, k) (m: none), undecided queries, count."""
+    m = points.shape[0]
+    n = queries.shape[0]
+    dist = np.full((n, k), np.inf)
+    index = np.full((n, k), m, dtype=np.int64)
+    undecided = np.zeros(n, dtype=np.bool_)
+    if m == 0 or n == 0:
+        return dist, index, undecided, 0
+    x0, y0, h, nx, ny, start, order = buckets(points, bound, tol)
     ub = bound * bound
-    k1 = k + 1  # one more than asked: a tie at the k-th place shows
-    best_d = np.empty(k1)
-    best_j = np.empty(k1, dtype=np.int64)
+    best_d = np.empty(k + 1)  # one more than asked: a tie at the k-th place shows
+    best_j = np.empty(k + 1, dtype=np.int64)
     n_undecided = 0
     for q in range(n):
-        qx = queries[q, 0]
-        qy = queries[q, 1]
-        fx = math.floor((qx - x0) / h)
-        fy = math.floor((qy - y0) / h)
-        if not (-1.0 <= fx <= nx and -1.0 <= fy <= ny):  # no square within the bound (or NaN)
-            continue
-        cx = int(fx)
-        cy = int(fy)
-        found = 0
-        for sy in range(max(cy - 1, 0), min(cy + 2, ny)):
-            for sx in range(max(cx - 1, 0), min(cx + 2, nx)):
-                s = sy * nx + sx
-                for a in range(start[s], start[s + 1]):
-                    i = order[a]
-                    dx = points[i, 0] - qx
-                    dy = points[i, 1] - qy
-                    d = dx * dx + dy * dy
-                    if not d < ub:
-                        continue
-                    if found < k1:
-                        b = found
-                        found += 1
-                    elif d < best_d[k] or (d == best_d[k] and i < best_j[k]):
-                        b = k
-                    else:
-                        continue
-                    while b > 0 and (
-                        best_d[b - 1] > d or (best_d[b - 1] == d and best_j[b - 1] > i)
-                    ):
-                        best_d[b] = best_d[b - 1]
-                        best_j[b] = best_j[b - 1]
-                        b -= 1
-                    best_d[b] = d
-                    best_j[b] = i
-        kept = min(found, k)
-        for b in range(kept):
+        found, tie = search(
+            points,
+            x0,
+            y0,
+            h,
+            nx,
+            ny,
+            start,
+            order,
+            queries[q, 0],
+            queries[q, 1],
+            k,
+            ub,
+            tol,
+            best_d,
+            best_j,
+        )
+        for b in range(min(found, k)):
             dist[q, b] = math.sqrt(best_d[b])
             index[q, b] = best_j[b]
-        if kept and best_d[kept - 1] >= ub * (1.0 - tol):
-            undecided[q] = True
-        for b in range(found - 1):
-            if best_d[b + 1] <= best_d[b] * (1.0 + tol):
-                undecided[q] = True
-        n_undecided += undecided[q]
+        undecided[q] = tie
+        n_undecided += tie
     return dist, index, undecided, n_undecided
 
 
@@ -140,7 +194,7 @@ def nearest(
         indices into ``points`` (n, k), m where there is none: what
         ``cKDTree(points).query(queries, k=[1, ..., k], distance_upper_bound=bound)`` gives.
     """
-    dist, index, undecided, n_undecided = _nearest(points, queries, int(k), float(bound), _TOL)
+    dist, index, undecided, n_undecided = _nearest(points, queries, int(k), float(bound), TOL)
     if n_undecided:
         d, j = tree().query(queries[undecided], k=list(range(1, k + 1)), distance_upper_bound=bound)
         dist[undecided] = d

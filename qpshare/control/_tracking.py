@@ -11,7 +11,7 @@ from numba import njit
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from qpshare.control._neighbours import nearest
+from qpshare.control._neighbours import TOL, buckets, nearest, search
 
 __all__ = [
     "ScanPoints",
@@ -19,6 +19,7 @@ __all__ = [
     "chain_velocity",
     "entry",
     "hop_back",
+    "hop_chains",
     "in_reach",
     "latest",
     "median_of",
@@ -252,6 +253,43 @@ def latest(
     return kept
 
 
+@njit(cache=True, inline="always")
+def _hop(
+    i: int,
+    ok: bool,
+    jj: int,
+    at: NDArray[np.float64],
+    at_tangent: NDArray[np.float64],
+    moved: NDArray[np.float64],
+    since: NDArray[np.float64],
+    points: NDArray[np.float64],
+    tangents: NDArray[np.float64],
+    time: float,
+) -> None:
+    """Chain i hops to older return jj (``ok``) or ends there: :func:`hop_back`'s step."""
+    hx = at[i, 0] - points[jj, 0]
+    hy = at[i, 1] - points[jj, 1]
+    ux = tangents[jj, 0]
+    uy = tangents[jj, 1]
+    if not (ux != 0.0 or uy != 0.0):
+        ux = at_tangent[i, 0]
+        uy = at_tangent[i, 1]
+    along = (0.0 + hx * ux) + hy * uy  # as numpy's sum over a row: from +0
+    hx = hx - along * ux
+    hy = hy - along * uy
+    if ok:
+        moved[i, 0] += hx
+        moved[i, 1] += hy
+        at[i, 0] = points[jj, 0]
+        at[i, 1] = points[jj, 1]
+        at_tangent[i, 0] = tangents[jj, 0]
+        at_tangent[i, 1] = tangents[jj, 1]
+        since[i] = time
+    else:
+        moved[i, 0] += 0.0
+        moved[i, 1] += 0.0
+
+
 @njit(cache=True)
 def hop_back(
     dist: NDArray[np.float64],
@@ -291,30 +329,70 @@ def hop_back(
     for i in range(dist.shape[0]):
         ok = alive[i] and math.isfinite(dist[i])
         alive[i] = ok
-        jj = j[i] if ok else 0
-        hx = at[i, 0] - points[jj, 0]
-        hy = at[i, 1] - points[jj, 1]
-        ux = tangents[jj, 0]
-        uy = tangents[jj, 1]
-        if not (ux != 0.0 or uy != 0.0):
-            ux = at_tangent[i, 0]
-            uy = at_tangent[i, 1]
-        along = (0.0 + hx * ux) + hy * uy  # as numpy's sum over a row: from +0
-        hx = hx - along * ux
-        hy = hy - along * uy
-        if ok:
-            moved[i, 0] += hx
-            moved[i, 1] += hy
-            at[i, 0] = points[jj, 0]
-            at[i, 1] = points[jj, 1]
-            at_tangent[i, 0] = tangents[jj, 0]
-            at_tangent[i, 1] = tangents[jj, 1]
-            since[i] = time
-            n_alive += 1
-        else:
-            moved[i, 0] += 0.0
-            moved[i, 1] += 0.0
+        _hop(i, ok, j[i] if ok else 0, at, at_tangent, moved, since, points, tangents, time)
+        n_alive += ok
     return n_alive
+
+
+@njit(cache=True)
+def hop_chains(
+    points: NDArray[np.float64],
+    tangents: NDArray[np.float64],
+    time: float,
+    gate: float,
+    alive: NDArray[np.bool_],
+    at: NDArray[np.float64],
+    at_tangent: NDArray[np.float64],
+    moved: NDArray[np.float64],
+    since: NDArray[np.float64],
+) -> tuple[int, int]:
+    """:func:`hop_back` to an older scan with each live chain's nearest return within ``gate``.
+
+    The nearest returns are those of :func:`~qpshare.control._neighbours.nearest`; where the
+    k-d tree must decide one, nothing is changed and the caller hops with the tree's answers.
+
+    Returns:
+        (chains still alive, queries the tree must decide; when > 0 nothing was changed).
+    """
+    n = at.shape[0]
+    nearest_j = np.zeros(n, dtype=np.int64)
+    found = np.zeros(n, dtype=np.bool_)
+    x0, y0, h, nx, ny, start, order = buckets(points, gate, TOL)
+    ub = gate * gate
+    best_d = np.empty(2)
+    best_j = np.empty(2, dtype=np.int64)
+    n_undecided = 0
+    for i in range(n):
+        if alive[i]:
+            count, tie = search(
+                points,
+                x0,
+                y0,
+                h,
+                nx,
+                ny,
+                start,
+                order,
+                at[i, 0],
+                at[i, 1],
+                1,
+                ub,
+                TOL,
+                best_d,
+                best_j,
+            )
+            n_undecided += tie
+            found[i] = count > 0
+            nearest_j[i] = best_j[0]
+    if n_undecided:
+        return 0, n_undecided
+    n_alive = 0
+    for i in range(n):
+        ok = alive[i] and found[i]
+        alive[i] = ok
+        _hop(i, ok, nearest_j[i] if ok else 0, at, at_tangent, moved, since, points, tangents, time)
+        n_alive += ok
+    return n_alive, 0
 
 
 @njit(cache=True)

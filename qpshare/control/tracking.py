@@ -87,6 +87,7 @@ from qpshare.control._tracking import (
     chain_velocity,
     entry,
     hop_back,
+    hop_chains,
     in_reach,
     latest,
     median_of,
@@ -402,19 +403,23 @@ class MotionTracker:
             if not len(scan.points) or not n_alive:
                 break
             gate = self.max_speed * (later - scan.time) + self.noise
-            dist, j = scan.neighbours(at, 1, gate)
-            n_alive = hop_back(
-                dist[:, 0],
-                j[:, 0],
-                alive,
-                at,
-                at_tangent,
-                moved,
-                since,
-                scan.points,
-                scan.tangents,
-                scan.time,
+            n_alive, undecided = hop_chains(
+                scan.points, scan.tangents, scan.time, gate, alive, at, at_tangent, moved, since
             )
+            if undecided:  # the k-d tree decides some nearest returns: hop with its answers
+                dist, j = scan.neighbours(at, 1, gate)
+                n_alive = hop_back(
+                    dist[:, 0],
+                    j[:, 0],
+                    alive,
+                    at,
+                    at_tangent,
+                    moved,
+                    since,
+                    scan.points,
+                    scan.tangents,
+                    scan.time,
+                )
             later = scan.time
         out: NDArray[np.float64] = chain_velocity(
             moved, since, self._scans[-1].time, 0.5 * self.baseline - 1e-9
