@@ -80,9 +80,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
-from qpshare.control._tracking import ScanPoints, braking_entry, entry, latest, squares
+from qpshare.control._tracking import (
+    ScanPoints,
+    braking_entry,
+    chain_velocity,
+    entry,
+    hop_back,
+    hop_chains,
+    in_reach,
+    latest,
+    median_of,
+    squares,
+)
 from qpshare.control.inputs import points as as_points
 from qpshare.control.inputs import real, vec2
 from qpshare.control.scan import Scan, beam_ranges
@@ -239,13 +249,13 @@ class MotionTracker:
         radius = real(radius, "radius")
         u = _AT_REST if velocity is None else vec2(velocity, "velocity")
         assert u is not None
-        if not np.all(np.isfinite(u)):
+        if not (math.isfinite(u[0]) and math.isfinite(u[1])):
             u = _AT_REST
-        pts = pts[np.all(np.isfinite(pts), axis=1)]
-        if not np.all(np.isfinite(p_q)) or not math.isfinite(t):
+        if not (math.isfinite(p_q[0]) and math.isfinite(p_q[1]) and math.isfinite(t)):
             self.clear()  # no pose or no clock: nothing to follow
             return np.zeros((0, 2))
-        pts = pts[np.hypot(*(pts - p_q).T) <= self.reach]
+        if len(pts):
+            pts = in_reach(pts, float(p_q[0]), float(p_q[1]), self.reach)
         if self._scans and self._scans[-1].time > t:  # time went back: start again
             self.clear()
         current = ScanPoints.of(t, pts, self.cluster)
@@ -254,13 +264,18 @@ class MotionTracker:
         while len(self._scans) > 1 and t - self._scans[1].time >= self.baseline - 1e-9:
             self._scans.popleft()
         held = self._held[self._held[:, 2] >= t - 1e-9]
+        if not (len(pts) or len(held) or len(self._tracks)):  # nothing seen, held or coasting
+            self.velocities = np.full((0, 2), np.nan)
+            self._held = held
+            self.contact_time = math.inf
+            return np.zeros((0, 2))
         seen_free = None if scan is None else self._seen_free(scan)
         if seen_free is not None and len(held):
             held = held[~seen_free(held[:, :2])]
         if t - self._scans[0].time < 0.5 * self.baseline - 1e-9 or not len(pts):
             self.velocities = np.full((len(pts), 2), np.nan)
         else:
-            self.velocities = self._smooth(pts, current.tree, self._chain(pts))
+            self.velocities = self._smooth(pts, current, self._chain(pts))
         tracks, coasting = self._coasting(p_q, t, seen_free)
         contact = math.inf
         if len(tracks):
@@ -337,9 +352,7 @@ class MotionTracker:
             The test: world points (k, 2) [m] to a boolean array (k,).
         """
         angles = scan.angles
-        reading = beam_ranges(
-            np.asarray(scan.ranges, dtype=float), float(scan.range_min), float(scan.range_max)
-        )
+        readings: list[NDArray[np.float64]] = []  # read on the first test only
         sx, sy, heading = scan.origin
         a0 = float(angles[0]) if len(angles) else 0.0
         da = float(angles[1] - angles[0]) if len(angles) >= 2 else math.nan
@@ -355,7 +368,10 @@ class MotionTracker:
             inside = (j >= 0) & (j < len(angles))
             j = np.where(inside, j, 0)
             inside &= np.abs(bearing - (a0 + j * da)) <= 0.5 * abs(da) + 1e-12
-            seen = reading[j]
+            if not readings:
+                lo, hi = float(scan.range_min), float(scan.range_max)
+                readings.append(beam_ranges(np.asarray(scan.ranges, dtype=float), lo, hi))
+            seen = readings[0][j]
             with np.errstate(invalid="ignore"):
                 out: NDArray[np.bool_] = inside & (seen > dist + self.clear_margin)
             return out
@@ -383,60 +399,48 @@ class MotionTracker:
         that has just come out from behind a door has one after three ticks).
         """
         at = pts.copy()
-        at_tangent = self._scans[-1].tangents
+        at_tangent = self._scans[-1].tangents.copy()
         moved = np.zeros_like(pts)
         alive = np.ones(len(pts), dtype=bool)
         since = np.full(len(pts), self._scans[-1].time)
         later = self._scans[-1].time
+        n_alive = len(pts)
         for scan in reversed(list(self._scans)[:-1]):
-            if not len(scan.points) or not alive.any():
+            if not len(scan.points) or not n_alive:
                 break
             gate = self.max_speed * (later - scan.time) + self.noise
-            dist, j = scan.tree.query(at, k=1, distance_upper_bound=gate)
-            alive &= np.isfinite(dist)
-            j = np.where(alive, j, 0)
-            o = scan.points[j]
-            hop = at - o
-            # the older surface's tangent, else the newer one's: a wall sampled sparsely at a
-            # grazing angle has its samples slide along it, which is not motion
-            unit = scan.tangents[j]
-            unit = np.where(np.any(unit != 0.0, axis=1)[:, None], unit, at_tangent)
-            hop -= np.sum(hop * unit, axis=1)[:, None] * unit
-            moved += np.where(alive[:, None], hop, 0.0)
-            at = np.where(alive[:, None], o, at)
-            at_tangent = np.where(alive[:, None], scan.tangents[j], at_tangent)
-            since = np.where(alive, scan.time, since)
+            n_alive, undecided = hop_chains(
+                scan.points, scan.tangents, scan.time, gate, alive, at, at_tangent, moved, since
+            )
+            if undecided:  # the k-d tree decides some nearest returns: hop with its answers
+                dist, j = scan.neighbours(at, 1, gate)
+                n_alive = hop_back(
+                    dist[:, 0],
+                    j[:, 0],
+                    alive,
+                    at,
+                    at_tangent,
+                    moved,
+                    since,
+                    scan.points,
+                    scan.tangents,
+                    scan.time,
+                )
             later = scan.time
-        age = self._scans[-1].time - since
-        out = np.full_like(pts, np.nan)
-        long = age >= 0.5 * self.baseline - 1e-9
-        out[long] = moved[long] / age[long, None]
+        out: NDArray[np.float64] = chain_velocity(
+            moved, since, self._scans[-1].time, 0.5 * self.baseline - 1e-9
+        )
         return out
 
     def _smooth(
-        self, pts: NDArray[np.float64], tree: cKDTree, raw: NDArray[np.float64]
+        self, pts: NDArray[np.float64], scan: ScanPoints, raw: NDArray[np.float64]
     ) -> NDArray[np.float64]:
         """The component-wise median of the velocities of each return's neighbours."""
         k = min(max(self.neighbours, self.support), len(pts))
         if k < self.support:
             return np.full((len(pts), 2), np.nan)
-        near_d, near_j = tree.query(pts, k=k, distance_upper_bound=self.cluster)
-        near_d = np.reshape(near_d, (len(pts), k))
-        near_j = np.reshape(near_j, (len(pts), k))
-        ok = np.isfinite(near_d)
-        stack = np.where(ok[..., None], raw[np.where(ok, near_j, 0)], np.nan)
-        count = np.sum(np.isfinite(stack[..., 0]), axis=1)
-        enough = count >= self.support
-        out = np.full((len(pts), 2), np.nan)
-        if enough.any():
-            # the median of the first `count` of each sorted row (NaN sorts last): what
-            # np.nanmedian gives, without its per-row Python loop
-            ordered = np.sort(stack[enough], axis=1)
-            c = count[enough]
-            lo = ((c - 1) // 2)[:, None, None]
-            hi = (c // 2)[:, None, None]
-            pick = np.take_along_axis
-            out[enough] = (0.5 * (pick(ordered, lo, axis=1) + pick(ordered, hi, axis=1)))[:, 0]
+        near_d, near_j = scan.neighbours(pts, k, self.cluster)
+        out: NDArray[np.float64] = median_of(near_d, near_j, raw, self.support)
         return out
 
     def _predict(
