@@ -1,7 +1,7 @@
 """The fused kernels of a full build give the bits of the plain steps they replace.
 
 A full build fuses the distance transform with the geometry, fills fast marching's tiled arrays
-in parallel and writes φ in metres from the padded arrival times; each is checked here against
+in parallel and writes φ in metres from the tiled arrival times; each is checked here against
 the unfused composition (which is itself checked against brute force and scipy elsewhere), on
 grids above and below the size at which the kernels go parallel.
 """
@@ -68,12 +68,35 @@ def test_marching_from_the_goal_is_fast_marching_from_it(shape: tuple[int, int])
         if expected is not None:
             np.testing.assert_array_equal(ref, expected)
         lo, hi = float(cost[~blocked].min()), float(cost[~blocked].max())
-        padded, reach, top = _wavefront.eikonal_from_goal(blocked, cost, gr, gc, lo, hi)
-        assert padded.shape == (shape[0] + 2, shape[1] + 2)
-        assert np.all(np.isinf(padded[[0, -1], :])) and np.all(np.isinf(padded[:, [0, -1]]))
-        np.testing.assert_array_equal(padded[1:-1, 1:-1], ref)
+        flat, per_row, scaled, reach, top = _wavefront.eikonal_from_goal(
+            blocked, cost, gr, gc, lo, hi, 0.05
+        )
+        np.testing.assert_array_equal(_untiled(flat, per_row, shape), ref)
+        np.testing.assert_array_equal(scaled, ref * 0.05)
         np.testing.assert_array_equal(reach, np.isfinite(ref))
         assert top == ref[np.isfinite(ref)].max()
+
+
+def _untiled(flat: np.ndarray, per_row: int, shape: tuple[int, int]) -> np.ndarray:
+    # The grid of tiled values, border included (rows + 2, cols + 2), cell by cell.
+    rows, cols = shape
+    out = np.empty((rows + 2, cols + 2))
+    for r in range(rows + 2):
+        for c in range(cols + 2):
+            out[r, c] = flat[_tiles.index(r, c, per_row)]
+    assert np.all(np.isinf(out[[0, -1], :])) and np.all(np.isinf(out[:, [0, -1]]))
+    return out[1:-1, 1:-1]
+
+
+def _tiled(values: np.ndarray) -> tuple[np.ndarray, int]:
+    # Values in the tiled layout with a border of inf, cell by cell.
+    rows, cols = values.shape
+    per_row, band, bands = _tiles.layout(rows, cols)
+    flat = np.full(bands * band, np.inf)
+    for r in range(rows):
+        for c in range(cols):
+            flat[_tiles.index(r + 1, c + 1, per_row)] = values[r, c]
+    return flat, per_row
 
 
 @pytest.mark.parametrize("shape", SHAPES)
@@ -87,8 +110,14 @@ def test_scaled_extension_is_the_extension_then_the_scale(shape: tuple[int, int]
         expected = values.copy()
         _edt.extend_from_nearest(features, expected, 7.25)
         expected *= 0.05
-        padded = np.pad(values, 1, constant_values=np.inf)
-        np.testing.assert_array_equal(_edt.extended_scaled(features, padded, 7.25, 0.05), expected)
+        out = values * 0.05
+        _edt.extend_into(features, values.reshape(-1), 0, out, 7.25, 0.05)
+        np.testing.assert_array_equal(out, expected)
+        if values.size <= 300 * 260:
+            flat, per_row = _tiled(values)
+            out = values * 0.05
+            _edt.extend_into(features, flat, per_row, out, 7.25, 0.05)
+            np.testing.assert_array_equal(out, expected)
 
 
 def test_tile_neighbours_are_the_grid_neighbours() -> None:

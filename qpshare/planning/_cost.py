@@ -145,19 +145,18 @@ def _occupied_row(
 
 @njit(cache=True, parallel=True)
 def _occupied_parallel(
-    occupied: NDArray[np.bool_],
+    near: NDArray[np.int32],
     window: tuple[int, int, int, int],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
     resolution: float,
     threshold: float,
     grow: float,
     weight: float,
     reach: float,
     cutoff: float,
-) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
-    r0, r1, c0, c1 = window
-    near = _edt.columns(occupied)
-    blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
-    cost = np.empty((r1 - r0, c1 - c0))
+) -> tuple[float, float]:
+    r0, r1, c0, _c1 = window
     lows = np.empty(r1 - r0)
     highs = np.empty(r1 - r0)
     for i in prange(r1 - r0):
@@ -171,24 +170,23 @@ def _occupied_parallel(
         # A loop, not lows.min(): a reduction would be one more parallel region to wake.
         lo = min(lo, lows[i])
         hi = max(hi, highs[i])
-    return blocked, cost, lo, hi
+    return lo, hi
 
 
 @njit(cache=True)
 def _occupied_serial(
-    occupied: NDArray[np.bool_],
+    near: NDArray[np.int32],
     window: tuple[int, int, int, int],
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
     resolution: float,
     threshold: float,
     grow: float,
     weight: float,
     reach: float,
     cutoff: float,
-) -> tuple[NDArray[np.bool_], NDArray[np.float64], float, float]:
-    r0, r1, c0, c1 = window
-    near = _edt.columns_serial(occupied)
-    blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
-    cost = np.empty((r1 - r0, c1 - c0))
+) -> tuple[float, float]:
+    r0, r1, c0, _c1 = window
     lo = np.inf
     hi = 0.0
     for i in range(r1 - r0):
@@ -198,7 +196,7 @@ def _occupied_serial(
         )  # fmt: skip
         lo = min(lo, row_lo)
         hi = max(hi, row_hi)
-    return blocked, cost, lo, hi
+    return lo, hi
 
 
 def geometry_of_occupied(
@@ -236,9 +234,19 @@ def geometry_of_occupied(
     """
     rows, cols = occupied.shape
     box = (0, rows, 0, cols) if window is None else window
-    big = occupied.size > _SERIAL_CELLS and box[1] - box[0] > 1
-    kernel = _occupied_parallel if big else _occupied_serial
+    r0, r1, c0, c1 = box
     # Beyond the blocked cells and the reach of the cost (two cells more, against rounding) a
     # cell's distance only has to be known to be greater: it is free and its cost is 1.
     far = (max(threshold, grow + reach if weight > 0.0 else 0.0) / resolution + 2.0) ** 2
-    return kernel(occupied, box, resolution, threshold, grow, weight, reach, far)
+    # The large arrays come from numpy, which asks for huge pages (fewer page faults).
+    near = np.empty(occupied.shape, dtype=np.int32)
+    blocked = np.empty((r1 - r0, c1 - c0), dtype=np.bool_)
+    cost = np.empty((r1 - r0, c1 - c0))
+    args = (resolution, threshold, grow, weight, reach, far)
+    if occupied.size > _SERIAL_CELLS and r1 - r0 > 1:
+        _edt.columns_into(occupied, near)
+        lo, hi = _occupied_parallel(near, box, blocked, cost, *args)
+    else:
+        _edt.columns_serial_into(occupied, near)
+        lo, hi = _occupied_serial(near, box, blocked, cost, *args)
+    return blocked, cost, lo, hi

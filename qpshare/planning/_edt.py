@@ -23,6 +23,8 @@ import numpy as np
 from numba import njit, prange
 from numpy.typing import NDArray
 
+from qpshare.planning import _tiles
+
 
 @njit(cache=True)
 def _envelope(f: NDArray[np.float64], v: NDArray[np.int64], z: NDArray[np.float64]) -> int:
@@ -105,29 +107,37 @@ def _column_strip(features: NDArray[np.bool_], near: NDArray[np.int32], s: int) 
 
 
 @njit(cache=True, parallel=True)
-def columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+def columns_into(features: NDArray[np.bool_], near: NDArray[np.int32]) -> None:
     """First pass: every cell's nearest feature row in its column, -1 for none; strips in parallel.
 
     Args:
         features: Boolean array (rows, cols).
-
-    Returns:
-        Array (rows, cols) of rows.
+        near: Array (rows, cols), written with the rows.
     """
-    rows, cols = features.shape
-    near = np.empty((rows, cols), dtype=np.int32)
-    for s in prange((cols + _STRIP - 1) // _STRIP):
+    for s in prange((features.shape[1] + _STRIP - 1) // _STRIP):
         _column_strip(features, near, s)
+
+
+@njit(cache=True)
+def columns_serial_into(features: NDArray[np.bool_], near: NDArray[np.int32]) -> None:
+    """:func:`columns_into` in one thread (for a window, waking the others costs more)."""
+    for s in range((features.shape[1] + _STRIP - 1) // _STRIP):
+        _column_strip(features, near, s)
+
+
+@njit(cache=True)
+def columns(features: NDArray[np.bool_]) -> NDArray[np.int32]:
+    """:func:`columns_into` into a new array (rows, cols) of rows."""
+    near = np.empty(features.shape, dtype=np.int32)
+    columns_into(features, near)
     return near
 
 
 @njit(cache=True)
 def columns_serial(features: NDArray[np.bool_]) -> NDArray[np.int32]:
-    """:func:`columns` in one thread (for a window, waking the others costs more than the work)."""
-    rows, cols = features.shape
-    near = np.empty((rows, cols), dtype=np.int32)
-    for s in range((cols + _STRIP - 1) // _STRIP):
-        _column_strip(features, near, s)
+    """:func:`columns_serial_into` into a new array (rows, cols) of rows."""
+    near = np.empty(features.shape, dtype=np.int32)
+    columns_serial_into(features, near)
     return near
 
 
@@ -316,23 +326,15 @@ def _extend_row(
     features: NDArray[np.bool_],
     near: NDArray[np.int32],
     values: NDArray[np.float64],
-    pad: int,
+    per_row: int,
     out: NDArray[np.float64],
     penalty: float,
     scale: float,
-    copy: bool,
     r: int,
 ) -> None:
-    # Row r of :func:`extend_from_nearest`, run by run: values (padded by `pad` cells) read at
-    # the True cells, out written at the others, scaled; with copy, the True cells' own scaled
-    # values too (without, out is values and the scale 1: in place).
+    # Row r of :func:`extend_into`, run by run: values read at the True cells, out written at
+    # the others.
     cols = features.shape[1]
-    if copy:
-        # The whole row first, in vectors; the runs below overwrite the other cells.
-        source = values[r + pad, pad : pad + cols]
-        row = out[r]
-        for c in range(cols):
-            row[c] = source[c] * scale
     start = 0
     f = np.empty(0)
     v = np.empty(0, dtype=np.int64)
@@ -358,7 +360,11 @@ def _extend_row(
             while j < top and z[j + 1] < c:
                 j += 1
             p = v[j]
-            reached = values[near[r, p] + pad, p + pad]
+            q = near[r, p]
+            if per_row > 0:
+                reached = values[_tiles.index(q + 1, p + 1, per_row)]
+            else:
+                reached = values[q * cols + p]
             out[r, c] = (reached + penalty * math.sqrt((c - p) * (c - p) + f[p])) * scale
         start = end
 
@@ -366,31 +372,29 @@ def _extend_row(
 @njit(cache=True, parallel=True)
 def _extend_parallel(
     features: NDArray[np.bool_],
+    near: NDArray[np.int32],
     values: NDArray[np.float64],
-    pad: int,
+    per_row: int,
     out: NDArray[np.float64],
     penalty: float,
     scale: float,
-    copy: bool,
 ) -> None:
-    near = columns(features)
     for r in prange(features.shape[0]):
-        _extend_row(features, near, values, pad, out, penalty, scale, copy, r)
+        _extend_row(features, near, values, per_row, out, penalty, scale, r)
 
 
 @njit(cache=True)
 def _extend_serial(
     features: NDArray[np.bool_],
+    near: NDArray[np.int32],
     values: NDArray[np.float64],
-    pad: int,
+    per_row: int,
     out: NDArray[np.float64],
     penalty: float,
     scale: float,
-    copy: bool,
 ) -> None:
-    near = columns_serial(features)
     for r in range(features.shape[0]):
-        _extend_row(features, near, values, pad, out, penalty, scale, copy, r)
+        _extend_row(features, near, values, per_row, out, penalty, scale, r)
 
 
 def extend_from_nearest(
@@ -406,35 +410,44 @@ def extend_from_nearest(
 
     Args:
         features: Boolean array (rows, cols) with at least one True cell.
-        values: Array (rows, cols), read at the True cells and written at the others.
+        values: C-contiguous array (rows, cols), read at the True cells and written at the
+            others.
         penalty: Value per cell of distance to the nearest True cell.
     """
-    kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
-    kernel(features, values, 0, values, penalty, 1.0, False)
+    extend_into(features, values.reshape(-1), 0, values, penalty, 1.0)
 
 
-def extended_scaled(
-    features: NDArray[np.bool_], padded: NDArray[np.float64], penalty: float, scale: float
-) -> NDArray[np.float64]:
-    """:func:`extend_from_nearest` into a new array, from values with a border, times ``scale``.
+def extend_into(
+    features: NDArray[np.bool_],
+    values: NDArray[np.float64],
+    per_row: int,
+    out: NDArray[np.float64],
+    penalty: float,
+    scale: float,
+) -> None:
+    """:func:`extend_from_nearest` of values in a flat layout, times ``scale``, into ``out``.
 
-    Every cell of the result is ``scale`` times what :func:`extend_from_nearest` would leave in
-    it (the same operations, so the same bits as extending and then scaling), in one pass.
+    Only the cells that are not True are written, each with ``scale`` times what
+    :func:`extend_from_nearest` would leave in it (the same operations, so the same bits as
+    extending and then scaling); the True cells of ``out`` are left as they are.
 
     Args:
         features: Boolean array (rows, cols) with at least one True cell.
-        padded: Array (rows + 2, cols + 2): the values with a border of one cell, read at the
-            True cells.
+        values: The values, read at the True cells: the tiled layout of
+            :mod:`~qpshare.planning._tiles` of the grid with its border when ``per_row`` is
+            positive, else the grid's cells in row-major order.
+        per_row: Tiles per row of tiles of ``values``, or 0 for row-major.
+        out: Array (rows, cols), written at the cells that are not True.
         penalty: Value per cell of distance to the nearest True cell.
         scale: Factor applied to every result.
-
-    Returns:
-        Array (rows, cols).
     """
     if features.all():
-        inner: NDArray[np.float64] = padded[1:-1, 1:-1] * scale
-        return inner
-    out = np.empty(features.shape)
-    kernel = _extend_serial if features.size <= _SERIAL_CELLS else _extend_parallel
-    kernel(features, padded, 1, out, penalty, scale, True)
-    return out
+        return
+    # The large arrays come from numpy, which asks for huge pages (fewer page faults).
+    near = np.empty(features.shape, dtype=np.int32)
+    if features.size <= _SERIAL_CELLS:
+        columns_serial_into(features, near)
+        _extend_serial(features, near, values, per_row, out, penalty, scale)
+    else:
+        columns_into(features, near)
+        _extend_parallel(features, near, values, per_row, out, penalty, scale)

@@ -128,27 +128,32 @@ def fill_band(
 def read_row(
     flat: NDArray[np.float64],
     per_row: int,
-    padded: NDArray[np.float64],
+    scale: float,
+    out: NDArray[np.float64],
     reach: NDArray[np.bool_],
     r: int,
 ) -> float:
-    """Row r of a grid with its border, and of its finite cells, from tiled values.
+    """Row r of the grid (without its border) from tiled values: scaled, and which are finite.
+
+    Args:
+        flat: Tiled values.
+        per_row: Tiles per row of tiles.
+        scale: Factor applied to every value written to ``out``.
+        out: Written in row r with ``scale`` times the values (rows, cols).
+        reach: Written in row r with whether the values are finite (rows, cols).
+        r: The row.
 
     Returns:
-        The row's largest finite value (0 for none).
+        The row's largest finite value, unscaled (0 for none).
     """
-    rows, cols = reach.shape
-    if r == 0 or r == rows + 1:
-        padded[r, :] = np.inf
-        return 0.0
-    padded[r, 0] = np.inf
-    padded[r, cols + 1] = np.inf
     top = 0.0
-    for c in range(1, cols + 1):
-        t = flat[index(r, c, per_row)]
-        padded[r, c] = t
+    row = out[r]
+    ok_row = reach[r]
+    for c in range(reach.shape[1]):
+        t = flat[index(r + 1, c + 1, per_row)]
+        row[c] = t * scale
         ok = math.isfinite(t)
-        reach[r - 1, c - 1] = ok
+        ok_row[c] = ok
         if ok and t > top:
             top = t
     return top

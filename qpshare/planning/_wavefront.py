@@ -315,7 +315,6 @@ def eikonal(
             dist[r, c] = flat[_tiles.index(r + 1, c + 1, per_row)]
 
 
-@njit(cache=True)
 def eikonal_from_goal(
     blocked: NDArray[np.bool_],
     cost: NDArray[np.float64],
@@ -323,35 +322,63 @@ def eikonal_from_goal(
     goal_col: int,
     lo: float,
     hi: float,
-) -> tuple[NDArray[np.float64], NDArray[np.bool_], float]:
+    scale: float,
+) -> tuple[NDArray[np.float64], int, NDArray[np.float64], NDArray[np.bool_], float]:
     """:func:`eikonal` from one goal cell at 0 over the cells not blocked, for a full build.
 
-    The same values bit for bit, without a passable mask, an input array, a pass for the cost
-    range or a copy out of the padded array.  The passes before and after the march stay in one
-    thread: they are light, and on a loaded machine waking the other thread for them costs more
-    than it saves.
+    The same values bit for bit, without a passable mask, an input array or a pass for the
+    cost range, and read out of the tiled arrays once, already scaled.  The passes before and
+    after the march stay in one thread: they are light, and on a loaded machine waking the other
+    thread for them costs more than it saves.  The large arrays come from numpy, which asks for
+    huge pages (fewer page faults).
 
     Args:
-        blocked: Boolean array (rows, cols) of cells that may not be entered.
+        blocked: Boolean array (rows, cols) of cells that may not be entered; not the goal.
         cost: Positive cost per cell length (rows, cols).
         goal_row: Row of the goal cell.
         goal_col: Column of the goal cell.
         lo: The smallest cost of the cells not blocked.
         hi: The largest cost of the cells not blocked.
+        scale: Factor of the scaled arrival times (the cell size [m], for metres).
 
     Returns:
-        (arrival times [cells] with a border of one cell (rows + 2, cols + 2), ``inf`` where
-        the goal cannot be reached and on the border; the reachable cells (rows, cols); the
-        largest arrival time, 0 when only the goal is reachable).
+        (arrival times [cells] in the tiled layout of :mod:`~qpshare.planning._tiles` with a
+        border, ``inf`` where the goal cannot be reached and on the border; its tiles per row of
+        tiles; ``scale`` times the arrival times (rows, cols); the reachable cells (rows, cols);
+        the largest arrival time [cells], 0 when only the goal is reachable).
     """
     rows, cols = blocked.shape
-    lo = min(lo, cost[goal_row, goal_col])
-    hi = max(hi, cost[goal_row, goal_col])
-    uniform = lo == hi
     per_row, band, bands = _tiles.layout(rows, cols)
     state = np.empty(bands * band, dtype=np.uint8)
     flat = np.empty(bands * band)
-    cst = np.empty(1 if uniform else bands * band)
+    cst = np.empty(1 if lo == hi else bands * band)
+    scaled = np.empty((rows, cols))
+    reach = np.empty((rows, cols), dtype=np.bool_)
+    top = _from_goal(
+        blocked, cost, goal_row, goal_col, lo, hi, scale, state, flat, cst, scaled, reach
+    )
+    return flat, per_row, scaled, reach, top
+
+
+@njit(cache=True)
+def _from_goal(
+    blocked: NDArray[np.bool_],
+    cost: NDArray[np.float64],
+    goal_row: int,
+    goal_col: int,
+    lo: float,
+    hi: float,
+    scale: float,
+    state: NDArray[np.uint8],
+    flat: NDArray[np.float64],
+    cst: NDArray[np.float64],
+    scaled: NDArray[np.float64],
+    reach: NDArray[np.bool_],
+) -> float:
+    # :func:`eikonal_from_goal` into its arrays; returns the largest arrival time.
+    rows, cols = blocked.shape
+    uniform = lo == hi
+    per_row, band, bands = _tiles.layout(rows, cols)
     no_values = np.empty((0, 0))
     for b in range(bands):
         _tiles.fill_band(
@@ -360,12 +387,10 @@ def eikonal_from_goal(
     goal = _tiles.index(goal_row + 1, goal_col + 1, per_row)
     flat[goal] = 0.0
     _march(state, cst, flat, np.array([goal], dtype=np.int64), lo, hi, band)
-    padded = np.empty((rows + 2, cols + 2))
-    reach = np.empty((rows, cols), dtype=np.bool_)
     top = 0.0
-    for r in range(rows + 2):
-        top = max(top, _tiles.read_row(flat, per_row, padded, reach, r))
-    return padded, reach, top
+    for r in range(rows):
+        top = max(top, _tiles.read_row(flat, per_row, scale, scaled, reach, r))
+    return top
 
 
 @njit(cache=True)

@@ -132,15 +132,19 @@ class NavigationFunction:
         _rows, cols = grid.shape
         reach: NDArray[np.bool_]
         if metric == "eikonal":
-            padded, reach, top = _wavefront.eikonal_from_goal(blocked, cost, gr, gc, lo, hi)
+            flat, per_row, phi, reach, top = _wavefront.eikonal_from_goal(
+                blocked, cost, gr, gc, lo, hi, res
+            )
         else:
-            phi = np.full(grid.shape, np.inf)
-            phi[gr, gc] = 0.0
+            flat = np.full(grid.shape, np.inf)
+            flat[gr, gc] = 0.0
             source = np.array([gr * cols + gc], dtype=np.int64)
-            _wavefront.dijkstra(~blocked, cost, phi, source, False)
-            reach = np.isfinite(phi)
-            top = float(np.max(phi, where=reach, initial=0.0))
-            padded = np.pad(phi, 1, constant_values=np.inf)
+            _wavefront.dijkstra(~blocked, cost, flat, source, False)
+            reach = np.isfinite(flat)
+            top = float(np.max(flat, where=reach, initial=0.0))
+            per_row = 0
+            phi = flat * res
+            flat = flat.reshape(-1)
         self.metric = metric
         self._clearance = (float(clearance_weight), float(clearance_distance))
         self._cost = cost
@@ -151,7 +155,8 @@ class NavigationFunction:
         # distance to it; stepping toward that cell lowers the distance by at least cos 22.5°
         # per cell, so with the penalty above twice every value each such cell has a lower
         # neighbour, and the field leads out.  Then everything in metres.
-        self._phi = _edt.extended_scaled(reach, padded, 2.0 * (self._phi_max / res + 1.0), res)
+        _edt.extend_into(reach, flat, per_row, phi, 2.0 * (self._phi_max / res + 1.0), res)
+        self._phi = phi
         self._phi.setflags(write=False)
         if start is not None:
             self.check_reachable(start)
