@@ -197,8 +197,8 @@ def markdown(res: dict[str, Any]) -> str:
         f"{res['rss_end_mb']:.1f} MB at the end, {res['rss_max_mb']:.1f} MB at most; "
         f"slope over the second half "
         f"{res['rss_slope_second_half_mb_per_million_ticks']:+.2f} MB per 10⁶ ticks.",
-        f"- Held after `malloc_trim(0)` (a leak shows here, the allocator's free pages do "
-        f"not): {_span(res['held_mb'], '.1f')} MB; Python's allocated blocks "
+        f"- Held after `malloc_trim(0)` [MB] (a leak shows here, the allocator's free pages "
+        f"do not): {_span(res['held_mb'], '.1f')}; Python's allocated blocks "
         f"(`sys.getallocatedblocks`): {_span(res['python_blocks'], ',')}.",
         f"- Tick (sense, decide, move, check): p50 {res['tick_ms_p50']:.2f} ms, "
         f"p99 {res['tick_ms_p99']:.2f} ms, max {res['tick_ms_max']:.1f} ms.",
