@@ -18,6 +18,10 @@ EVERY = 500
 WARM_UP = 2_000
 """Ticks before the first sample that counts: compiled kernels, caches and the layer fill up."""
 GROWTH_MB = 4.0
+HELD_GROWTH_MB = 1.0
+"""Growth allowed of what is held after ``malloc_trim`` (about 0.3 MB here, the caches filling)."""
+BLOCKS_GROWTH = 3_000
+"""Growth allowed of Python's allocated blocks; a leak of one object a tick would add 6,000."""
 
 
 def test_a_long_static_episode_keeps_its_memory_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -33,3 +37,10 @@ def test_a_long_static_episode_keeps_its_memory_bounded(monkeypatch: pytest.Monk
     slope = np.polyfit(ticks[ticks >= WARM_UP], after, 1)[0] * (TICKS - WARM_UP)
     assert slope < GROWTH_MB / 2, res["rss_mb"]
     assert np.isfinite(res["tick_ms_p99"]) and res["tick_ms_p50"] > 0.0
+    ticks, held = np.array(res["held_mb"]).T
+    if np.isfinite(held).all():  # glibc: what the allocator still holds after giving pages back
+        after = held[ticks >= WARM_UP]
+        assert after.max() - after[0] < HELD_GROWTH_MB, res["held_mb"]
+    ticks, blocks = np.array(res["python_blocks"]).T
+    after = blocks[ticks >= WARM_UP]
+    assert after.max() - after[0] < BLOCKS_GROWTH, res["python_blocks"]
