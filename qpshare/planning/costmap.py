@@ -11,7 +11,9 @@ range noise of a static occupied square is that known wall seen with noise, and 
 nothing.  The static map's unknown cells are unseen space and block like walls until beams cross
 them (twice with the defaults): space a beam has shown free is seen, and from then on such a cell
 is a layer cell like any other (a return marks it, beams clear it).  An unknown cell that only
-ever gives returns stays unseen.
+ever gives returns stays unseen.  Cells whose returns came from bodies seen moving can be marked
+(:meth:`Costmap.mark_moving`, from a tracker's velocities): the evidence is the same, but the
+replanner may plan through them when nothing else known reaches the goal (people walk on).
 
 :meth:`Costmap.obstacle_points` gives what the obstacle rows are made of: the current returns
 that the static map does not explain, and the exact nearest point of every static rim square and
