@@ -246,10 +246,17 @@ class Costmap:
         pts = pts[np.all(np.isfinite(pts), axis=1)]
         if not len(pts):
             return
-        rows, cols = self._grid.shape
         rc = self._grid.world_to_cell(pts)
-        inside = (rc[:, 0] >= 0) & (rc[:, 0] < rows) & (rc[:, 1] >= 0) & (rc[:, 1] < cols)
-        self._moved[rc[inside, 0] * cols + rc[inside, 1]] = float(time)
+        rc = rc[self._grid.contains(rc)]
+        self._moved[rc[:, 0] * self._grid.shape[1] + rc[:, 1]] = float(time)
+
+    def marked(self, since: float) -> NDArray[np.bool_]:
+        """Cells a moving body marked at or after ``since`` [s], occupied now or not.
+
+        Returns:
+            Booleans (rows, cols).
+        """
+        return (self._moved >= since).reshape(self._grid.shape)
 
     def moving(self, since: float) -> NDArray[np.bool_]:
         """Cells the layer holds occupied now that a moving body marked at or after ``since``.
@@ -260,7 +267,7 @@ class Costmap:
         Returns:
             Booleans (rows, cols).
         """
-        return self.occupied() & (self._moved >= since).reshape(self._grid.shape)
+        return self.occupied() & self.marked(since)
 
     def take_changes(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """Flat indices of the cells that became occupied and that were cleared since last asked.

@@ -215,14 +215,9 @@ class Replanner:
         self.replans += 1
         nav: NavigationFunction | None = None
         base = self._nav if self._nav is not None else self._static_nav
-        try:
-            # cells added and cleared (returns, fading returns, unknown cells seen free) are
-            # repaired around the changes, equal to a rebuild on the static grid plus the layer
-            nav = base.with_occupied(self.costmap.static | layer)
-        except GoalError:
-            nav = None
-        if nav is not None and not self._reaches(nav, p):
-            nav = None
+        # cells added and cleared (returns, fading returns, unknown cells seen free) are
+        # repaired around the changes, equal to a rebuild on the static grid plus the layer
+        nav = self._plan(base, self.costmap.static | layer, p)
         if nav is None:
             nav = self._past_moving(base, layer, p, time)
         if nav is None and self.costmap.unseen.any():
@@ -247,14 +242,10 @@ class Replanner:
         chair behind them, so the way through them is the way to take (not a detour through
         unseen space, nor a stop).
         """
-        moved = self.costmap.moving(time - self.moving_hold)
+        moved = layer & self.costmap.marked(time - self.moving_hold)
         if not moved.any():
             return None
-        try:
-            nav = base.with_occupied(self.costmap.static | (layer & ~moved))
-        except GoalError:
-            return None
-        return nav if self._reaches(nav, q) else None
+        return self._plan(base, self.costmap.static | (layer & ~moved), q)
 
     def note_moving(self, points: ArrayLike, time: float) -> None:
         """Tell the layer which returns came from bodies seen moving (:meth:`Costmap.mark_moving`).
@@ -275,8 +266,14 @@ class Replanner:
         as obstacles until beams show them free (:meth:`Costmap.squares`), so the chair never
         enters one unseen; the next replan sees what they showed.
         """
+        return self._plan(base, (self.costmap.static & ~self.costmap.unseen) | layer, q)
+
+    def _plan(
+        self, base: NavigationFunction, occupied: NDArray[np.bool_], q: NDArray[np.float64]
+    ) -> NavigationFunction | None:
+        """φ of ``base`` with these cells occupied, if its goal stays free and it reaches q."""
         try:
-            nav = base.with_occupied((self.costmap.static & ~self.costmap.unseen) | layer)
+            nav = base.with_occupied(occupied)
         except GoalError:
             return None
         return nav if self._reaches(nav, q) else None
