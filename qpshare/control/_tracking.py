@@ -253,43 +253,6 @@ def latest(
     return kept
 
 
-@njit(cache=True, inline="always")
-def _hop(
-    i: int,
-    ok: bool,
-    jj: int,
-    at: NDArray[np.float64],
-    at_tangent: NDArray[np.float64],
-    moved: NDArray[np.float64],
-    since: NDArray[np.float64],
-    points: NDArray[np.float64],
-    tangents: NDArray[np.float64],
-    time: float,
-) -> None:
-    """Chain i hops to older return jj (``ok``) or ends there: :func:`hop_back`'s step."""
-    hx = at[i, 0] - points[jj, 0]
-    hy = at[i, 1] - points[jj, 1]
-    ux = tangents[jj, 0]
-    uy = tangents[jj, 1]
-    if not (ux != 0.0 or uy != 0.0):
-        ux = at_tangent[i, 0]
-        uy = at_tangent[i, 1]
-    along = (0.0 + hx * ux) + hy * uy  # as numpy's sum over a row: from +0
-    hx = hx - along * ux
-    hy = hy - along * uy
-    if ok:
-        moved[i, 0] += hx
-        moved[i, 1] += hy
-        at[i, 0] = points[jj, 0]
-        at[i, 1] = points[jj, 1]
-        at_tangent[i, 0] = tangents[jj, 0]
-        at_tangent[i, 1] = tangents[jj, 1]
-        since[i] = time
-    else:
-        moved[i, 0] += 0.0
-        moved[i, 1] += 0.0
-
-
 @njit(cache=True)
 def hop_back(
     dist: NDArray[np.float64],
@@ -329,8 +292,27 @@ def hop_back(
     for i in range(dist.shape[0]):
         ok = alive[i] and math.isfinite(dist[i])
         alive[i] = ok
-        _hop(i, ok, j[i] if ok else 0, at, at_tangent, moved, since, points, tangents, time)
-        n_alive += ok
+        if not ok:  # as numpy's ``moved += where(alive, hop, 0.0)``: -0.0 becomes +0.0
+            moved[i, 0] += 0.0
+            moved[i, 1] += 0.0
+            continue
+        jj = j[i]
+        hx = at[i, 0] - points[jj, 0]
+        hy = at[i, 1] - points[jj, 1]
+        ux = tangents[jj, 0]
+        uy = tangents[jj, 1]
+        if not (ux != 0.0 or uy != 0.0):
+            ux = at_tangent[i, 0]
+            uy = at_tangent[i, 1]
+        along = (0.0 + hx * ux) + hy * uy  # as numpy's sum over a row: from +0
+        moved[i, 0] += hx - along * ux
+        moved[i, 1] += hy - along * uy
+        at[i, 0] = points[jj, 0]
+        at[i, 1] = points[jj, 1]
+        at_tangent[i, 0] = tangents[jj, 0]
+        at_tangent[i, 1] = tangents[jj, 1]
+        since[i] = time
+        n_alive += 1
     return n_alive
 
 
@@ -356,7 +338,7 @@ def hop_chains(
     """
     n = at.shape[0]
     nearest_j = np.zeros(n, dtype=np.int64)
-    found = np.zeros(n, dtype=np.bool_)
+    nearest_d = np.full(n, np.inf)  # squared, finite where found: all hop_back reads of it
     x0, y0, h, nx, ny, start, order = buckets(points, gate, TOL)
     ub = gate * gate
     best_d = np.empty(2)
@@ -382,16 +364,14 @@ def hop_chains(
                 best_j,
             )
             n_undecided += tie
-            found[i] = count > 0
-            nearest_j[i] = best_j[0]
+            if count > 0:
+                nearest_d[i] = best_d[0]
+                nearest_j[i] = best_j[0]
     if n_undecided:
         return 0, n_undecided
-    n_alive = 0
-    for i in range(n):
-        ok = alive[i] and found[i]
-        alive[i] = ok
-        _hop(i, ok, nearest_j[i] if ok else 0, at, at_tangent, moved, since, points, tangents, time)
-        n_alive += ok
+    n_alive = hop_back(
+        nearest_d, nearest_j, alive, at, at_tangent, moved, since, points, tangents, time
+    )
     return n_alive, 0
 
 
