@@ -17,6 +17,7 @@ from numba import njit
 from numpy.typing import NDArray
 
 from qpshare.control.scan import Scan
+from qpshare.errors import InputError
 from qpshare.sim import _raycast
 from qpshare.sim.world import World
 
@@ -288,23 +289,22 @@ class IRSensors:
     # per instance, set in __post_init__ (declared here for the type checker, not as fields)
     _rays: ClassVar[NDArray[np.float64]]
     _axes: ClassVar[NDArray[np.float64]]
-    _valid: ClassVar[bool]
+    _limits: ClassVar[tuple[float, float] | None]
 
     def __post_init__(self) -> None:
-        # what every scan reads, made once: the rays, the beams' axes, and whether the scan's
-        # own checks (finite axes, float limits with 0 <= range_min < range_max) would pass
+        # what every scan reads, made once: the rays, the beams' axes, and the range limits as
+        # a scan of these axes stores them, if the scan's own checks pass (else None: every
+        # scan is then built checked, and raises)
         bearings = tuple(self.bearings)
         axes = _axes(bearings)
-        lo, hi = self.range_min, self.range_max
-        valid = (
-            bool(np.all(np.isfinite(axes)))
-            and type(lo) is float
-            and type(hi) is float
-            and 0.0 <= lo < hi < math.inf
-        )
+        try:
+            probe = Scan(axes, np.zeros(len(axes)), (0.0, 0.0, 0.0), self.range_min, self.range_max)
+            limits: tuple[float, float] | None = (probe.range_min, probe.range_max)
+        except InputError:
+            limits = None
         object.__setattr__(self, "_rays", _cone_rays(bearings, self.cone, self.rays_per_cone))
         object.__setattr__(self, "_axes", axes)
-        object.__setattr__(self, "_valid", valid)
+        object.__setattr__(self, "_limits", limits)
 
     def _exact(
         self, world: World, x: float, y: float, heading: float, t: float
@@ -346,10 +346,8 @@ class IRSensors:
         sx, sy, th = _mount(pose, self.offset)
         exact = self._exact(world, sx, sy, th, t)
         ranges = _finish(exact, self.range_min, self.range_max, self.noise_std, self.dropout, rng)
-        if self._valid and type(t) is float:
-            return Scan._trusted(
-                self._axes, ranges, (sx, sy, th), self.range_min, self.range_max, t
-            )
+        if self._limits is not None and type(t) is float:
+            return Scan._trusted(self._axes, ranges, (sx, sy, th), *self._limits, t)
         return Scan(
             self._axes,
             ranges,
