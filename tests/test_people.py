@@ -74,12 +74,59 @@ def test_a_wall_pushes_with_the_exponential_law() -> None:
     occ = np.zeros((40, 40), dtype=bool)
     occ[:, :10] = True  # wall face at x = 0.5 m (cells of 5 cm)
     grid = OccupancyGrid(occ, resolution=0.05)
-    crowd = Crowd([Person((1.0, 1.01), (), radius=0.25)], grid=grid)
+    # walking along the wall: the wall's push is across, the desired velocity along it
+    crowd = Crowd([Person((1.0, 1.01), ((1.0, 1.9),), speed=1.0, radius=0.25)], grid=grid)
     acc = crowd.acceleration(0.0, ())
     gap = 1.0 - 0.5  # from the centre, as Helbing and Molnár measure it
     assert acc[0] == pytest.approx(
-        [PRM.u0 / PRM.wall_range * math.exp(-gap / PRM.wall_range), 0.0], rel=1e-9
+        [PRM.u0 / PRM.wall_range * math.exp(-gap / PRM.wall_range), 1.0 / PRM.tau], rel=1e-9
     )
+
+
+def _wall_grid() -> OccupancyGrid:
+    occ = np.zeros((40, 40), dtype=bool)
+    occ[:, :10] = True  # wall face at x = 0.5 m (cells of 5 cm)
+    return OccupancyGrid(occ, resolution=0.05)
+
+
+@pytest.mark.parametrize(
+    "person",
+    [
+        Person((0.8, 1.0), ((0.8, 1.2),), speed=1.0, start_time=100.0),  # not started yet
+        Person((0.8, 1.0), (), speed=1.0),  # nowhere to go
+    ],
+    ids=["waiting", "without-waypoints"],
+)
+def test_a_standing_person_is_not_pushed_off_the_wall(person: Person) -> None:
+    # 0.3 m from the wall the law gives 11 m/s²: a walker feels it, a person standing does not
+    crowd = Crowd([person], grid=_wall_grid())
+    for k in range(100):
+        crowd.step(0.05 * k, 0.05)
+    assert crowd.position[0] == pytest.approx([0.8, 1.0], abs=1e-12)
+    assert crowd.velocity[0] == pytest.approx([0.0, 0.0], abs=1e-12)
+
+
+def test_a_person_who_arrives_beside_a_wall_stays_there() -> None:
+    # walks 1 m along the wall, 0.3 m from it, to a stop; the walls of the model used to push a
+    # standing person back off the wall at up to 1.3 v0, into the middle of the corridor
+    crowd = Crowd([Person((0.8, 0.3), ((0.8, 1.3),), speed=1.0)], grid=_wall_grid())
+    for k in range(200):
+        crowd.step(0.05 * k, 0.05)
+    assert crowd._next[0] == 1  # arrived
+    x_arrived = float(crowd.position[0, 0])
+    for k in range(200, 400):
+        crowd.step(0.05 * k, 0.05)
+    assert float(np.hypot(*crowd.velocity[0])) < 1e-3
+    assert float(crowd.position[0, 0]) == pytest.approx(x_arrived, abs=0.05)
+
+
+def test_a_wall_stops_a_standing_person_pushed_toward_it() -> None:
+    crowd = Crowd([Person((0.8, 1.0), (), speed=1.0)], grid=_wall_grid())
+    crowd.velocity[0] = (-1.0, 0.0)  # shoved toward the wall
+    for k in range(40):
+        crowd.step(0.05 * k, 0.05)
+    assert float(crowd.position[0, 0]) - 0.5 > 0.15  # the body (0.25 m) stays off the face
+    assert float(np.hypot(*crowd.velocity[0])) < 0.05
 
 
 def _head_on(attentive: bool) -> float:

@@ -17,6 +17,11 @@ person's centre to the nearest wall, as in the paper.
 A body behind the person (outside the field of view 2φ) weighs ``c`` < 1.  Speeds are capped
 at ``max_speed_factor`` v⁰.
 
+A person who is not walking (before the start time, or after the last waypoint) stands: the
+walls' repulsion acts on them only against motion toward the wall.  Without that, the walls of
+the model push a standing person off at up to ``max_speed_factor`` v⁰ (a centre 0.3 m from a
+wall feels 11 m/s²), and a person who has just arrived beside the chair's way walks back into it.
+
 An inattentive person (a share of them, drawn per episode) does not avoid the chair or other
 people, only the walls: those are the ones who walk into a stopped chair.
 
@@ -278,12 +283,15 @@ class Crowd:
         for i, person in enumerate(self.people):
             p, v = self.position[i], self.velocity[i]
             desired = np.zeros(2)
+            wall = self._wall(p, person.radius)
             if t >= person.start_time and self._next[i] < len(person.waypoints):
                 to_goal = np.asarray(person.waypoints[self._next[i]], dtype=float) - p
                 dist = math.hypot(to_goal[0], to_goal[1])
                 if dist > 0.0:
                     desired = person.speed * to_goal / dist
-            acc[i] = (desired - v) / prm.tau + self._wall(p, person.radius)
+            elif float(wall @ v) >= 0.0:
+                wall = np.zeros(2)  # a wall stops a standing person, it does not set one walking
+            acc[i] = (desired - v) / prm.tau + wall
             if not self.attentive[i]:
                 continue
             speed = math.hypot(v[0], v[1])
