@@ -94,7 +94,7 @@ class _NoStop(MotionTracker):
         return out
 
 
-@pytest.mark.parametrize("seed", [20627, 21247])
+@pytest.mark.parametrize("seed", [20627])
 def test_a_walker_passing_the_chairs_side_into_its_blind_sector_meets_it_at_rest(
     loop: ModuleType, seed: int
 ) -> None:

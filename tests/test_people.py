@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -122,10 +123,10 @@ def test_a_person_who_arrives_beside_a_wall_stays_there() -> None:
 
 def test_a_wall_stops_a_standing_person_pushed_toward_it() -> None:
     crowd = Crowd([Person((0.8, 1.0), (), speed=1.0)], grid=_wall_grid())
-    crowd.velocity[0] = (-1.0, 0.0)  # shoved toward the wall
+    crowd.velocity[0] = (-0.5, 0.0)  # shoved toward the wall, 5 cm from it
     for k in range(40):
         crowd.step(0.05 * k, 0.05)
-    assert float(crowd.position[0, 0]) - 0.5 > 0.15  # the body (0.25 m) stays off the face
+    assert float(crowd.position[0, 0]) - 0.5 > 0.25  # the body (0.25 m) stops short of the face
     assert float(np.hypot(*crowd.velocity[0])) < 0.05
 
 
@@ -215,3 +216,15 @@ def test_contact_normal_points_at_what_was_hit() -> None:
     assert wall == pytest.approx([-1.0, 0.0])
     assert at_fault((0.3, 0.0), n) and not at_fault((0.0, 0.0), n) and not at_fault((-0.2, 0.1), n)
     assert Body((0.0, 0.0), (0.0, 0.0), 0.3).radius == 0.3
+
+
+def test_a_person_who_starts_beside_a_wall_accelerates_as_a_person_can() -> None:
+    # 5 cm from the wall the walls' law gives 17 m/s² on top of the walk's own 2 m/s²
+    grid = _wall_grid()
+    person = Person((0.8, 1.0), ((1.9, 1.0),), speed=1.0)
+    free = Crowd([person], grid=grid, params=replace(PRM, max_accel=math.inf))
+    capped = Crowd([person], grid=grid)
+    for crowd in (free, capped):
+        crowd.step(0.0, 0.1)
+    assert float(np.hypot(*free.velocity[0])) > 1.0  # at the speed cap after 0.1 s
+    assert float(np.hypot(*capped.velocity[0])) == pytest.approx(0.1 * PRM.max_accel, rel=1e-9)

@@ -11,9 +11,10 @@ seed 0 moved by 3e-16, nothing else), then the tracker's coasting tracks of bodi
 the field of view, which goes on while the body is in view (more predicted points near the
 walkers: seed 0's path moves from tick 243 on and still reaches the goal at 15.75 s with the
 same least clearance; seed 1 moved only in ``n_rows`` and the violation columns), then people
-who stand still once they have arrived instead of being pushed off the walls (the second walker
-comes to rest past its last waypoint instead of being pushed back off the top wall: seed 0
-reaches the goal at 15.80 s, seed 1 at 15.70 s instead of 15.60 s).
+who stand still once they have arrived instead of being pushed off the walls and who start and
+stop at no more than 3 m/s² (the second walker comes to rest past its last waypoint instead of
+being pushed back off the top wall; seed 0 reaches the goal at 15.75 s, seed 1 at 15.65 s
+instead of 15.60 s).
 """
 
 from __future__ import annotations

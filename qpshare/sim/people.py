@@ -15,7 +15,7 @@ where r = r_α − r_β, Δs = |v_β| Δt (the step β makes in Δt) and ρ_αβ
 the repulsion of the walls ``f_αB = −∇ U₀ exp(−d_αB/R)`` with d_αB the distance from the
 person's centre to the nearest wall, as in the paper.
 A body behind the person (outside the field of view 2φ) weighs ``c`` < 1.  Speeds are capped
-at ``max_speed_factor`` v⁰.
+at ``max_speed_factor`` v⁰ and accelerations at ``max_accel``.
 
 A person who is not walking (before the start time, or after the last waypoint) stands: the
 walls' repulsion acts on them only against motion toward the wall.  Without that, the walls of
@@ -64,6 +64,8 @@ class SocialForce:
         view_half_angle: φ, half the field of view [rad].
         behind_weight: c, the weight of a body outside the field of view.
         max_speed_factor: Speeds are capped at this times the desired speed.
+        max_accel: Accelerations are capped at this [m/s²]: a person starts, stops and swerves
+            at a few m/s², while the walls' exponential at 5 cm from one gives 17 m/s².
         substep: Integration step [s].
     """
 
@@ -76,6 +78,7 @@ class SocialForce:
     view_half_angle: float = math.radians(100.0)
     behind_weight: float = 0.5
     max_speed_factor: float = 1.3
+    max_accel: float = 3.0
     substep: float = 0.01
 
 
@@ -318,6 +321,9 @@ class Crowd:
         cap = np.array([self.params.max_speed_factor * p.speed for p in self.people])
         for s in range(k):
             acc = self.acceleration(t + s * h, others)
+            norm = np.hypot(*acc.T) if len(self.people) else np.zeros(0)
+            hard = norm > self.params.max_accel
+            acc[hard] *= (self.params.max_accel / norm[hard])[:, None]
             self.velocity += h * acc
             speed = np.hypot(*self.velocity.T) if len(self.people) else np.zeros(0)
             over = speed > cap
