@@ -193,6 +193,13 @@ def _wall_field(grid: OccupancyGrid) -> tuple[NDArray[np.float64], NDArray[np.in
     return dist, idx
 
 
+def _clip_lengths(vectors: NDArray[np.float64], limit: float | NDArray[np.float64]) -> None:
+    """Shorten, in place, each row of ``vectors`` (n, 2) longer than ``limit`` (one, or per row)."""
+    length = np.hypot(*vectors.T) if len(vectors) else np.zeros(0)
+    over = length > limit
+    vectors[over] *= (np.broadcast_to(limit, length.shape)[over] / length[over])[:, None]
+
+
 @dataclass
 class Crowd:
     """People moved by the social force; their bodies are :class:`Circle` obstacles of a world.
@@ -321,13 +328,9 @@ class Crowd:
         cap = np.array([self.params.max_speed_factor * p.speed for p in self.people])
         for s in range(k):
             acc = self.acceleration(t + s * h, others)
-            norm = np.hypot(*acc.T) if len(self.people) else np.zeros(0)
-            hard = norm > self.params.max_accel
-            acc[hard] *= (self.params.max_accel / norm[hard])[:, None]
+            _clip_lengths(acc, self.params.max_accel)
             self.velocity += h * acc
-            speed = np.hypot(*self.velocity.T) if len(self.people) else np.zeros(0)
-            over = speed > cap
-            self.velocity[over] *= (cap[over] / speed[over])[:, None]
+            _clip_lengths(self.velocity, cap)
             self.position += h * self.velocity
         for i, person in enumerate(self.people):
             if self._next[i] < len(person.waypoints):
