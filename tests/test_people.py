@@ -71,10 +71,14 @@ def test_alone_a_person_relaxes_to_the_desired_velocity() -> None:
     assert discrete == pytest.approx(exact, abs=0.01)
 
 
-def test_a_wall_pushes_with_the_exponential_law() -> None:
+def _wall_grid() -> OccupancyGrid:
     occ = np.zeros((40, 40), dtype=bool)
     occ[:, :10] = True  # wall face at x = 0.5 m (cells of 5 cm)
-    grid = OccupancyGrid(occ, resolution=0.05)
+    return OccupancyGrid(occ, resolution=0.05)
+
+
+def test_a_wall_pushes_with_the_exponential_law() -> None:
+    grid = _wall_grid()
     # walking along the wall: the wall's push is across, the desired velocity along it
     crowd = Crowd([Person((1.0, 1.01), ((1.0, 1.9),), speed=1.0, radius=0.25)], grid=grid)
     acc = crowd.acceleration(0.0, ())
@@ -82,12 +86,6 @@ def test_a_wall_pushes_with_the_exponential_law() -> None:
     assert acc[0] == pytest.approx(
         [PRM.u0 / PRM.wall_range * math.exp(-gap / PRM.wall_range), 1.0 / PRM.tau], rel=1e-9
     )
-
-
-def _wall_grid() -> OccupancyGrid:
-    occ = np.zeros((40, 40), dtype=bool)
-    occ[:, :10] = True  # wall face at x = 0.5 m (cells of 5 cm)
-    return OccupancyGrid(occ, resolution=0.05)
 
 
 @pytest.mark.parametrize(
