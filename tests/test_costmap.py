@@ -114,6 +114,44 @@ def test_a_door_ten_centimetres_wider_than_the_chair_passes_under_2_cm_of_noise(
             assert ep.metrics["min_clearance"] > 0.0
 
 
+def test_a_gap_three_centimetres_wider_than_the_chair_beside_a_circle_passes_under_noise() -> None:
+    # the study's corridor 10: a circle leaves 0.76 m to the wall for the 0.7 m disc, the only
+    # way on; with 1 cm of range noise the chair used to stop there, held off the wall by the
+    # noisiest returns it had seen of it, 3-4 cm in front of it: remembered, and never cleared
+    # by the beams that end on the wall behind them
+    occ = np.zeros((60, 220), dtype=bool)
+    occ[:20, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True  # walls at y = 1.0 and 2.9 m
+    grid = OccupancyGrid(occ, resolution=0.05)
+    circle = Circle((5.5, 2.9 - 0.76 - 0.34), 0.34)  # 0.76 m to the upper wall, 0.46 m below
+    world = World(grid, [circle])
+    for seed in range(3):
+        sim = _sim(grid, world, "qp", (1.0, 2.4, 0.0), (10.0, 2.4), 0.01)
+        ep = sim.run(seed)
+        assert ep.metrics["reason"] == "goal", (seed, ep.metrics)
+        assert ep.metrics["collisions"] == 0
+
+
+def test_only_returns_the_layer_bears_out_are_worth_remembering() -> None:
+    occ = np.zeros((160, 160), dtype=bool)
+    occ[:2, :] = occ[-2:, :] = occ[:, :2] = occ[:, -2:] = True  # wall faces 0.1 m in
+    grid = OccupancyGrid(occ, resolution=0.05)
+    # a circle in the open, seen once: every return of it, glancing ones too
+    world = World(grid, [Circle((4.0, 4.0), 0.3)])
+    costmap = Costmap(grid, noise_std=0.01)
+    costmap.update(_scans(world, (2.6, 4.0, 0.0), 0.0, np.random.default_rng(3)), 0.0)
+    on_circle = np.hypot(*(costmap.returns - (4.0, 4.0)).T) < 0.35
+    assert on_circle.sum() > 20
+    assert costmap.bears_out(costmap.returns[on_circle]).all()
+    # one return 3.5 cm in front of a known wall, seen once, is that wall's noise; seen again
+    # and again (something standing against the wall), the layer holds its cell and it counts
+    beam = Scan(np.array([np.pi]), np.array([0.865]), (1.0, 2.02, 0.0), 0.05, 8.0)
+    for k in range(3):
+        costmap.update([beam], 0.1 + 0.05 * k)
+        assert len(costmap.returns) == 1
+        assert costmap.bears_out(costmap.returns).tolist() == [k > 0]
+    assert costmap.bears_out([[-5.0, -5.0]]).tolist() == [True]  # off the map: not judged
+
+
 def test_the_chair_replans_around_an_obstacle_that_blocks_its_plan() -> None:
     occ = np.zeros((80, 160), dtype=bool)
     occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True

@@ -71,6 +71,21 @@ def test_travel_beside_a_return_does_not_forget_it() -> None:
     assert len(memory.update(np.zeros((0, 2)), q, 30.0, _fan((*q, toward), 3.0))) == 0
 
 
+def test_returns_not_kept_are_given_back_once_and_do_not_displace_remembered_ones() -> None:
+    memory = ReturnMemory()
+    q = np.zeros(2)
+    memory.update(np.array([[0.0, 0.8]]), q, 0.0)
+    # a kept return, and an unkept one on the same lattice cell as the remembered one
+    new = np.array([[0.5, 0.5], [0.001, 0.801]])
+    out = memory.update(new, q, 0.1, keep=[True, False])
+    assert sorted(map(tuple, out)) == sorted([(0.0, 0.8), (0.5, 0.5), (0.001, 0.801)])
+    # next tick the unkept one is gone, and the remembered one it sat on is still there
+    assert sorted(map(tuple, memory.update(np.zeros((0, 2)), q, 0.2))) == [(0.0, 0.8), (0.5, 0.5)]
+    assert sorted(map(tuple, memory.points)) == [(0.0, 0.8), (0.5, 0.5)]
+    with pytest.raises(ValueError, match="keep"):
+        memory.update(new, q, 0.3, keep=[True])
+
+
 def test_memory_settings_are_checked() -> None:
     with pytest.raises(ValueError, match="reach"):
         ReturnMemory(reach=2.5, radius=2.0)

@@ -5,8 +5,10 @@ at commit 5280e0c, before any of the hot paths were rewritten, and once more for
 that times each hit from the cell boundary instead of a running sum of crossing times: positions
 moved by at most 1e-13 m, and no episode's outcome, time or collision count changed.  The
 episodes with the mapping layer and the tracker (``willow_qp``) are recorded again when a change
-is meant to move them, the last time for the tracker's coasting tracks (from tick 290 on; the
-same 502 ticks); the others have stayed bit for bit the same.
+is meant to move them, the last time for the memory of returns, which beside a known wall keeps
+only the returns the layer bears out (``room_qp``'s path moves from tick 187 on and reaches the
+goal at 14.95 s instead of 15.0 s with the same least clearance; ``willow_qp`` keeps its path);
+the others have stayed bit for bit the same.
 """
 
 from __future__ import annotations

@@ -14,7 +14,10 @@ same least clearance; seed 1 moved only in ``n_rows`` and the violation columns)
 who stand still once they have arrived instead of being pushed off the walls and who start and
 stop at no more than 3 m/s² (the second walker comes to rest past its last waypoint instead of
 being pushed back off the top wall; seed 0 reaches the goal at 15.75 s, seed 1 at 15.65 s
-instead of 15.60 s).
+instead of 15.60 s), then the memory of returns that, beside a known wall, keeps only the
+returns the layer bears out (seed 0's path moves from tick 189 on and reaches the goal at
+15.65 s instead of 15.75 s, its least clearance 0.122 m instead of 0.127 m; seed 1 keeps its
+path).
 """
 
 from __future__ import annotations

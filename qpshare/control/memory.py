@@ -167,7 +167,12 @@ class ReturnMemory:
         return self._points.copy()
 
     def update(
-        self, points: ArrayLike, q: ArrayLike, t: float, scan: Scan | None = None
+        self,
+        points: ArrayLike,
+        q: ArrayLike,
+        t: float,
+        scan: Scan | None = None,
+        keep: ArrayLike | None = None,
     ) -> NDArray[np.float64]:
         """Add a scan's returns and give back every remembered return near the chair.
 
@@ -177,11 +182,25 @@ class ReturnMemory:
             t: Time [s].
             scan: The current laser scan (evenly spaced beams), whose beams clear the
                 remembered returns they pass through.
+            keep: Which of the points to remember (k,); None remembers all.  The others are
+                given back this once, after the remembered ones, and are then forgotten: a
+                mapping layer that has not borne a return out (one noisy return beside a known
+                wall) keeps it from being remembered, where no beam hitting that wall would
+                ever clear it.
 
         Returns:
-            Remembered world points (m, 2) within ``radius`` of q, merged on the lattice.
+            Remembered world points (m, 2) within ``radius`` of q, merged on the lattice, and
+            then the points not kept.
         """
         new = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        passing = np.zeros((0, 2))
+        if keep is not None:
+            mask = np.asarray(keep, dtype=bool).reshape(-1)
+            if mask.shape != (len(new),):
+                raise ValueError(f"keep: expected {len(new)} booleans, got shape {mask.shape}")
+            if not mask.all():
+                passing = new[~mask]
+                new = np.ascontiguousarray(new[mask])
         q_now = np.asarray(q, dtype=float).reshape(2)
         qx, qy = float(q_now[0]), float(q_now[1])
         if self._last_q is not None:
@@ -218,4 +237,6 @@ class ReturnMemory:
             ranges,
             self.clear_margin,
         )
+        if len(passing):
+            return np.vstack([self._points, passing])
         return self._points.copy()

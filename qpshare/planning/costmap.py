@@ -220,15 +220,46 @@ class Costmap:
         flat = _k.occupied_now(self._evidence, self._stamp, self._time, self._rate, self._threshold)
         return flat.reshape(self._grid.shape)
 
+    def bears_out(self, points: ArrayLike) -> NDArray[np.bool_]:
+        """Whether the layer bears returns out, so that they are worth remembering.
+
+        Beside a known wall, a return whose cell the layer does not hold occupied is one the
+        evidence has not borne out: a wall seen with noise now and then gives a return a few
+        standard deviations off it, just beyond what the static map explains.  Away from the
+        static map a return is borne out as it is (the side of a body seen once, at a glancing
+        angle, is still a body), and so are points off the map, which the layer cannot judge.
+
+        Args:
+            points: World points (k, 2) of returns [m].
+
+        Returns:
+            Booleans (k,).
+        """
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.ones(len(pts), dtype=bool)
+        rc = self._grid.world_to_cell(pts)
+        inside = self._grid.contains(rc)
+        if inside.any():
+            i = rc[inside, 0] * self._grid.shape[1] + rc[inside, 1]
+            held = self._decayed(self._evidence[i], self._stamp[i]) >= self._threshold
+            out[inside] = held | ~self._near.ravel()[i]
+        return out
+
+    def _decayed(
+        self, evidence: NDArray[np.float32], stamp: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """Log-odds now of cells with these stored log-odds and stamps [s]."""
+        e = evidence.astype(np.float64)
+        positive = e > 0.0
+        e[positive] *= np.exp(-self._rate * (self._time - stamp[positive]))
+        return e
+
     def log_odds(self) -> NDArray[np.float64]:
         """The layer's log-odds of every cell now, positive evidence decayed (rows, cols).
 
         ``-inf`` at static occupied cells; 0 where nothing was ever seen.
         """
-        e = self._evidence.astype(np.float64)
-        positive = e > 0.0
-        e[positive] *= np.exp(-self._rate * (self._time - self._stamp[positive]))
-        return e.reshape(self._grid.shape)
+        return self._decayed(self._evidence, self._stamp).reshape(self._grid.shape)
 
     def mark_moving(self, points: ArrayLike, time: float) -> None:
         """Note that returns in these cells came from bodies seen moving (people) at ``time``.

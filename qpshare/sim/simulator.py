@@ -233,8 +233,9 @@ class Simulator:
             self.planner.note_moving(
                 self.tracker.points[speed >= self.tracker.min_speed], self.time
             )
-        if self.memory is not None:
-            returns = self.memory.update(returns, q, self.time, laser)
+        if self.memory is not None:  # with a layer, only the returns it bears out are kept
+            keep = None if self.planner is None else self.planner.costmap.bears_out(returns)
+            returns = self.memory.update(returns, q, self.time, laser, keep)
         if self.planner is not None:
             returns = np.vstack([returns, self.planner.squares(q)])
         if ahead is not None and len(ahead):
