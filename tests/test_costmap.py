@@ -150,6 +150,19 @@ def test_only_returns_the_layer_bears_out_are_worth_remembering() -> None:
         assert len(costmap.returns) == 1
         assert costmap.bears_out(costmap.returns).tolist() == [k > 0]
     assert costmap.bears_out([[-5.0, -5.0]]).tolist() == [True]  # off the map: not judged
+    # against the layer's own log-odds and the static map grown by the explain reach (2 cells)
+    rng = np.random.default_rng(5)
+    points = np.vstack([rng.uniform(-0.5, 8.5, (4000, 2)), [[np.nan, 1.0], [np.inf, 2.0]]])
+    rc = grid.world_to_cell(np.nan_to_num(points, nan=-1.0, posinf=-1.0))
+    inside = grid.contains(rc)
+    near = np.zeros_like(occ)
+    for r, c in np.argwhere(occ):
+        near[max(r - 2, 0) : r + 3, max(c - 2, 0) : c + 3] = True
+    want = np.ones(len(points), dtype=bool)
+    r_in, c_in = rc[inside, 0], rc[inside, 1]
+    want[inside] = ~near[r_in, c_in] | (costmap.log_odds()[r_in, c_in] >= 1.2)
+    assert not want.all() and want[inside].any()
+    assert np.array_equal(costmap.bears_out(points), want)
 
 
 def test_the_chair_replans_around_an_obstacle_that_blocks_its_plan() -> None:

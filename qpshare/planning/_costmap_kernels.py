@@ -267,6 +267,52 @@ def occupied_now(
 
 
 @njit(cache=True)
+def borne_out(
+    points: NDArray[np.float64],
+    evidence: NDArray[np.float32],
+    stamp: NDArray[np.float64],
+    near: NDArray[np.bool_],
+    t: float,
+    rate: float,
+    threshold: float,
+    frame: NDArray[np.float64],
+) -> NDArray[np.bool_]:
+    """Whether each return is borne out: off the map, away from it, or in a cell held occupied.
+
+    Args:
+        points: World points (k, 2) [m].
+        evidence: Log-odds of the layer, flat (rows * cols,).
+        stamp: Time of each cell's last update, flat [s].
+        near: Cells near a static one, where a return may be a known wall's noise (rows, cols).
+        t: Time now [s].
+        rate: Decay rate [1/s].
+        threshold: Occupied log-odds.
+        frame: The grid's cos yaw, sin yaw, origin x [m], origin y [m] and resolution [m] (5,).
+
+    Returns:
+        Booleans (k,).
+    """
+    rows, cols = near.shape
+    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
+    out = np.ones(points.shape[0], dtype=np.bool_)
+    for k in range(points.shape[0]):
+        wx = points[k, 0]
+        wy = points[k, 1]
+        x = (rc * (wx - gx0) + rs * (wy - gy0)) / res
+        y = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
+        if not (0.0 <= x < cols and 0.0 <= y < rows):  # off the map (NaN too)
+            continue
+        c = min(int(math.floor(x)), cols - 1)
+        r = min(int(math.floor(y)), rows - 1)
+        i = r * cols + c
+        if near[r, c] and not (
+            evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold
+        ):
+            out[k] = False
+    return out
+
+
+@njit(cache=True)
 def nearest_squares(
     static: NDArray[np.bool_],
     evidence: NDArray[np.float32],

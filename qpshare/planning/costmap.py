@@ -235,31 +235,27 @@ class Costmap:
         Returns:
             Booleans (k,).
         """
-        pts = np.asarray(points, dtype=float).reshape(-1, 2)
-        out = np.ones(len(pts), dtype=bool)
-        rc = self._grid.world_to_cell(pts)
-        inside = self._grid.contains(rc)
-        if inside.any():
-            i = rc[inside, 0] * self._grid.shape[1] + rc[inside, 1]
-            held = self._decayed(self._evidence[i], self._stamp[i]) >= self._threshold
-            out[inside] = held | ~self._near.ravel()[i]
-        return out
-
-    def _decayed(
-        self, evidence: NDArray[np.float32], stamp: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Log-odds now of cells with these stored log-odds and stamps [s]."""
-        e = evidence.astype(np.float64)
-        positive = e > 0.0
-        e[positive] *= np.exp(-self._rate * (self._time - stamp[positive]))
-        return e
+        pts = np.ascontiguousarray(points, dtype=float).reshape(-1, 2)
+        return _k.borne_out(
+            pts,
+            self._evidence,
+            self._stamp,
+            self._near,
+            self._time,
+            self._rate,
+            self._threshold,
+            self._frame,
+        )
 
     def log_odds(self) -> NDArray[np.float64]:
         """The layer's log-odds of every cell now, positive evidence decayed (rows, cols).
 
         ``-inf`` at static occupied cells; 0 where nothing was ever seen.
         """
-        return self._decayed(self._evidence, self._stamp).reshape(self._grid.shape)
+        e = self._evidence.astype(np.float64)
+        positive = e > 0.0
+        e[positive] *= np.exp(-self._rate * (self._time - self._stamp[positive]))
+        return e.reshape(self._grid.shape)
 
     def mark_moving(self, points: ArrayLike, time: float) -> None:
         """Note that returns in these cells came from bodies seen moving (people) at ``time``.
