@@ -25,6 +25,19 @@ def _decayed(
 
 
 @njit(cache=True, inline="always")
+def _held(
+    evidence: NDArray[np.float32],
+    stamp: NDArray[np.float64],
+    i: int,
+    t: float,
+    rate: float,
+    threshold: float,
+) -> bool:
+    """Whether the layer holds cell i occupied now (the stored log-odds bound the decayed ones)."""
+    return bool(evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold)
+
+
+@njit(cache=True, inline="always")
 def _explained(
     static: NDArray[np.bool_],
     near: NDArray[np.bool_],
@@ -261,7 +274,7 @@ def occupied_now(
     """Cells whose decayed log-odds are at or above the threshold, flat (rows * cols,)."""
     out = np.zeros(evidence.shape, dtype=np.bool_)
     for i in range(evidence.size):
-        if evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold:
+        if _held(evidence, stamp, i, t, rate, threshold):
             out[i] = True
     return out
 
@@ -305,9 +318,7 @@ def borne_out(
         c = min(int(math.floor(x)), cols - 1)
         r = min(int(math.floor(y)), rows - 1)
         i = r * cols + c
-        if near[r, c] and not (
-            evidence[i] >= threshold and _decayed(evidence, stamp, i, t, rate) >= threshold
-        ):
+        if near[r, c] and not _held(evidence, stamp, i, t, rate, threshold):
             out[k] = False
     return out
 
@@ -364,7 +375,7 @@ def nearest_squares(
     for r in range(max(lo_r - presume, 0), min(hi_r + presume, rows)):
         for c in range(max(lo_c - presume, 0), min(hi_c + presume, cols)):
             i = r * cols + c
-            if evidence[i] < threshold or _decayed(evidence, stamp, i, t, rate) < threshold:
+            if not _held(evidence, stamp, i, t, rate, threshold):
                 continue
             if lo_r <= r < hi_r and lo_c <= c < hi_c:
                 held[r - lo_r, c - lo_c] = True
