@@ -25,6 +25,13 @@ def _decayed(
 
 
 @njit(cache=True, inline="always")
+def _to_grid(frame: NDArray[np.float64], x: float, y: float) -> tuple[float, float]:
+    """Grid coordinates (column, row) [cells] of a world point [m], as the grid computes them."""
+    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
+    return (rc * (x - gx0) + rs * (y - gy0)) / res, ((-rs) * (x - gx0) + rc * (y - gy0)) / res
+
+
+@njit(cache=True, inline="always")
 def _held(
     evidence: NDArray[np.float32],
     stamp: NDArray[np.float64],
@@ -151,7 +158,6 @@ def integrate_scans(
     for b in range(ranges.shape[0]):
         n += not math.isnan(ranges[b])
     m = sensors.shape[0]
-    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
     floor_ = np.float32(l_min)  # what the clamp reads back as
     reach = int(math.ceil(explain)) + 1
     became = np.empty(8 * n + 64 * m + 1, dtype=np.int64)
@@ -165,8 +171,7 @@ def integrate_scans(
         sx = sensors[s, 0]
         sy = sensors[s, 1]
         heading = sensors[s, 4]
-        ox = (rc * (sx - gx0) + rs * (sy - gy0)) / res
-        oy = ((-rs) * (sx - gx0) + rc * (sy - gy0)) / res
+        ox, oy = _to_grid(frame, sx, sy)
         cap = 64
         for b in range(starts[s], starts[s + 1]):
             cap += 0 if math.isnan(ranges[b]) else 8
@@ -184,8 +189,7 @@ def integrate_scans(
             a = angles[b] + heading
             wx = sx + length * math.cos(a)
             wy = sy + length * math.sin(a)
-            ex = (rc * (wx - gx0) + rs * (wy - gy0)) / res
-            ey = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
+            ex, ey = _to_grid(frame, wx, wy)
             end_c = int(math.floor(ex))
             end_r = int(math.floor(ey))
             mark = hit_b and not _explained(static, near, reach, ex, ey, explain)
@@ -306,17 +310,13 @@ def borne_out(
         Booleans (k,).
     """
     rows, cols = near.shape
-    rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
     out = np.ones(points.shape[0], dtype=np.bool_)
     for k in range(points.shape[0]):
-        wx = points[k, 0]
-        wy = points[k, 1]
-        x = (rc * (wx - gx0) + rs * (wy - gy0)) / res
-        y = ((-rs) * (wx - gx0) + rc * (wy - gy0)) / res
+        x, y = _to_grid(frame, points[k, 0], points[k, 1])
         if not (0.0 <= x < cols and 0.0 <= y < rows):  # off the map (NaN too)
             continue
-        c = min(int(math.floor(x)), cols - 1)
-        r = min(int(math.floor(y)), rows - 1)
+        c = int(math.floor(x))
+        r = int(math.floor(y))
         i = r * cols + c
         if near[r, c] and not _held(evidence, stamp, i, t, rate, threshold):
             out[k] = False
@@ -361,8 +361,7 @@ def nearest_squares(
     """
     rows, cols = static.shape
     rc, rs, gx0, gy0, res = frame[0], frame[1], frame[2], frame[3], frame[4]
-    x = (rc * (qx - gx0) + rs * (qy - gy0)) / res
-    y = ((-rs) * (qx - gx0) + rc * (qy - gy0)) / res
+    x, y = _to_grid(frame, qx, qy)
     k = int(math.ceil(reach)) + 1
     c0 = int(math.floor(x))
     r0 = int(math.floor(y))
